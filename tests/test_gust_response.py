@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from aeroplate import Case, build
+from aeroplate import Case, ConvergenceError, build
 from aeroplate.gusts import Harmonic, TwoHarmonic
 from aeroplate.signals import rms_about_mean
 from aeroplate.analyses.simulation import simulate
@@ -135,3 +135,48 @@ def test_batched_steppings_equal_the_steppings_run_alone():
         assert np.array_equal(b.rms_deflection_over_thickness, alone.rms_deflection_over_thickness)
         assert np.array_equal(b.final_state.q, alone.final_state.q)
         assert b.peak_frequency_hz == alone.peak_frequency_hz
+
+
+def test_batched_speed_scans_and_sweeps_equal_the_runs_alone(monkeypatch):
+    # F5/F6 speed scans and F9 sweeps go through one batched march (simulate_batch): every
+    # run is bit-identical to simulate() of it alone, and a failing run stops only its own
+    # scan at that speed, as the one-by-one scan did.
+    from aeroplate.analyses import simulation
+    from aeroplate.gusts import Sweep
+    from aeroplate.studies.response import (responses_vs_speed, sweep_response,
+                                            sweep_responses)
+    case, _ = study_case(Case.default())
+    system = build(case).system("rom")
+    h = system.structure.thickness
+    speeds = [12.0, 18.0, 24.0]
+    conditions = [(10.0, 0.0), (20.0, 2.0)]
+    scans = responses_vs_speed(system, conditions, speeds, 0.75, 0.6)
+    for (f, a), scan in zip(conditions, scans):
+        for i, u in enumerate(speeds):
+            r = simulate(system, u, a, Harmonic(amplitude_deg=0.75, frequency=f), 0.6)
+            assert scan.rms_deflection_over_thickness[i] == r.tip.rms_deflection_m / h
+            assert scan.rms_velocity[i] == r.tip.rms_velocity_m_s
+            assert scan.dominant_frequency[i] == r.tip.dominant_frequency_hz
+        assert scan.stopped == ""
+    sweep = Sweep(amplitude_deg=0.75, f_start=0.0, f_end=20.0, duration=0.6)
+    for (u, a), b in zip([(15.0, 1.0), (22.0, 0.0)],
+                         sweep_responses(system, [(15.0, 1.0, sweep), (22.0, 0.0, sweep)])):
+        alone = sweep_response(system, u, a, sweep)
+        assert np.array_equal(b.tip_deflection, alone.tip_deflection)
+        assert b.dominant_frequency_hz == alone.dominant_frequency_hz
+    # the static solution failing at 18 m/s, 2 deg: that scan stops there, the other goes on
+    real = type(system).static
+
+    def failing(self, speed, alpha0_deg, *args, **kw):
+        if (speed, alpha0_deg) == (18.0, 2.0):
+            raise ConvergenceError("injected static failure")
+        return real(self, speed, alpha0_deg, *args, **kw)
+
+    monkeypatch.setattr(type(system), "static", failing)
+    first, second = responses_vs_speed(system, conditions, speeds, 0.75, 0.6)
+    assert first.stopped == "" and np.all(np.isfinite(first.rms_deflection_over_thickness))
+    assert second.stopped.startswith("stopped at 18 m/s: injected static failure")
+    assert np.isfinite(second.rms_deflection_over_thickness[0])
+    assert np.all(np.isnan(second.rms_deflection_over_thickness[1:]))
+    assert isinstance(simulation.simulate_batch(system, [(18.0, 2.0, None, 0.1)])[0],
+                      ConvergenceError)

@@ -327,3 +327,48 @@ def test_stability_along_recovers_every_verdict_from_a_subset():
     stable, _, done = floquet.stability_along(evaluate, 100, breaks=[29, 49], stride=10)
     np.testing.assert_array_equal(stable, truth)
     assert len(set(calls)) < 40
+
+
+def test_stability_along_on_threads_equals_one_thread_and_a_real_curve(rom, fold_curve):
+    # The first evaluations run on worker threads; the verdicts and the multipliers must not
+    # depend on the number of workers (same evaluations, stored by index), for a synthetic
+    # branch and for Hill's method along the fold curve.
+    truth = np.ones(60, dtype=bool)
+    truth[17:33] = False
+
+    def evaluate(i):
+        return floquet.FloquetResult(np.array([1.0]), 0.5 + i / 100, 0.0, bool(truth[i]), 0)
+
+    one = floquet.stability_along(evaluate, 60, breaks=[16], stride=7, workers=1)
+    two = floquet.stability_along(evaluate, 60, breaks=[16], stride=7, workers=3)
+    for a, b in zip(one, two):
+        np.testing.assert_array_equal(a, b)
+    X = fold_curve.coefficients
+    w = 2 * np.pi * fold_curve.frequency_hz
+
+    def hill(i):
+        return floquet.hill_stability(rom, SPEED, w[i], X[i])
+
+    breaks = [int(np.argmin(np.abs(fold_curve.frequency_hz - f))) for f, _ in fold_curve.folds]
+    one = floquet.stability_along(hill, len(X), breaks, stride=10, workers=1)
+    two = floquet.stability_along(hill, len(X), breaks, stride=10, workers=2)
+    np.testing.assert_array_equal(one[0], two[0])
+    np.testing.assert_array_equal(one[1], two[1])  # NaN where not evaluated, in both
+
+
+def test_forcing_harmonics_only_equal_the_whole_blocks(rom):
+    # harmonic_blocks(n_forcing=F) forms B_k only for k < F and L_k from precomputed
+    # (m, n) products: the same numbers as all blocks, to round-off (a reassociated product).
+    ops = hb.discrete_operators(rom, SPEED)
+    L, B, dL, dB = ops.harmonic_blocks(2 * np.pi * 13.0, 7, derivative=True)
+    Lf, Bf, dLf, dBf = ops.harmonic_blocks(2 * np.pi * 13.0, 7, derivative=True, n_forcing=3)
+    assert Bf.shape[0] == 3 and dBf.shape[0] == 3
+    for full, part in ((L, Lf), (dL, dLf), (B[:3], Bf), (dB[:3], dBf)):
+        np.testing.assert_allclose(part, full, rtol=0, atol=1e-13 * np.abs(full).max())
+    # and against the direct resolvent Ra (z I - Pa)^-1 (z Gn + Gc) of the state-space
+    b, z = rom.blocks(SPEED), np.exp(1j * 2 * np.pi * 13.0 * ops.dt)
+    aero = rom.aero
+    T = np.linalg.solve(z * np.eye(aero.Pa.shape[0]) - aero.Pa, z * aero.Gn + aero.Gc)
+    c = 0.5 * (z + 1)
+    Bref = (ops.Ra @ T + z * b.Qn + b.Qc) / c
+    np.testing.assert_allclose(Bf[1], Bref, rtol=0, atol=1e-10 * np.abs(Bref).max())

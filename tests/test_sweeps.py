@@ -166,6 +166,45 @@ def test_resume_after_sigkill_is_identical(default_model, tmp_path):
     assert again.computed == 0 and again.skipped_done == 12
 
 
+def test_second_writer_is_refused_and_a_killed_writer_releases_the_store(default_model,
+                                                                         tmp_path):
+    """Two runs must not write one store: while a real subprocess runs the sweep, a
+    second run (resume) is refused with the holder's pid, and nothing is written; once
+    the holder is SIGKILLed the operating system releases its lock and the store
+    resumes to the uninterrupted result."""
+    spec = tmp_path / "SPEC.toml"
+    spec.write_text(SIMULATE_SPEC)
+    store = tmp_path / "shared.zarr"
+    code = ("from aeroplate.sweeps import run_sweep; "
+            f"run_sweep({str(spec)!r}, {str(store)!r}, scheduler='synchronous')")
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    proc = subprocess.Popen([sys.executable, "-c", code], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and proc.poll() is None:
+            st = _status(store)
+            if st is not None and np.count_nonzero(st == 1) >= 1:
+                break
+            time.sleep(0.01)
+        assert proc.poll() is None, proc.stderr.read().decode()[-2000:]
+        before = _status(store)
+        with pytest.raises(CaseError, match=rf"being written by another run \(pid {proc.pid} "):
+            run_sweep(spec, store, scheduler="synchronous", resume=True)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == -signal.SIGKILL
+    # the refused run wrote nothing: every point it found done is still done
+    assert np.all(_status(store)[before == 1] == 1)
+    resumed = run_sweep(spec, store, scheduler="synchronous", resume=True)
+    assert resumed.done == 12
+    whole = run_sweep(spec, tmp_path / "whole.zarr", scheduler="synchronous")
+    assert _open(store).identical(_open(tmp_path / "whole.zarr"))
+
+
 def test_simulate_point_equals_the_library(default_model, tmp_path):
     from aeroplate.analyses.simulation import simulate
     from aeroplate.gusts import Harmonic

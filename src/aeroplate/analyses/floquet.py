@@ -30,6 +30,8 @@ orbit); it is reported but not counted in the stability decision.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -203,7 +205,8 @@ def hill_stability(system, speed: float, omega: float, coefficients: np.ndarray,
                          hill_harmonics=Hs)
 
 
-def stability_along(evaluate, n_points: int, breaks=(), stride: int = 10):
+def stability_along(evaluate, n_points: int, breaks=(), stride: int = 10,
+                    workers: int | None = None):
     """Stability of every point of a branch from Hill's method at a subset of them.
 
     The branch is cut into segments at the folds (``breaks``: a fold lies between
@@ -214,23 +217,35 @@ def stability_along(evaluate, n_points: int, breaks=(), stride: int = 10):
     verdict of the evaluated points around it, which agree.  ``stride = 1`` evaluates
     all.  Returns (stable (n,), max_abs (n,), evaluated (n,) bool); ``max_abs`` is NaN
     where not evaluated.
+
+    The evaluations at the ends and strides are independent: they run on ``workers``
+    threads (default: the number of CPUs, at most 4; the eigensolver releases the GIL).
+    The result does not depend on the number of workers.
     """
     stable = np.zeros(n_points, dtype=bool)
     mags = np.full(n_points, np.nan)
     done = np.zeros(n_points, dtype=bool)
 
+    def store(i, r):
+        stable[i], mags[i], done[i] = r.stable, r.max_abs, True
+
     def run(i):
         if not done[i]:
-            r = evaluate(i)
-            stable[i], mags[i], done[i] = r.stable, r.max_abs, True
+            store(i, evaluate(i))
         return stable[i]
 
     cuts = sorted({int(b) for b in breaks if 0 <= b < n_points - 1})
     starts = [0] + [b + 1 for b in cuts]
     ends = [b for b in cuts] + [n_points - 1]
     step = max(1, int(stride))
-    for s0, e0 in zip(starts, ends):
-        marks = sorted(set(range(s0, e0 + 1, step)) | {e0})
+    segments = [sorted(set(range(s0, e0 + 1, step)) | {e0}) for s0, e0 in zip(starts, ends)]
+    first = sorted({i for marks in segments for i in marks})
+    n_workers = min(4, os.cpu_count() or 1) if workers is None else max(1, int(workers))
+    if n_workers > 1 and len(first) > 1:
+        with ThreadPoolExecutor(max_workers=n_workers) as pool:
+            for i, r in zip(first, pool.map(evaluate, first)):
+                store(i, r)
+    for marks in segments:
         for i in marks:
             run(i)
         for a, b in zip(marks[:-1], marks[1:]):

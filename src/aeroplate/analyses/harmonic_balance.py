@@ -134,20 +134,31 @@ class DiscreteOperators:
     _RaZ: np.ndarray
     _ZGn: np.ndarray
     _ZGc: np.ndarray
+    _GnEv: np.ndarray
+    _GnEq: np.ndarray
+    _GcEv: np.ndarray
+    _GcEq: np.ndarray
     _diagonal: bool = False
 
     @property
     def n(self) -> int:
         return self.H.shape[0]
 
-    def harmonic_blocks(self, omega: float, n_harmonics: int, derivative: bool = False):
-        """L_k (H + 1, n, n) and B_k (H + 1, n, n_wing), complex, k = 0..H (module docstring).
+    def harmonic_blocks(self, omega: float, n_harmonics: int, derivative: bool = False,
+                        n_forcing: int | None = None):
+        """L_k (H + 1, n, n) and B_k (F, n, n_wing), complex, k = 0..H (module docstring).
 
+        ``n_forcing`` = F: B_k only for k < F (default all H + 1; a gust of one or two
+        harmonics needs F = 2 or 3, so the (m, n_wing) products of the other harmonics are
+        skipped).  L_k never forms them: T_k (Ev D_k + Eq) is Y_k (z_k G_nE + G_cE) with the
+        (m, n) products G_nE = Z^-1 Gn (Ev D_k + Eq), G_cE likewise, precomputed.
         With ``derivative`` also dL_k/domega and dB_k/domega (exact, from dz_k/domega =
         i k dt z_k and d(zI - Pa)^-1/dz = -(zI - Pa)^-2).
         """
         n, dt = self.n, self.dt
         m = self._T.shape[0]
+        nf = n_harmonics + 1 if n_forcing is None else max(1, min(int(n_forcing),
+                                                                n_harmonics + 1))
         k = np.arange(n_harmonics + 1)
         z = np.exp(1j * k * omega * dt)
         c = 0.5 * (z + 1.0)
@@ -169,23 +180,22 @@ class DiscreteOperators:
                           for zk in z])
             Y2 = np.stack([sla.solve_triangular(zk * I_m - self._T, Yk.T, trans="T").T
                            for zk, Yk in zip(z, Y)]) if derivative else None
-        Gz = z[:, None, None] * self._ZGn[None] + self._ZGc[None]
-        Ta = Y @ Gz
-        Ew = D[:, None, None] * self.Ev[None] + self.Eq[None]
-        Lnum = (z[:, None, None] * self.H[None] - self.Rq[None] - D[:, None, None] * self.Rv[None]
-                - Ta @ Ew)
-        Bnum = Ta + z[:, None, None] * self.Qn[None] + self.Qc[None]
-        L = Lnum / c[:, None, None]
-        B = Bnum / c[:, None, None]
+        zc, Dc, cc = z[:, None, None], D[:, None, None], c[:, None, None]
+        GnE = Dc * self._GnEv[None] + self._GnEq[None]   # Z^-1 Gn Ew_k
+        GzE = zc * GnE + Dc * self._GcEv[None] + self._GcEq[None]   # Z^-1 (z Gn + Gc) Ew_k
+        L = (zc * self.H[None] - self.Rq[None] - Dc * self.Rv[None] - Y @ GzE) / cc
+        Gz = z[:nf, None, None] * self._ZGn[None] + self._ZGc[None]
+        Ta = Y[:nf] @ Gz
+        B = (Ta + zc[:nf] * self.Qn[None] + self.Qc[None]) / cc[:nf]
         if not derivative:
             return L, B
-        dD = (4.0 / dt) / (z + 1.0) ** 2
-        dTa = Y @ self._ZGn[None] - Y2 @ Gz
-        dLnum = (self.H[None] - dD[:, None, None] * self.Rv[None] - dTa @ Ew
-                 - dD[:, None, None] * (Ta @ self.Ev[None]))
+        dD = ((4.0 / dt) / (z + 1.0) ** 2)[:, None, None]
+        TaEv = Y @ (zc * self._GnEv[None] + self._GcEv[None])
+        dLnum = (self.H[None] - dD * self.Rv[None] - (Y @ GnE - Y2 @ GzE) - dD * TaEv)
         dzw = (1j * k * dt * z)[:, None, None]
-        dL = (dLnum - 0.5 * L) / c[:, None, None] * dzw
-        dB = (dTa + self.Qn[None] - 0.5 * B) / c[:, None, None] * dzw
+        dL = (dLnum - 0.5 * L) / cc * dzw
+        dTa = Y[:nf] @ self._ZGn[None] - Y2[:nf] @ Gz
+        dB = (dTa + self.Qn[None] - 0.5 * B) / cc[:nf] * dzw[:nf]
         return L, B, dL, dB
 
 
@@ -196,30 +206,32 @@ def discrete_operators(system, speed: float) -> DiscreteOperators:
     T, Z, ZGn, ZGc, diagonal = _aero_schur(system.aero)
     x = np.asarray(system.lattice.layout.collocation_x, dtype=float)
     return DiscreteOperators(float(speed), float(b.dt), H, Rq, Rv, Ra, b.Ev, b.Eq, b.Qn, b.Qc, x,
-                             T, np.asarray(Ra) @ Z, ZGn, ZGc, diagonal)
+                             T, np.asarray(Ra) @ Z, ZGn, ZGc, ZGn @ b.Ev, ZGn @ b.Eq,
+                             ZGc @ b.Ev, ZGc @ b.Eq, diagonal)
 
 
 def _real_blocks(L: np.ndarray) -> np.ndarray:
     """Real matrix of X -> [L_0 Q_0; Re/Im rows of L_k (a_k - i b_k)] (module docstring)."""
     Hn, n = L.shape[0] - 1, L.shape[1]
-    out = np.zeros(((2 * Hn + 1) * n, (2 * Hn + 1) * n))
-    out[:n, :n] = L[0].real
-    for k in range(1, Hn + 1):
-        i = (2 * k - 1) * n
-        Lr, Li = L[k].real, L[k].imag
-        out[i:i + n, i:i + n] = Lr
-        out[i:i + n, i + n:i + 2 * n] = Li
-        out[i + n:i + 2 * n, i:i + n] = -Li
-        out[i + n:i + 2 * n, i + n:i + 2 * n] = Lr
-    return out
+    nb = 2 * Hn + 1
+    out = np.zeros((nb, n, nb, n))
+    out[0, :, 0, :] = L[0].real
+    ic = np.arange(1, nb, 2)   # rows/columns of a_k
+    Lr, Li = L[1:].real, L[1:].imag
+    out[ic, :, ic, :] = Lr
+    out[ic, :, ic + 1, :] = Li
+    out[ic + 1, :, ic, :] = -Li
+    out[ic + 1, :, ic + 1, :] = Lr
+    return out.reshape(nb * n, nb * n)
 
 
-def _real_forcing(B: np.ndarray, W: np.ndarray) -> np.ndarray:
-    """Right-hand side [B_0 W_0; Re 2 B_k W_k; -Im 2 B_k W_k] for complex gust harmonics W."""
-    Hn, n = B.shape[0] - 1, B.shape[1]
+def _real_forcing(B: np.ndarray, W: np.ndarray, n_harmonics: int) -> np.ndarray:
+    """Right-hand side [B_0 W_0; Re 2 B_k W_k; -Im 2 B_k W_k] for complex gust harmonics W
+    (harmonics above those of B or W are zero)."""
+    Hn, n = int(n_harmonics), B.shape[1]
     out = np.zeros((2 * Hn + 1) * n)
     out[:n] = (B[0] @ W[0]).real
-    for k in range(1, min(Hn, W.shape[0] - 1) + 1):
+    for k in range(1, min(Hn, B.shape[0] - 1, W.shape[0] - 1) + 1):
         g = 2.0 * (B[k] @ W[k])
         i = (2 * k - 1) * n
         out[i:i + n] = g.real
@@ -354,6 +366,12 @@ def tip_statistics(X: np.ndarray, tip: np.ndarray) -> tuple[float, float]:
     return float(c[0]), float(np.sqrt(0.5 * np.sum(c[1:] ** 2)))
 
 
+def _forced_harmonics(W: np.ndarray) -> int:
+    """1 + the highest harmonic with a non-zero gust coefficient (at least 1)."""
+    nz = np.flatnonzero(np.any(W != 0, axis=1))
+    return int(nz[-1]) + 1 if nz.size else 1
+
+
 @dataclass(frozen=True, eq=False)
 class ForcedProblem:
     """HB residual of the gust-forced periodic response at fixed (U, alpha0, gust).
@@ -378,19 +396,22 @@ class ForcedProblem:
         return (2 * self.n_harmonics + 1) * self.ops.n
 
     def linear(self, omega: float) -> tuple[np.ndarray, np.ndarray]:
-        L, B = self.ops.harmonic_blocks(omega, self.n_harmonics)
+        Hn = self.n_harmonics
         W = self.gust.coefficients(omega, self.ops.speed, self.ops.collocation_x,
-                                   self.alpha0_deg, self.n_harmonics)
-        return _real_blocks(L), _real_forcing(B, W)
+                                   self.alpha0_deg, Hn)
+        L, B = self.ops.harmonic_blocks(omega, Hn, n_forcing=_forced_harmonics(W))
+        return _real_blocks(L), _real_forcing(B, W, Hn)
 
     def linear_with_derivative(self, omega: float):
         """(Lin, G, dLin/domega, dG/domega), exact."""
-        L, B, dL, dB = self.ops.harmonic_blocks(omega, self.n_harmonics, derivative=True)
+        Hn = self.n_harmonics
         x = self.ops.collocation_x
-        W = self.gust.coefficients(omega, self.ops.speed, x, self.alpha0_deg, self.n_harmonics)
+        W = self.gust.coefficients(omega, self.ops.speed, x, self.alpha0_deg, Hn)
+        L, B, dL, dB = self.ops.harmonic_blocks(omega, Hn, derivative=True,
+                                                n_forcing=_forced_harmonics(W))
         dW = self.gust.derivative(W, self.ops.speed, x)
-        dG = _real_forcing(dB, W) + _real_forcing(B, dW)
-        return _real_blocks(L), _real_forcing(B, W), _real_blocks(dL), dG
+        dG = _real_forcing(dB, W, Hn) + _real_forcing(B, dW, Hn)
+        return _real_blocks(L), _real_forcing(B, W, Hn), _real_blocks(dL), dG
 
     def residual(self, x: np.ndarray, omega: float) -> np.ndarray:
         A, g = self.linear(omega)
@@ -513,10 +534,10 @@ class LcoProblem:
 
     def _lin(self, omega: float, speed: float):
         ops = discrete_operators(self.system, speed)
-        L, B = ops.harmonic_blocks(omega, self.n_harmonics)
-        W = np.zeros((self.n_harmonics + 1, ops.collocation_x.size), dtype=complex)
+        L, B = ops.harmonic_blocks(omega, self.n_harmonics, n_forcing=1)
+        W = np.zeros((1, ops.collocation_x.size), dtype=complex)
         W[0] = -np.radians(self.alpha0_deg)
-        return _real_blocks(L), _real_forcing(B, W)
+        return _real_blocks(L), _real_forcing(B, W, self.n_harmonics)
 
     def _core(self, y: np.ndarray, speed: float, jac: bool):
         n = self.system.n_modes

@@ -179,3 +179,45 @@ def simulate(system: CoupledSystem, speed: float, alpha0_deg: float,
     gust, t, wg = gust_input(system, speed, gust, duration)
     run = system.march(speed, alpha0_deg, duration, state=state, gust_normalwash=wg)
     return simulation_result(system, speed, alpha0_deg, gust, duration, t, run, transient_s)
+
+
+def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None) -> list:
+    """Many independent :func:`simulate` runs from their static equilibria, in one batched march.
+
+    Parameters
+    ----------
+    runs : [(speed m/s, alpha0 deg, gust or None, duration s), ...]
+    transient_s : as in :func:`simulate`, for every run
+
+    Returns
+    -------
+    list
+        Per run, its :class:`SimulationResult` (bit-identical to ``simulate`` of the same
+        run: :func:`aeroplate.aeroelastic.batch.march_batch` performs the single march's
+        arithmetic) or the :class:`~aeroplate.errors.AeroplateError` that ``simulate``
+        would raise for it; a failing run does not stop the others.
+    """
+    from ..aeroelastic.batch import BatchCase, march_batch
+    from ..errors import AeroplateError
+
+    out: list = [None] * len(runs)
+    ready, statics = [], {}
+    for k, (speed, alpha0_deg, gust, duration) in enumerate(runs):
+        try:
+            g, t, wg = gust_input(system, speed, gust, duration)
+            key = (float(speed), float(alpha0_deg))
+            if key not in statics:
+                statics[key] = system.static(*key)
+        except AeroplateError as exc:
+            out[k] = exc
+            continue
+        ready.append((k, float(speed), float(alpha0_deg), g, float(duration), t, wg))
+    if not ready:
+        return out
+    batch = march_batch(system, [BatchCase(u, a, T, initial=statics[(u, a)], gust_normalwash=wg)
+                                 for _, u, a, _, T, _, wg in ready])
+    for j, (k, u, a, g, T, t, _) in enumerate(ready):
+        error = batch.error(j)
+        out[k] = error if error is not None else simulation_result(
+            system, u, a, g, T, t, batch.result(j), transient_s)
+    return out

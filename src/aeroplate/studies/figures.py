@@ -39,9 +39,11 @@ from ..model import build, variant_model
 from ..plots import figures as draw
 from ..results import model_labels, provenance
 from ..signals import amplitude_spectrum
-from .response import frequency_responses, response_vs_speed, sweep_response
+from .response import frequency_responses, responses_vs_speed, sweep_responses
 
 GUST_DEG = 0.75
+QUICK_HARMONICS = 5  # F3's harmonic-balance curves in a quick run (the full run applies the
+# convergence criterion of aeroplate.analyses.harmonic_balance: up to 15 at 30 m/s)
 ALPHAS = (0.0, 1.0, 2.0)
 EXCLUDING = "slowest-excluding-wake-relaxation"
 
@@ -210,19 +212,21 @@ def figure_f3(settings: StudySettings) -> Figure:
             up, dn = next(stepped), next(stepped)
             curves[(U, a)] = (up, dn)
             try:  # the periodic curve by harmonic balance around the resonances (the
-                # quick run draws it at alpha0 = 0 only, where the jump is, without its
-                # stability, the slower half of the cost)
+                # quick run draws it at alpha0 = 0 only, where the jump is, with H = 5 fixed
+                # instead of the convergence criterion and without its stability)
                 if not settings.quick or a == 0.0:
-                    periodic[(U, a)] = frequency_response_hb(system, U, a, 2.0, 25.0,
-                                                             amplitude_deg=GUST_DEG,
-                                                             stability=not settings.quick)
+                    periodic[(U, a)] = frequency_response_hb(
+                        system, U, a, 2.0, 25.0, amplitude_deg=GUST_DEG,
+                        n_harmonics=QUICK_HARMONICS if settings.quick else None,
+                        stability=not settings.quick)
             except AeroplateError as exc:
                 summary.append(("F3", f"U = {U:g} m/s, alpha0 = {a:g} deg",
                                 f"harmonic balance failed: {exc}"))
             jump = largest_jump(up.frequency, up.rms_deflection_over_thickness)
             hb = periodic.get((U, a))
             hb_text = "" if hb is None else (
-                f"; HB peak {hb.peak_frequency_hz:.2f} Hz, folds " +
+                f"; HB (H = {hb.harmonics}{', fixed: quick' if settings.quick else ''}) peak "
+                f"{hb.peak_frequency_hz:.2f} Hz, folds " +
                 (", ".join(f"{f:.2f}" for f, _ in hb.folds) or "none"))
             summary.append(("F3", f"U = {U:g} m/s, alpha0 = {a:g} deg",
                             f"peak {up.peak_frequency_hz:.1f} Hz (up) / "
@@ -263,11 +267,14 @@ def figure_f4(settings: StudySettings) -> Figure:
 
 # ----------------------------------------------------------------------------- F5/F6
 
-@functools.lru_cache(maxsize=64)
-def _speed_response(settings: StudySettings, frequency: float, alpha0_deg: float):
+@functools.lru_cache(maxsize=8)
+def _speed_responses(settings: StudySettings) -> dict:
+    """The F5/F6 speed scans {(gust Hz, alpha0): SpeedResponse}, all runs in one batch."""
     speeds = np.arange(5.0, 35.01, 2.5 if settings.quick else 1.0)
-    return response_vs_speed(study_system(settings.case_toml), frequency, alpha0_deg, speeds,
-                             GUST_DEG, 2.0 if settings.quick else 3.0)
+    conditions = [(f, a) for f in (10.0, 20.0) for a in ALPHAS]
+    scans = responses_vs_speed(study_system(settings.case_toml), conditions, speeds, GUST_DEG,
+                               2.0 if settings.quick else 3.0)
+    return dict(zip(conditions, scans))
 
 
 def _vs_speed(settings: StudySettings, name: str, variable: str, label: str) -> Figure:
@@ -275,7 +282,7 @@ def _vs_speed(settings: StudySettings, name: str, variable: str, label: str) -> 
     responses, sets, summary = {}, [], []
     for f in (10.0, 20.0):
         for a in ALPHAS:
-            r = _speed_response(settings, f, a)
+            r = _speed_responses(settings)[(f, a)]
             responses[(f, a)] = r
             y = getattr(r, variable)
             k = int(np.nanargmax(y))
@@ -311,7 +318,16 @@ def _sweeps(settings: StudySettings) -> dict:
     cases = {"up, 1 deg": (1.0, _sweep("up")), "down, 1 deg": (1.0, _sweep("down")),
              "up, 0 deg": (0.0, _sweep("up")),
              "up, 2 deg (on at 1.2 s)": (2.0, _sweep("up", onset=1.2))}
-    return {k: sweep_response(system, 20.0, a, sw) for k, (a, sw) in cases.items()}
+    return dict(zip(cases, _all_or_raise(sweep_responses(
+        system, [(20.0, a, sw) for a, sw in cases.values()]))))
+
+
+def _all_or_raise(results: list) -> list:
+    """The results of a batch, or the first run's error (the figure cannot be drawn)."""
+    for r in results:
+        if isinstance(r, AeroplateError):
+            raise r
+    return results
 
 
 def _sweep_dataset(sweeps: dict, variables):
@@ -356,7 +372,9 @@ def figure_f8(settings: StudySettings) -> Figure:
 def _sweep_speeds(settings: StudySettings):
     system = study_system(settings.case_toml)
     speeds = np.arange(10.0, 35.01, 5.0 if settings.quick else 2.5)
-    res = {(a, U): sweep_response(system, U, a, _sweep("up")) for a in ALPHAS for U in speeds}
+    keys = [(a, U) for a in ALPHAS for U in speeds]
+    res = dict(zip(keys, _all_or_raise(sweep_responses(
+        system, [(U, a, _sweep("up")) for a, U in keys]))))
     return speeds, res
 
 

@@ -258,27 +258,51 @@ class SpeedResponse:
 def response_vs_speed(system: CoupledSystem, frequency: float, alpha0_deg: float, speeds,
                       amplitude_deg: float = 0.75, duration: float = 3.0,
                       progress: Callable | None = None) -> SpeedResponse:
-    """Tip RMS and velocity RMS vs airspeed at a fixed gust frequency."""
+    """Tip RMS and velocity RMS vs airspeed at a fixed gust frequency.
+
+    Every speed starts from its static equilibrium (the runs are independent and go
+    through one batched march); the first speed whose run fails stops the scan: it
+    and the speeds above it are NaN, and ``stopped`` says why.
+    """
+    return responses_vs_speed(system, [(frequency, alpha0_deg)], speeds, amplitude_deg,
+                              duration, progress)[0]
+
+
+def responses_vs_speed(system: CoupledSystem, conditions, speeds, amplitude_deg: float = 0.75,
+                       duration: float = 3.0, progress: Callable | None = None,
+                       ) -> list[SpeedResponse]:
+    """Several speed scans, ``conditions = [(gust frequency Hz, alpha0_deg), ...]``, as
+    :func:`response_vs_speed` each, all their runs in one batched march
+    (:func:`aeroplate.analyses.simulation.simulate_batch`; each run bit-identical to
+    ``simulate`` of it alone)."""
+    from ..analyses.simulation import simulate_batch
+
     U = np.asarray(sorted(float(v) for v in speeds))
+    conditions = [(float(f), float(a)) for f, a in conditions]
     h = system.structure.thickness
-    rms, vel, mean, dom = (np.full(U.size, np.nan) for _ in range(4))
-    stopped = ""
-    for i, u in enumerate(U):
-        _progress(progress, i, U.size, f"{u:g} m/s")
-        try:
-            r = simulate(system, u, alpha0_deg, Harmonic(amplitude_deg=amplitude_deg,
-                                                          frequency=frequency), duration)
-        except AeroplateError as exc:
-            stopped = f"stopped at {u:g} m/s: {exc}"
-            break
-        rms[i] = r.tip.rms_deflection_m / h
-        vel[i] = r.tip.rms_velocity_m_s
-        mean[i] = r.tip.mean_deflection_m
-        dom[i] = r.tip.dominant_frequency_hz
-    _progress(progress, U.size, U.size, "done")
-    return SpeedResponse(float(frequency), float(alpha0_deg), float(amplitude_deg),
-                         float(duration), U, rms, vel, mean, dom, stopped, model_labels(system),
-                         system.case)
+    _progress(progress, 0, 1, f"{len(conditions) * U.size} runs")
+    runs = [(u, a, Harmonic(amplitude_deg=amplitude_deg, frequency=f), duration)
+            for f, a in conditions for u in U]
+    done = iter(simulate_batch(system, runs))
+    out = []
+    for f, a in conditions:
+        rms, vel, mean, dom = (np.full(U.size, np.nan) for _ in range(4))
+        stopped = ""
+        for i, u in enumerate(U):
+            r = next(done)
+            if stopped:
+                continue
+            if isinstance(r, AeroplateError):
+                stopped = f"stopped at {u:g} m/s: {r}"
+                continue
+            rms[i] = r.tip.rms_deflection_m / h
+            vel[i] = r.tip.rms_velocity_m_s
+            mean[i] = r.tip.mean_deflection_m
+            dom[i] = r.tip.dominant_frequency_hz
+        out.append(SpeedResponse(f, a, float(amplitude_deg), float(duration), U, rms, vel, mean,
+                                 dom, stopped, model_labels(system), system.case))
+    _progress(progress, 1, 1, "done")
+    return out
 
 
 @dataclass(frozen=True)
@@ -341,7 +365,26 @@ def sweep_response(system: CoupledSystem, speed: float, alpha0_deg: float, sweep
                    ) -> SweepResponse:
     """Response to a gust sweep over its duration (plus its onset), from the static state."""
     T = sweep.duration + sweep.onset if duration is None else duration
-    r = simulate(system, speed, alpha0_deg, sweep, T, transient_s=0.0)
+    return _sweep_result(system, speed, alpha0_deg, sweep,
+                         simulate(system, speed, alpha0_deg, sweep, T, transient_s=0.0),
+                         max_frequency_hz)
+
+
+def sweep_responses(system: CoupledSystem, conditions, max_frequency_hz: float = 60.0) -> list:
+    """Several sweep responses, ``conditions = [(U, alpha0_deg, sweep), ...]``, in one batched
+    march; per condition its :class:`SweepResponse` (equal to :func:`sweep_response` of it)
+    or the :class:`~aeroplate.errors.AeroplateError` of its run."""
+    from ..analyses.simulation import simulate_batch
+
+    conditions = [(float(u), float(a), sw) for u, a, sw in conditions]
+    runs = simulate_batch(system, [(u, a, sw, sw.duration + sw.onset) for u, a, sw in conditions],
+                          transient_s=0.0)
+    return [r if isinstance(r, AeroplateError) else
+            _sweep_result(system, u, a, sw, r, max_frequency_hz)
+            for (u, a, sw), r in zip(conditions, runs)]
+
+
+def _sweep_result(system, speed, alpha0_deg, sweep, r, max_frequency_hz) -> SweepResponse:
     w, v = r.sensors["tip"]
     f, A = amplitude_spectrum(v, r.dt)
     keep = f <= max_frequency_hz

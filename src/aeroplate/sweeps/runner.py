@@ -148,47 +148,48 @@ def run_sweep(spec, store, scheduler: str = "local", workers: int | None = None,
     multi = isinstance(sweep, StudySet)
     if not exists:
         (_store.create_set if multi else _store.create)(store, sweep)
-    if multi:
-        _store.open_group(store, sweep)  # checks it is this spec's store
-        parts = [(name, sp, _store.open_group(Path(store) / name, sp))
-                 for name, sp in sweep.studies]
-    else:
-        parts = [("", sweep, _store.open_group(store, sweep))]
-    tasks, skipped, groups = [], 0, {}
-    for name, sp, group in parts:
-        status = _store.read_status(group)
-        skipped += int(np.count_nonzero(status == STATUS_DONE))
-        settings = sp.settings_dict()
-        groups[name] = (group, sp.kind.outputs(settings))
-        for idx, values in sp.points():
-            if status[idx] != STATUS_DONE:
-                tasks.append(_Task(sp.case_toml(values), name, idx, values, sp.analysis,
-                                   sp.parameters(values), settings))
-    tasks.sort(key=lambda t: t.case_toml)  # stable: points of one case variant together
-    prog = _Progress(progress, sweep.n_points, skipped)
-    prog.start()
+    with _store.writer_lock(store):  # one run writes a store at a time
+        if multi:
+            _store.open_group(store, sweep)  # checks it is this spec's store
+            parts = [(name, sp, _store.open_group(Path(store) / name, sp))
+                     for name, sp in sweep.studies]
+        else:
+            parts = [("", sweep, _store.open_group(store, sweep))]
+        tasks, skipped, groups = [], 0, {}
+        for name, sp, group in parts:
+            status = _store.read_status(group)
+            skipped += int(np.count_nonzero(status == STATUS_DONE))
+            settings = sp.settings_dict()
+            groups[name] = (group, sp.kind.outputs(settings))
+            for idx, values in sp.points():
+                if status[idx] != STATUS_DONE:
+                    tasks.append(_Task(sp.case_toml(values), name, idx, values, sp.analysis,
+                                       sp.parameters(values), settings))
+        tasks.sort(key=lambda t: t.case_toml)  # stable: points of one case variant together
+        prog = _Progress(progress, sweep.n_points, skipped)
+        prog.start()
 
-    def write(task, result):
-        group, outputs = groups[task.study]
-        _store.write_point(group, task.index, result, outputs)
-        prog.step(task.values if not multi else {"study": task.study, **task.values})
+        def write(task, result):
+            group, outputs = groups[task.study]
+            _store.write_point(group, task.index, result, outputs)
+            prog.step(task.values if not multi else {"study": task.study, **task.values})
 
-    if scheduler == "synchronous":
-        for t in tasks:
-            write(t, evaluate(t.analysis, t.case_toml, t.parameters, t.settings))
-        n_workers = None
-    else:
-        n_workers = _run_distributed(tasks, scheduler, workers, write)
-    done = failed = 0
-    variables = []
-    for name, (group, outputs) in groups.items():
-        status = _store.read_status(group)
-        done += int(np.count_nonzero(status == STATUS_DONE))
-        failed += int(np.count_nonzero(status == STATUS_FAILED))
-        variables += [f"{name}/{o.name}" if name else o.name for o in outputs]
-    return SweepResult(str(store), sweep.n_points, done, failed, skipped, len(tasks),
-                       tuple(variables), time.perf_counter() - t0, scheduler, n_workers,
-                       tuple(n for n, _, _ in parts if n))
+        if scheduler == "synchronous":
+            for t in tasks:
+                write(t, evaluate(t.analysis, t.case_toml, t.parameters, t.settings))
+            n_workers = None
+        else:
+            n_workers = _run_distributed(tasks, scheduler, workers, write)
+        done = failed = 0
+        variables = []
+        for name, (group, outputs) in groups.items():
+            status = _store.read_status(group)
+            done += int(np.count_nonzero(status == STATUS_DONE))
+            failed += int(np.count_nonzero(status == STATUS_FAILED))
+            variables += [f"{name}/{o.name}" if name else o.name for o in outputs]
+        return SweepResult(str(store), sweep.n_points, done, failed, skipped, len(tasks),
+                           tuple(variables), time.perf_counter() - t0, scheduler,
+                           n_workers, tuple(n for n, _, _ in parts if n))
 
 
 @dataclass(frozen=True)

@@ -31,10 +31,12 @@ so a store that exists is complete.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
 import shutil
+import socket
 import tempfile
 import warnings
 from pathlib import Path
@@ -90,6 +92,16 @@ def _template(spec: SweepSpec):
     return xr.Dataset(data, coords=coords, attrs=attrs), encoding
 
 
+def _rename_into_place(tmp: Path, final: Path) -> None:
+    try:
+        os.rename(tmp, final)
+    except OSError as exc:
+        if final.exists():  # another run created it between our check and now
+            raise CaseError(f"--out {str(final)!r} was created by another run meanwhile; "
+                            "resume it with --resume, or choose a new path") from None
+        raise CaseError(f"cannot create the store {str(final)!r}: {exc}") from None
+
+
 def create(path: str | Path, spec: SweepSpec) -> None:
     """Create the store of a sweep, every point pending (atomic: temporary dir + rename)."""
     final = Path(path)
@@ -99,7 +111,7 @@ def create(path: str | Path, spec: SweepSpec) -> None:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # zarr v3: consolidated metadata not in the spec
             ds.to_zarr(tmp, mode="w", encoding=encoding, consolidated=True, zarr_format=3)
-        os.rename(tmp, final)
+        _rename_into_place(tmp, final)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
@@ -127,10 +139,56 @@ def create_set(path: str | Path, studies: StudySet) -> None:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # zarr v3: consolidated metadata not in the spec
             zarr.consolidate_metadata(str(tmp))
-        os.rename(tmp, final)
+        _rename_into_place(tmp, final)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+LOCK_NAME = ".aeroplate-writer.lock"
+
+
+@contextlib.contextmanager
+def writer_lock(path: str | Path):
+    """Hold the store's writer lock while the block runs: one run writes a store at a time.
+
+    An advisory lock (``flock``; ``msvcrt.locking`` on Windows) on the file
+    ``LOCK_NAME`` inside the store, taken without waiting: a second run on the same
+    store gets a CaseError naming the process that holds it.  The operating system
+    releases the lock when its process ends in any way (SIGKILL included), so a killed
+    run never leaves a stale lock.  The file stays in the store (removing it would race
+    with a run opening it); the lock works between the processes of one host (the driver
+    of a distributed sweep, which does all the writing, runs on one host).
+    """
+    lock = Path(path) / LOCK_NAME
+    fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            _lock_nowait(fd)
+        except OSError:
+            try:
+                holder = os.read(fd, 200).decode(errors="replace").strip()
+            except OSError:
+                holder = ""
+            raise CaseError(f"store {str(path)!r} is being written by another run "
+                            f"({holder or 'process unknown'}); wait for it to end or stop it "
+                            "(a killed run releases the store), then --resume") from None
+        os.ftruncate(fd, 0)
+        os.write(fd, f"pid {os.getpid()} on {socket.gethostname()}".encode())
+        yield
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def _lock_nowait(fd: int) -> None:
+    """Exclusive non-blocking lock on ``fd``; OSError if another process holds it."""
+    try:
+        import fcntl
+    except ImportError:  # Windows
+        import msvcrt
+        msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+        return
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
 
 
 def check_path(path: str | Path, resume: bool) -> bool:
