@@ -1,14 +1,20 @@
 """Wall time of the reference studies: `reproduce all --quick` and the full `reproduce all`.
 
 Run: python benchmarks/bench_reproduce.py [--quick-only]
-Targets (issue): quick <= 2 min, full <= 10 min on this 2-core machine.
+Targets (issue of parameter studies at scale): quick <= 10 s, full <= 30 s on this 2-core
+machine; measured and explained in docs/limits.md section 8.  Thread settings: one BLAS
+thread (set below unless given), numba threads = one per core.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import tempfile
 import time
+
+for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_k, "1")  # before numpy is imported (inside main)
 
 
 def main(quick_only: bool = False) -> dict:

@@ -477,3 +477,39 @@ max_boundaries = 4
             _close(point.first_onset_speed_m_s, onsets[0])
         else:
             assert np.isnan(float(point.first_onset_speed_m_s))
+
+
+def test_jobqueue_cluster_runs_the_sweep_as_documented(default_model, tmp_path):
+    """The SLURM/PBS recipe of docs/sweeps.md, on this machine: the documented SLURMCluster
+    and PBSCluster arguments give job scripts with one single-threaded worker per job and
+    the prologue; dask-jobqueue's own test cluster (``dask_jobqueue.local.LocalCluster``,
+    whose jobs are local processes started with the job script's worker command; it runs
+    no shell, so no prologue: the workers inherit this process's environment) takes the
+    sweep by its scheduler address, and the store equals the in-process run."""
+    jq = pytest.importorskip("dask_jobqueue")
+    from dask_jobqueue.local import LocalCluster as JobqueueTestCluster
+    prologue = ["export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1",
+                f"export AEROPLATE_CACHE_DIR={os.environ.get('AEROPLATE_CACHE_DIR', '')}"]
+    for cls, extra in ((jq.SLURMCluster, {"queue": "normal"}),
+                       (jq.PBSCluster, {"resource_spec": "select=1:ncpus=1:mem=4GB"})):
+        with cls(cores=1, processes=1, memory="4GB", walltime="02:00:00",
+                 job_script_prologue=prologue, scheduler_options={"dashboard_address": None},
+                 **extra) as cl:
+            script = cl.job_script()
+        assert all(line in script for line in prologue)
+        assert "--nthreads 1" in script  # one worker (processes=1) of one thread per job
+        assert "--nworkers" not in script or "--nworkers 1" in script
+    spec = tmp_path / "SPEC.toml"
+    spec.write_text(STATIC_SPEC)
+    with JobqueueTestCluster(cores=1, processes=1, memory="2GB",
+                             scheduler_options={"dashboard_address": None}) as cluster:
+        cluster.scale(jobs=2)
+        res = run_sweep(spec, tmp_path / "jq.zarr", scheduler=cluster.scheduler_address)
+    assert res.done == 6 and res.failed == 0
+    run_sweep(spec, tmp_path / "here.zarr", scheduler="synchronous")
+    ds, ref = _open(tmp_path / "jq.zarr"), _open(tmp_path / "here.zarr")
+    for name in ref.data_vars:  # computed in other processes: to the tolerance of _close
+        if ref[name].dtype.kind == "f":
+            np.testing.assert_allclose(ds[name].values, ref[name].values, rtol=1e-10)
+        else:
+            np.testing.assert_array_equal(ds[name].values, ref[name].values)
