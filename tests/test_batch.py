@@ -191,9 +191,13 @@ def test_structured_full_order_step_equals_the_dense_one(default_model):
     assert np.array_equal(Q, fast.result(1).q) and np.array_equal(a_end, fast.final_aero[1])
 
 
-def test_single_case_entry_is_march_kernel_bit_for_bit(rom):
-    # march() now runs compiled_march (the batched loop for one case); it must equal the
-    # original single-case march_kernel bit for bit, on a gust case beyond flutter onset
+def test_single_case_entry_equals_the_original_march_kernel(rom):
+    # march() runs compiled_march (the batched loop for one case).  Its products are
+    # reorganized (the von Karman force and Jacobian gather their monomials and apply the
+    # coefficients by one BLAS product each), which changes the last bits of every step:
+    # measured on these cases 0.6-1.7e-14 of the largest coordinate after 61-142 steps of
+    # a gust case beyond the flutter onset, with the same Newton iteration counts.  1e-12
+    # bounds that with margin; a wrong term or sign of the algorithm would be 1e-3 or more.
     from aeroplate.aeroelastic.kernel import march_kernel
     from aeroplate.aeroelastic.operators import step_operators
     c = _mixed_cases(rom)[2]
@@ -208,9 +212,12 @@ def test_single_case_entry_is_march_kernel_bit_for_bit(rom):
                        np.ascontiguousarray(rom.tip_shape), 1e3 * rom.structure.thickness)
     run = _single(rom, c)
     Q, V, iters, status, k, a_end = ref
-    assert status == 0 and np.array_equal(Q, run.q) and np.array_equal(V, run.v)
+    assert status == 0 and k == steps and run.q.shape == Q.shape
+    np.testing.assert_allclose(run.q, Q, rtol=0, atol=1e-12 * np.abs(Q).max())
+    np.testing.assert_allclose(run.v, V, rtol=0, atol=1e-12 * np.abs(V).max())
+    np.testing.assert_allclose(run.final_aero_state, a_end, rtol=0,
+                               atol=1e-12 * np.abs(a_end).max())
     assert np.array_equal(iters, run.newton_iterations)
-    assert np.array_equal(a_end, run.final_aero_state)
 
 
 def test_bad_input_is_refused_before_any_work(default_model, rom):

@@ -390,7 +390,7 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
         stack("A_vn", False), stack("A_qn", False), stack("A_vc", False), stack("A_qc", False),
         stack("a_const") if not structured else np.zeros((nc, na)), stack("f_const"),
         stack("Qn"), stack("Qc"), Gn, Gc, wg_all, wg_start, has_gust, nonlinear,
-        np.ascontiguousarray(cubic.cubic_index), np.ascontiguousarray(cubic.coefficients.T),
+        np.ascontiguousarray(cubic.cubic_index), np.ascontiguousarray(cubic.coefficients),
         np.ascontiguousarray(cubic.quadratic_index), jacobian_pairs(cubic.jacobian_coefficients),
         float(tol), int(max_iter), tip, runaway, structured, Ev, Eq, w_alpha, *lat,
         full_history, Q, V, TW, TV, iters, q_end, v_end, a_end, status, last)

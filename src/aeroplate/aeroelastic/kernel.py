@@ -158,52 +158,51 @@ def march_kernel(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A
 # ----------------------------------------------------------------------------- batched march
 #
 # The batched march (:mod:`aeroplate.aeroelastic.batch`) runs many cases of one system in
-# a single compiled call, one group of cases per worker thread.  Its per-case loop, ``_march_case``,
-# performs march_kernel's floating-point operations in the same order, so that every case
-# is bit-identical to its single-case march; it only reorganizes *which independent
-# operations run together*, which round-off cannot see:
+# a single compiled call, one group of cases per worker thread.  Its per-case loop,
+# ``_march_case``, is also the single-case march (``march_case_kernel``, which
+# ``system.march`` calls), so every case of a batch is bit-identical to its single march.
+# It is ``march_kernel``'s algorithm with the arithmetic reorganized for speed (equal to
+# ``march_kernel`` to round-off, not bit for bit):
 #
-# - matrix-vector products call the same BLAS routine as ``@`` (``np.dot(A, x, out)`` is
-#   what numba lowers ``A @ x`` to), into preallocated buffers;
-# - ``_force_t`` and ``_jacobian_t`` keep every accumulator's sequence of operations, but
-#   interleave the independent accumulators (the jacobian's 55 entries summed side by side
-#   instead of one after another), which the compiler can vectorize;
-# - sums of squares and the tip deflection are the sequential sums np.sum performs.
+# - matrix-vector products call BLAS (``np.dot(A, x, out)``, what numba lowers ``A @ x``
+#   to) into preallocated buffers;
+# - the von Karman force and its Jacobian gather their monomials first and apply the
+#   coefficients in one BLAS product each (``_force_m``, ``_jacobian_m``);
+# - sums of squares and the tip deflection are sequential sums.
 
 
 @njit(cache=True)
-def _force_t(q, idx3, NT, out):
-    """F_N(q) as ``_force`` with the coefficients transposed, NT = N.T (C order)."""
-    out[:] = 0.0
-    n = out.shape[0]
+def _force_m(q, idx3, N, mono, out):
+    """F_N(q) = N m(q): the 220 cubic monomials m(q) into ``mono``, then one product with
+    the coefficients N (n, n_cubic), C order.
+
+    The product is a BLAS call (np.dot, what numba lowers ``N @ m`` to): about 2x faster
+    than accumulating the n outputs monomial by monomial, whose stores the compiler cannot
+    keep in registers (it cannot prove that ``out`` and ``N`` do not overlap).
+    """
     for r in range(idx3.shape[0]):
-        m = q[idx3[r, 0]] * q[idx3[r, 1]] * q[idx3[r, 2]]
-        for i in range(n):
-            out[i] += NT[r, i] * m
+        mono[r] = q[idx3[r, 0]] * q[idx3[r, 1]] * q[idx3[r, 2]]
+    np.dot(N, mono, out)
 
 
 def jacobian_pairs(Jc: np.ndarray) -> np.ndarray:
-    """Jc (n, n, S) rearranged to (S, n (n + 1) / 2) over the pairs i <= j (row-major)."""
+    """Jc (n, n, S) rearranged to (n (n + 1) / 2, S): row p the pair i <= j (row-major)."""
     n = Jc.shape[0]
     iu, ju = np.triu_indices(n)
-    return np.ascontiguousarray(Jc[iu, ju, :].T)
+    return np.ascontiguousarray(Jc[iu, ju, :])
 
 
 @njit(cache=True)
-def _jacobian_t(H, q, idx2, JcP, acc, out):
-    """out = H + J_N(q) / 2 as ``_jacobian_step``; JcP from :func:`jacobian_pairs`.
+def _jacobian_m(H, q, idx2, JcP, mq, acc, out):
+    """out = H + J_N(q) / 2; JcP from :func:`jacobian_pairs`.
 
-    The entries are accumulated side by side (each one's terms in ``_jacobian_step``'s
-    order) instead of one after another.
+    The quadratic monomials into ``mq``, the n (n + 1) / 2 entries of the symmetric
+    J_N = JcP mq by one product (BLAS, as in :func:`_force_m`), then both triangles.
     """
     n = q.shape[0]
-    P = acc.shape[0]
-    acc[:] = 0.0
     for s in range(idx2.shape[0]):
-        qa = q[idx2[s, 0]]
-        qb = q[idx2[s, 1]]
-        for p in range(P):
-            acc[p] += JcP[s, p] * qa * qb
+        mq[s] = q[idx2[s, 0]] * q[idx2[s, 1]]
+    np.dot(JcP, mq, acc)
     p = 0
     for i in range(n):
         for j in range(i, n):
@@ -260,10 +259,10 @@ def _lattice_step(gamma, w_next, Winv, Kwk, first, strip, ns, nr, beta, bound, r
 
 @njit(cache=True)
 def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_vc, A_qc,
-                a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_off, has_gust, nonlinear, idx3, NT, idx2,
+                a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_off, has_gust, nonlinear, idx3, Nc, idx2,
                 JcP, tol, max_iter, tip, runaway, structured, Ev, Eq, w_alpha, Winv, Kwk, first,
                 strip, ns, nr, beta, full_history, Q, V, TW, TV, iters, q_end, v_end, a_end):
-    """One case of the batched march: march_kernel's loop writing into the given outputs.
+    """One case of the batched march: march_kernel's algorithm writing into the given outputs.
 
     The gust rows of this case are wg[wg_off:wg_off + n_steps + 1].  With
     ``full_history`` Q, V (n_steps + 1, n) receive the states, otherwise only the tip
@@ -290,7 +289,9 @@ def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_
     fq = np.zeros(n)
     fnew = np.zeros(n)
     J = np.empty((n, n))
-    acc = np.empty(JcP.shape[1])
+    acc = np.empty(JcP.shape[0])
+    mq = np.empty(JcP.shape[1])
+    mono = np.empty(idx3.shape[0])
     a_new = np.empty(na)
     s1 = np.empty(na)
     s2 = np.empty(na)
@@ -314,7 +315,7 @@ def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_
         TW[0] = tw
         TV[0] = tv
     if nonlinear:
-        _force_t(q, idx3, NT, fq)
+        _force_m(q, idx3, Nc, mono, fq)
     for k in range(n_steps):
         np.dot(Rq, q, t1)
         np.dot(Rv, v, t2)
@@ -336,7 +337,7 @@ def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_
             np.dot(H, qn, hq)
             scale = max(scale, _norm(hq))
             converged = False
-            _force_t(qn, idx3, NT, fnew)
+            _force_m(qn, idx3, Nc, mono, fnew)
             for i in range(n):
                 r[i] = hq[i] + 0.5 * fnew[i] - rhs[i]
             rn = _norm(r)
@@ -345,7 +346,7 @@ def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_
                 if rn / max(scale, 0.5 * _norm(fnew)) < tol:
                     converged = True
                     break
-                _jacobian_t(H, qn, idx2, JcP, acc, J)
+                _jacobian_m(H, qn, idx2, JcP, mq, acc, J)
                 dq = _solve(J, r)
                 iters[k] = it + 1
                 lam = 1.0  # damped Newton: halve the step until the residual decreases
@@ -353,7 +354,7 @@ def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_
                 for _ in range(12):
                     for i in range(n):
                         qt[i] = qn[i] - lam * dq[i]
-                    _force_t(qt, idx3, NT, fnew)
+                    _force_m(qt, idx3, Nc, mono, fnew)
                     np.dot(H, qt, t1)
                     for i in range(n):
                         rt[i] = t1[i] + 0.5 * fnew[i] - rhs[i]
@@ -440,7 +441,7 @@ def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_
 @njit(parallel=True, cache=True)
 def march_batch_kernel(order, bounds, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn,
                        A_qn, A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start,
-                       has_gust, nonlinear, idx3, NT, idx2, JcP, tol, max_iter, tip, runaway,
+                       has_gust, nonlinear, idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway,
                        structured, Ev, Eq, w_alpha, Winv, Kwk, first, strip, ns, nr, beta,
                        full_history, Q, V, TW, TV, iters, q_end, v_end, a_end, status, last):
     """Many cases of one system, one worker thread per group of cases.
@@ -455,7 +456,7 @@ def march_batch_kernel(order, bounds, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, 
             st, k = _march_case(
                 q0[c], v0[c], a0[c], n_steps[c], dt[c], H[c], Hinv[c], Rq[c], Rv[c], Ra[c], Pa,
                 A_vn[c], A_qn[c], A_vc[c], A_qc[c], a_const[c], f_const[c], Qn[c], Qc[c], Gn,
-                Gc, wg, wg_start[c], has_gust[c], nonlinear[c], idx3, NT, idx2, JcP, tol,
+                Gc, wg, wg_start[c], has_gust[c], nonlinear[c], idx3, Nc, idx2, JcP, tol,
                 max_iter, tip, runaway[c], structured, Ev[c], Eq[c], w_alpha[c], Winv, Kwk,
                 first, strip, ns, nr, beta, full_history, Q[c], V[c], TW[c], TV[c], iters[c],
                 q_end[c], v_end[c], a_end[c])
@@ -465,7 +466,7 @@ def march_batch_kernel(order, bounds, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, 
 
 @njit(cache=True)
 def march_case_kernel(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_vc, A_qc,
-                      a_const, f_const, Qn, Qc, Gn, Gc, wg, has_gust, nonlinear, idx3, NT, idx2,
+                      a_const, f_const, Qn, Qc, Gn, Gc, wg, has_gust, nonlinear, idx3, Nc, idx2,
                       JcP, tol, max_iter, tip, runaway, structured, Ev, Eq, w_alpha, Winv, Kwk,
                       first, strip, ns, nr, beta):
     """One case through :func:`_march_case`, returning what march_kernel returns.
@@ -483,7 +484,7 @@ def march_case_kernel(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_
     a_end = np.empty(a0.shape[0])
     status, k = _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_vc,
                             A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, 0, has_gust, nonlinear,
-                            idx3, NT, idx2, JcP, tol, max_iter, tip, runaway, structured, Ev, Eq,
+                            idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway, structured, Ev, Eq,
                             w_alpha, Winv, Kwk, first, strip, ns, nr, beta, True, Q, V, tw, tw,
                             iters, q_end, v_end, a_end)
     return Q, V, iters, status, k, a_end

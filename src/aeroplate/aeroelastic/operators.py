@@ -120,9 +120,10 @@ def compiled_march(system, speed: float, alpha0_deg: float, q0, v0, a0, n_steps:
     :func:`aeroplate.aeroelastic.march.march`: from the start state (q0, v0, a0) it
     returns (Q, V, iterations, status, last step index, final aerodynamic state).
     ``wg`` is the (n_steps + 1, n_wing) gust normal-wash or None.  With ``aero_step``
-    "dense" (the default for a ROM) the result is bit-identical to march_kernel's;
-    "structured" (the default for the full-order lattice) advances the lattice by its
-    own step, equal to the dense march to round-off.
+    "dense" (the default for a ROM) applies the aerodynamic state-space as matrices, as
+    march_kernel does (equal to it to round-off: the force products are reorganized,
+    docs/batched-march.md); "structured" (the default for the full-order lattice)
+    advances the lattice by its own step, equal to the dense march to round-off.
     """
     from .kernel import jacobian_pairs, march_case_kernel
 
@@ -152,7 +153,7 @@ def compiled_march(system, speed: float, alpha0_deg: float, q0, v0, a0, n_steps:
     return march_case_kernel(
         c(q0, dtype=float), c(v0, dtype=float), c(a0, dtype=float), int(n_steps), ops.dt, ops.H,
         ops.Hinv, ops.Rq, ops.Rv, ops.Ra, *dense, ops.f_const, ops.Qn, ops.Qc, Gn, Gc, wg_arr,
-        wg is not None, bool(system.nonlinear), c(cubic.cubic_index), c(cubic.coefficients.T),
+        wg is not None, bool(system.nonlinear), c(cubic.cubic_index), c(cubic.coefficients),
         c(cubic.quadratic_index), jacobian_pairs(cubic.jacobian_coefficients), float(tol),
         int(max_iter), c(tip), float(runaway), structured, c(b.Ev), c(b.Eq),
         incidence_normalwash(alpha0_deg, nw), *lat)
