@@ -213,6 +213,21 @@ def _jacobian_m(H, q, idx2, JcP, mq, acc, out):
 
 
 @njit(cache=True)
+def _hstack2(A, B):
+    """[A B] (C order) of two matrices with the same rows."""
+    out = np.empty((A.shape[0], A.shape[1] + B.shape[1]))
+    out[:, :A.shape[1]] = A
+    out[:, A.shape[1]:] = B
+    return out
+
+
+@njit(cache=True)
+def _hstack3(A, B, C):
+    """[A B C] (C order) of three matrices with the same rows."""
+    return _hstack2(_hstack2(A, B), C)
+
+
+@njit(cache=True)
 def _norm(x):
     """sqrt of the sequential sum of squares (np.sqrt(np.sum(x * x)))."""
     s = 0.0
@@ -273,6 +288,23 @@ def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_
     """
     n = q0.shape[0]
     na = a0.shape[0]
+    nw = Ev.shape[0]
+    # the products of a step, stacked so that each is one BLAS call:
+    # rhs = [Rq Rv Ra] [q; v; a] + [Qc Qn] [w_k; w_k+1] (the gust rows k, k + 1 are
+    # contiguous in wg), a' = [A_qc A_vc Pa] [q; v; a] + [A_qn A_vn] [q'; v'] + [Gc Gn] [w_k; w_k+1]
+    Rs = _hstack3(Rq, Rv, Ra)
+    Qs = _hstack2(Qc, Qn)
+    wflat = wg.reshape(wg.shape[0] * wg.shape[1])
+    if structured:
+        Mo = np.zeros((1, 2 * n + na))
+        Mn = np.zeros((1, 2 * n))
+        Gs = np.zeros((1, 2 * nw))
+    else:
+        Mo = _hstack3(A_qc, A_vc, Pa)
+        Mn = _hstack2(A_qn, A_vn)
+        Gs = _hstack2(Gc, Gn)
+    st = np.empty(2 * n + na)
+    sn = np.empty(2 * n)
     q = q0.copy()
     v = v0.copy()
     a = a0.copy()
@@ -285,7 +317,6 @@ def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_
     hq = np.empty(n)
     t1 = np.empty(n)
     t2 = np.empty(n)
-    t3 = np.empty(n)
     fq = np.zeros(n)
     fnew = np.zeros(n)
     J = np.empty((n, n))
@@ -295,7 +326,6 @@ def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_
     a_new = np.empty(na)
     s1 = np.empty(na)
     s2 = np.empty(na)
-    nw = Ev.shape[0]
     w_next = np.empty(nw)
     wt1 = np.empty(nw)
     wt2 = np.empty(nw)
@@ -317,16 +347,17 @@ def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_
     if nonlinear:
         _force_m(q, idx3, Nc, mono, fq)
     for k in range(n_steps):
-        np.dot(Rq, q, t1)
-        np.dot(Rv, v, t2)
-        np.dot(Ra, a, t3)
+        st[:n] = q
+        st[n:2 * n] = v
+        st[2 * n:] = a
+        np.dot(Rs, st, t1)
         for i in range(n):
-            rhs[i] = t1[i] + t2[i] + t3[i] + f_const[i]
+            rhs[i] = t1[i] + f_const[i]
+        w0 = (wg_off + k) * nw  # gust rows k, k + 1 in wflat
         if has_gust:
-            np.dot(Qn, wg[wg_off + k + 1], t1)
-            np.dot(Qc, wg[wg_off + k], t2)
+            np.dot(Qs, wflat[w0:w0 + 2 * nw], t2)
             for i in range(n):
-                rhs[i] += t1[i] + t2[i]
+                rhs[i] += t2[i]
         if nonlinear:
             for i in range(n):
                 rhs[i] -= 0.5 * fq[i]
@@ -381,30 +412,20 @@ def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_
                 w_next[i] = wt1[i] + wt2[i] + w_alpha[i]
             if has_gust:
                 for i in range(nw):
-                    w_next[i] += wg[wg_off + k + 1, i]
+                    w_next[i] += wflat[(wg_off + k + 1) * nw + i]
             _lattice_step(a, w_next, Winv, Kwk, first, strip, ns, nr, beta, bound, wt1, wt2,
                           a_new)
         else:
-            np.dot(Pa, a, a_new)
-            np.dot(A_vn, vn, s1)
+            sn[:n] = qn
+            sn[n:] = vn
+            np.dot(Mo, st, a_new)
+            np.dot(Mn, sn, s1)
             for j in range(na):
-                a_new[j] += s1[j]
-            np.dot(A_qn, qn, s1)
-            for j in range(na):
-                a_new[j] += s1[j]
-            np.dot(A_vc, v, s1)
-            for j in range(na):
-                a_new[j] += s1[j]
-            np.dot(A_qc, q, s1)
-            for j in range(na):
-                a_new[j] += s1[j]
-            for j in range(na):
-                a_new[j] += a_const[j]
+                a_new[j] += s1[j] + a_const[j]
             if has_gust:
-                np.dot(Gn, wg[wg_off + k + 1], s1)
-                np.dot(Gc, wg[wg_off + k], s2)
+                np.dot(Gs, wflat[w0:w0 + 2 * nw], s2)
                 for j in range(na):
-                    a_new[j] += s1[j] + s2[j]
+                    a_new[j] += s2[j]
         a[:] = a_new
         q[:] = qn
         v[:] = vn
