@@ -153,6 +153,26 @@ class Harmonic(Gust):
         return env(s, self.instantaneous_frequency(s), speed) * np.sin(
             2 * np.pi * self.frequency * s + np.radians(self.phase_deg))
 
+    def normalwash(self, x, t, speed: float) -> np.ndarray:
+        """As :meth:`Gust.normalwash`; for a constant amplitude by the angle-addition formula,
+        sin(w t + phi - w x / U) = sin(w t + phi) cos(w x / U) - cos(w t + phi) sin(w x / U):
+        two outer products of sines of t and of x instead of a sine per (t, x) point (equal
+        to round-off: the argument itself is only known to about 1e-16 of w t)."""
+        if not isinstance(self.amplitude_deg, (int, float)):
+            return super().normalwash(x, t, speed)
+        t = np.asarray(t, dtype=float)
+        x = np.asarray(x, dtype=float)
+        w = 2 * np.pi * self.frequency
+        at = w * t + np.radians(self.phase_deg)
+        bx = w * x / speed
+        angle = float(self.amplitude_deg) * (np.outer(np.sin(at), np.cos(bx))
+                                             - np.outer(np.cos(at), np.sin(bx)))
+        if np.isfinite(self.onset):  # zero before the front reaches each point
+            rows = int(np.searchsorted(t, self.onset + max(float(x.max()), 0.0) / speed))
+            s = t[:rows, None] - x[None, :] / speed
+            angle[:rows] = np.where(s >= self.onset, angle[:rows], 0.0)
+        return gust_normalwash(angle)
+
 
 @dataclass(frozen=True, kw_only=True)
 class TwoHarmonic(Gust):
