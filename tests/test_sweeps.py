@@ -125,19 +125,26 @@ def _status(path):
         return None
 
 
-def test_resume_after_sigkill_is_identical(default_model, tmp_path):
-    """A real subprocess runs the sweep and is SIGKILLed after a random number of points;
-    resuming computes only the rest, and the store equals an uninterrupted run's."""
-    rng = random.Random(1313)
-    kill_after = rng.randint(2, 8)
+def _sweep_subprocess(tmp_path, name):
+    """SIMULATE_SPEC running in a real Python subprocess into tmp_path / name (in process
+    there, scheduler 'synchronous'): (spec path, store path, the Popen)."""
     spec = tmp_path / "SPEC.toml"
     spec.write_text(SIMULATE_SPEC)
-    store = tmp_path / "killed.zarr"
+    store = tmp_path / name
     code = ("from aeroplate.sweeps import run_sweep; "
             f"run_sweep({str(spec)!r}, {str(store)!r}, scheduler='synchronous')")
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     proc = subprocess.Popen([sys.executable, "-c", code], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    return spec, store, proc
+
+
+def test_resume_after_sigkill_is_identical(default_model, tmp_path):
+    """A real subprocess runs the sweep and is SIGKILLed after a random number of points;
+    resuming computes only the rest, and the store equals an uninterrupted run's."""
+    rng = random.Random(1313)
+    kill_after = rng.randint(2, 8)
+    spec, store, proc = _sweep_subprocess(tmp_path, "killed.zarr")
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
@@ -172,14 +179,7 @@ def test_second_writer_is_refused_and_a_killed_writer_releases_the_store(default
     second run (resume) is refused with the holder's pid, and nothing is written; once
     the holder is SIGKILLed the operating system releases its lock and the store
     resumes to the uninterrupted result."""
-    spec = tmp_path / "SPEC.toml"
-    spec.write_text(SIMULATE_SPEC)
-    store = tmp_path / "shared.zarr"
-    code = ("from aeroplate.sweeps import run_sweep; "
-            f"run_sweep({str(spec)!r}, {str(store)!r}, scheduler='synchronous')")
-    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-    proc = subprocess.Popen([sys.executable, "-c", code], env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    spec, store, proc = _sweep_subprocess(tmp_path, "shared.zarr")
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and proc.poll() is None:

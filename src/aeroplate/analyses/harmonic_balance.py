@@ -826,7 +826,8 @@ def frequency_response_hb(system, speed: float, alpha0_deg: float, f_start: floa
         (``floquet.stability_along``); False leaves ``stable`` all True and
         ``max_multiplier`` NaN
     settings : :class:`.continuation.ContinuationSettings` in the scaled variables
-        (tip deflection over h, frequency in Hz)
+        (tip deflection over h, frequency in Hz); default ds = 0.1, ds_max = 0.3 and up
+        to 2000 points (the 2-25 Hz curve at 30 m/s, 1 deg, with its six folds, needs 403)
 
     Returns
     -------
@@ -852,7 +853,8 @@ def frequency_response_hb(system, speed: float, alpha0_deg: float, f_start: floa
         raise CaseError(f"stability=True needs a Hill eigenproblem of size {hill_size} for this "
                         f"system ({system.aero.n_states} aerodynamic states): use the ROM, or "
                         "stability=False for the full-order curve")
-    settings = ContinuationSettings(ds=0.1, ds_max=0.3) if settings is None else settings
+    settings = (ContinuationSettings(ds=0.1, ds_max=0.3, max_steps=2000) if settings is None
+                else settings)
     gust = GustHarmonics(float(amplitude_deg), float(second_amplitude_deg), float(phase_deg))
     tip = _tip(system)
     h = system.structure.thickness

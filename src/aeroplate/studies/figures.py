@@ -227,7 +227,8 @@ def figure_f3(settings: StudySettings) -> Figure:
             hb_text = "" if hb is None else (
                 f"; HB (H = {hb.harmonics}{', fixed: quick' if settings.quick else ''}) peak "
                 f"{hb.peak_frequency_hz:.2f} Hz, folds " +
-                (", ".join(f"{f:.2f}" for f, _ in hb.folds) or "none"))
+                (", ".join(f"{f:.2f}" for f, _ in hb.folds) or "none") +
+                ("" if hb.message.startswith("reached p") else f" (stopped: {hb.message})"))
             summary.append(("F3", f"U = {U:g} m/s, alpha0 = {a:g} deg",
                             f"peak {up.peak_frequency_hz:.1f} Hz (up) / "
                             f"{dn.peak_frequency_hz:.1f} Hz (down), max w_rms/h "
