@@ -195,7 +195,7 @@ def test_single_case_entry_equals_the_original_march_kernel(rom):
     # march() runs compiled_march (the batched loop for one case).  Its products are
     # reorganized (the von Karman force and Jacobian gather their monomials and apply the
     # coefficients by one BLAS product each), which changes the last bits of every step:
-    # measured on these cases 0.6-1.7e-14 of the largest coordinate after 61-142 steps of
+    # measured on these cases 0.6-4e-14 of the largest coordinate after 61-142 steps of
     # a gust case beyond the flutter onset, with the same Newton iteration counts.  1e-12
     # bounds that with margin; a wrong term or sign of the algorithm would be 1e-3 or more.
     from aeroplate.aeroelastic.kernel import march_kernel

@@ -180,3 +180,11 @@ def test_batched_speed_scans_and_sweeps_equal_the_runs_alone(monkeypatch):
     assert np.all(np.isnan(second.rms_deflection_over_thickness[1:]))
     assert isinstance(simulation.simulate_batch(system, [(18.0, 2.0, None, 0.1)])[0],
                       ConvergenceError)
+    monkeypatch.undo()
+    # chunks (here one run each) change nothing: every run is its own single march
+    runs = [(u, a, Harmonic(amplitude_deg=0.75, frequency=f), 0.3)
+            for f, a in conditions for u in speeds]
+    whole = simulation.simulate_batch(system, runs)
+    apart = simulation.simulate_batch(system, runs, max_case_steps=1)
+    for w, p in zip(whole, apart):
+        assert np.array_equal(w.q, p.q) and np.array_equal(w.v, p.v)

@@ -106,3 +106,24 @@ def test_bad_gusts_are_case_errors():
         Harmonic(amplitude_deg=1.0, frequency=-1.0)
     with pytest.raises(TypeError):
         Harmonic(1.0, 2.0)  # keyword-only: no positional mix-ups of amplitude and onset
+
+
+@pytest.mark.parametrize("onset", [-np.inf, 0.0, 0.013, 0.05, -0.2, np.inf, np.nan])
+def test_harmonic_normalwash_equals_the_generic_one(onset):
+    # Harmonic.normalwash builds sin(w (t - x / U) + phi) by the angle-addition formula;
+    # it must equal the generic Gust.normalwash (a sine per point, zero before the onset
+    # reaches each point) to the round-off of the argument (|w t| ~ 200 rad here, so
+    # about 200 * 2.2e-16 of the amplitude), with the same zeros, for any onset, also
+    # on times that are not increasing and on times that fall on a front exactly.
+    from aeroplate.gusts import Gust
+    g = Harmonic(amplitude_deg=0.75, frequency=11.0, phase_deg=30.0, onset=onset)
+    x = np.linspace(-0.05, 0.4, 120)
+    U = 20.0
+    t = np.arange(3001) * 1e-3
+    edges = onset + x / U if np.isfinite(onset) else np.array([])
+    for times in (t, t[::-1], np.sort(np.concatenate([t, edges]))):
+        fast, generic = g.normalwash(x, times, U), Gust.normalwash(g, x, times, U)
+        before = ~(times[:, None] - x[None, :] / U >= onset)  # the front has not arrived
+        assert np.all(fast[before] == 0) and np.all(generic[before] == 0)
+        np.testing.assert_allclose(fast, generic, rtol=0, atol=1e-13 * np.abs(generic).max()
+                                   if np.any(generic) else 0.0)

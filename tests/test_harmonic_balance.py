@@ -372,3 +372,12 @@ def test_forcing_harmonics_only_equal_the_whole_blocks(rom):
     c = 0.5 * (z + 1)
     Bref = (ops.Ra @ T + z * b.Qn + b.Qc) / c
     np.testing.assert_allclose(Bf[1], Bref, rtol=0, atol=1e-10 * np.abs(Bref).max())
+    # L_k = [z H - Rq - Rv D - Ra T (Ev D + Eq)] / c with T from that direct resolvent
+    # (harmonic_blocks never forms T Ev: it uses the precomputed (m, n) products)
+    for k in (0, 1, 3, 7):
+        zk = np.exp(1j * k * 2 * np.pi * 13.0 * ops.dt)
+        D = (2.0 / ops.dt) * (zk - 1.0) / (zk + 1.0)
+        Tk = np.linalg.solve(zk * np.eye(aero.Pa.shape[0]) - aero.Pa, zk * aero.Gn + aero.Gc)
+        Lref = (zk * ops.H - ops.Rq - D * ops.Rv - ops.Ra @ Tk @ (D * b.Ev + b.Eq)) / (
+            0.5 * (zk + 1.0))
+        np.testing.assert_allclose(Lf[k], Lref, rtol=0, atol=1e-10 * np.abs(Lref).max())

@@ -28,6 +28,7 @@ pytest.importorskip("zarr")
 from aeroplate.errors import CaseError, ConvergenceError  # noqa: E402
 from aeroplate.sweeps import example_spec, load_spec, run_sweep  # noqa: E402
 from aeroplate.sweeps import analyses as sweep_analyses  # noqa: E402
+from aeroplate.sweeps import runner  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -173,10 +174,10 @@ def test_resume_after_sigkill_is_identical(default_model, tmp_path):
     assert again.computed == 0 and again.skipped_done == 12
 
 
-def test_second_writer_is_refused_and_a_killed_writer_releases_the_store(default_model,
-                                                                         tmp_path):
+def test_second_writer_is_refused_and_a_killed_writer_releases_the_store(
+        default_model, tmp_path, monkeypatch):
     """Two runs must not write one store: while a real subprocess runs the sweep, a
-    second run (resume) is refused with the holder's pid, and nothing is written; once
+    second run (resume) is refused with the holder's pid before it computes anything; once
     the holder is SIGKILLed the operating system releases its lock and the store
     resumes to the uninterrupted result."""
     spec, store, proc = _sweep_subprocess(tmp_path, "shared.zarr")
@@ -188,17 +189,19 @@ def test_second_writer_is_refused_and_a_killed_writer_releases_the_store(default
                 break
             time.sleep(0.01)
         assert proc.poll() is None, proc.stderr.read().decode()[-2000:]
-        before = _status(store)
+        evaluated = []
+        monkeypatch.setattr(runner, "evaluate", lambda *a, **k: evaluated.append(a))
         with pytest.raises(CaseError, match=rf"being written by another run \(pid {proc.pid} "):
             run_sweep(spec, store, scheduler="synchronous", resume=True)
+        assert evaluated == []  # refused before computing anything
+        monkeypatch.undo()
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == -signal.SIGKILL
-    # the refused run wrote nothing: every point it found done is still done
-    assert np.all(_status(store)[before == 1] == 1)
+    assert (tmp_path / "shared.zarr.lock").is_file()  # beside the store, not in it
     resumed = run_sweep(spec, store, scheduler="synchronous", resume=True)
     assert resumed.done == 12
     whole = run_sweep(spec, tmp_path / "whole.zarr", scheduler="synchronous")

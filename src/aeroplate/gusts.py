@@ -167,10 +167,9 @@ class Harmonic(Gust):
         bx = w * x / speed
         angle = float(self.amplitude_deg) * (np.outer(np.sin(at), np.cos(bx))
                                              - np.outer(np.cos(at), np.sin(bx)))
-        if np.isfinite(self.onset):  # zero before the front reaches each point
-            rows = int(np.searchsorted(t, self.onset + max(float(x.max()), 0.0) / speed))
-            s = t[:rows, None] - x[None, :] / speed
-            angle[:rows] = np.where(s >= self.onset, angle[:rows], 0.0)
+        if self.onset != -np.inf:  # zero before the front reaches each point (as Gust)
+            s = t[:, None] - x[None, :] / speed
+            angle = np.where(s >= self.onset, angle, 0.0)
         return gust_normalwash(angle)
 
 

@@ -205,6 +205,14 @@ def hill_stability(system, speed: float, omega: float, coefficients: np.ndarray,
                          hill_harmonics=Hs)
 
 
+def _usable_cpus() -> int:
+    """CPUs this process may run on (its affinity, e.g. a batch job's allocation)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
 def stability_along(evaluate, n_points: int, breaks=(), stride: int = 10,
                     workers: int | None = None):
     """Stability of every point of a branch from Hill's method at a subset of them.
@@ -219,7 +227,8 @@ def stability_along(evaluate, n_points: int, breaks=(), stride: int = 10,
     where not evaluated.
 
     The evaluations at the ends and strides are independent: they run on ``workers``
-    threads (default: the number of CPUs, at most 4; the eigensolver releases the GIL).
+    threads (default: the CPUs this process may use, at most 4; the eigensolver releases
+    the GIL).
     The result does not depend on the number of workers.
     """
     stable = np.zeros(n_points, dtype=bool)
@@ -240,11 +249,14 @@ def stability_along(evaluate, n_points: int, breaks=(), stride: int = 10,
     step = max(1, int(stride))
     segments = [sorted(set(range(s0, e0 + 1, step)) | {e0}) for s0, e0 in zip(starts, ends)]
     first = sorted({i for marks in segments for i in marks})
-    n_workers = min(4, os.cpu_count() or 1) if workers is None else max(1, int(workers))
+    n_workers = min(4, _usable_cpus()) if workers is None else max(1, int(workers))
     if n_workers > 1 and len(first) > 1:
-        with ThreadPoolExecutor(max_workers=n_workers) as pool:
+        pool = ThreadPoolExecutor(max_workers=n_workers)
+        try:
             for i, r in zip(first, pool.map(evaluate, first)):
                 store(i, r)
+        finally:  # on an error or Ctrl-C, do not wait for the queued evaluations
+            pool.shutdown(wait=True, cancel_futures=True)
     for marks in segments:
         for i in marks:
             run(i)

@@ -181,43 +181,75 @@ def simulate(system: CoupledSystem, speed: float, alpha0_deg: float,
     return simulation_result(system, speed, alpha0_deg, gust, duration, t, run, transient_s)
 
 
-def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None) -> list:
-    """Many independent :func:`simulate` runs from their static equilibria, in one batched march.
+def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None,
+                   max_case_steps: int = 100_000) -> list:
+    """Many independent :func:`simulate` runs from their static equilibria, in batched marches.
 
     Parameters
     ----------
     runs : [(speed m/s, alpha0 deg, gust or None, duration s), ...]
     transient_s : as in :func:`simulate`, for every run
+    max_case_steps : runs go to :func:`aeroplate.aeroelastic.batch.march_batch` in chunks
+        of at most this many case-steps (and at least one run): a chunk holds its gust
+        normal-wash (n_wing values per step) and full histories, about 1.2 kB per
+        case-step, so the default keeps a chunk near 120 MB however many runs there are
 
     Returns
     -------
     list
         Per run, its :class:`SimulationResult` (bit-identical to ``simulate`` of the same
-        run: :func:`aeroplate.aeroelastic.batch.march_batch` performs the single march's
-        arithmetic) or the :class:`~aeroplate.errors.AeroplateError` that ``simulate``
-        would raise for it; a failing run does not stop the others.
+        run: the batched march performs the single march's arithmetic, whatever the
+        chunks) or the :class:`~aeroplate.errors.AeroplateError` that ``simulate`` would
+        raise for it; a failing run does not stop the others.
     """
+    from ..errors import AeroplateError
+
+    runs = [(float(u), float(a), g, float(T)) for u, a, g, T in runs]
+    out: list = [None] * len(runs)
+    statics: dict = {}
+
+    def steps(run):
+        return count_steps(run[3], system.blocks(run[0]).dt)
+
+    chunk, size = [], 0
+    for k, run in enumerate(runs):
+        try:
+            n = steps(run)
+        except AeroplateError as exc:
+            out[k] = exc
+            continue
+        if chunk and size + n > max_case_steps:
+            _march_chunk(system, runs, chunk, statics, out, transient_s)
+            chunk, size = [], 0
+        chunk.append(k)
+        size += n
+    if chunk:
+        _march_chunk(system, runs, chunk, statics, out, transient_s)
+    return out
+
+
+def _march_chunk(system, runs, chunk, statics, out, transient_s) -> None:
+    """One batched march of the runs ``chunk`` (indices into ``runs``), results into ``out``."""
     from ..aeroelastic.batch import BatchCase, march_batch
     from ..errors import AeroplateError
 
-    out: list = [None] * len(runs)
-    ready, statics = [], {}
-    for k, (speed, alpha0_deg, gust, duration) in enumerate(runs):
+    ready = []
+    for k in chunk:
+        speed, alpha0_deg, gust, duration = runs[k]
         try:
             g, t, wg = gust_input(system, speed, gust, duration)
-            key = (float(speed), float(alpha0_deg))
+            key = (speed, alpha0_deg)
             if key not in statics:
                 statics[key] = system.static(*key)
         except AeroplateError as exc:
             out[k] = exc
             continue
-        ready.append((k, float(speed), float(alpha0_deg), g, float(duration), t, wg))
+        ready.append((k, speed, alpha0_deg, g, duration, t, wg))
     if not ready:
-        return out
+        return
     batch = march_batch(system, [BatchCase(u, a, T, initial=statics[(u, a)], gust_normalwash=wg)
                                  for _, u, a, _, T, _, wg in ready])
     for j, (k, u, a, g, T, t, _) in enumerate(ready):
         error = batch.error(j)
         out[k] = error if error is not None else simulation_result(
             system, u, a, g, T, t, batch.result(j), transient_s)
-    return out

@@ -42,6 +42,7 @@ from ..signals import amplitude_spectrum
 from .response import frequency_responses, responses_vs_speed, sweep_responses
 
 GUST_DEG = 0.75
+HB_STOP_HZ = 25.0  # F3's harmonic-balance curves run from 2 Hz to here
 QUICK_HARMONICS = 5  # F3's harmonic-balance curves in a quick run (the full run applies the
 # convergence criterion of aeroplate.analyses.harmonic_balance: up to 15 at 30 m/s)
 ALPHAS = (0.0, 1.0, 2.0)
@@ -216,7 +217,7 @@ def figure_f3(settings: StudySettings) -> Figure:
                 # instead of the convergence criterion and without its stability)
                 if not settings.quick or a == 0.0:
                     periodic[(U, a)] = frequency_response_hb(
-                        system, U, a, 2.0, 25.0, amplitude_deg=GUST_DEG,
+                        system, U, a, 2.0, HB_STOP_HZ, amplitude_deg=GUST_DEG,
                         n_harmonics=QUICK_HARMONICS if settings.quick else None,
                         stability=not settings.quick)
             except AeroplateError as exc:
@@ -228,7 +229,8 @@ def figure_f3(settings: StudySettings) -> Figure:
                 f"; HB (H = {hb.harmonics}{', fixed: quick' if settings.quick else ''}) peak "
                 f"{hb.peak_frequency_hz:.2f} Hz, folds " +
                 (", ".join(f"{f:.2f}" for f, _ in hb.folds) or "none") +
-                ("" if hb.message.startswith("reached p") else f" (stopped: {hb.message})"))
+                ("" if abs(hb.frequency_hz[-1] - HB_STOP_HZ) < 1e-6 else
+                 f" (stopped short of {HB_STOP_HZ:g} Hz: {hb.message})"))
             summary.append(("F3", f"U = {U:g} m/s, alpha0 = {a:g} deg",
                             f"peak {up.peak_frequency_hz:.1f} Hz (up) / "
                             f"{dn.peak_frequency_hz:.1f} Hz (down), max w_rms/h "
