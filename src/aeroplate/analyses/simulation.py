@@ -182,7 +182,7 @@ def simulate(system: CoupledSystem, speed: float, alpha0_deg: float,
 
 
 def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None,
-                   max_case_steps: int = 100_000) -> list:
+                   max_case_steps: int = 100_000, keep=None) -> list:
     """Many independent :func:`simulate` runs from their static equilibria, in batched marches.
 
     Parameters
@@ -193,11 +193,13 @@ def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None
         of at most this many case-steps (and at least one run): a chunk holds its gust
         normal-wash (n_wing values per step) and full histories, about 1.2 kB per
         case-step, so the default keeps a chunk near 120 MB however many runs there are
+    keep : ``keep(i, result)`` -> what to return for completed run i instead of its whole
+        :class:`SimulationResult` (the histories are then freed chunk by chunk)
 
     Returns
     -------
     list
-        Per run, its :class:`SimulationResult` (bit-identical to ``simulate`` of the same
+        Per run, its :class:`SimulationResult`, or ``keep`` of it (bit-identical to ``simulate`` of the same
         run: the batched march performs the single march's arithmetic, whatever the
         chunks) or the :class:`~aeroplate.errors.AeroplateError` that ``simulate`` would
         raise for it; a failing run does not stop the others.
@@ -219,16 +221,16 @@ def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None
             out[k] = exc
             continue
         if chunk and size + n > max_case_steps:
-            _march_chunk(system, runs, chunk, statics, out, transient_s)
+            _march_chunk(system, runs, chunk, statics, out, transient_s, keep)
             chunk, size = [], 0
         chunk.append(k)
         size += n
     if chunk:
-        _march_chunk(system, runs, chunk, statics, out, transient_s)
+        _march_chunk(system, runs, chunk, statics, out, transient_s, keep)
     return out
 
 
-def _march_chunk(system, runs, chunk, statics, out, transient_s) -> None:
+def _march_chunk(system, runs, chunk, statics, out, transient_s, keep) -> None:
     """One batched march of the runs ``chunk`` (indices into ``runs``), results into ``out``."""
     from ..aeroelastic.batch import BatchCase, march_batch
     from ..errors import AeroplateError
@@ -251,5 +253,8 @@ def _march_chunk(system, runs, chunk, statics, out, transient_s) -> None:
                                  for _, u, a, _, T, _, wg in ready])
     for j, (k, u, a, g, T, t, _) in enumerate(ready):
         error = batch.error(j)
-        out[k] = error if error is not None else simulation_result(
-            system, u, a, g, T, t, batch.result(j), transient_s)
+        if error is not None:
+            out[k] = error
+            continue
+        r = simulation_result(system, u, a, g, T, t, batch.result(j), transient_s)
+        out[k] = r if keep is None else keep(k, r)

@@ -283,7 +283,12 @@ def responses_vs_speed(system: CoupledSystem, conditions, speeds, amplitude_deg:
     _progress(progress, 0, 1, f"{len(conditions) * U.size} runs")
     runs = [(u, a, Harmonic(amplitude_deg=amplitude_deg, frequency=f), duration)
             for f, a in conditions for u in U]
-    done = iter(simulate_batch(system, runs))
+
+    def stats(_, r):  # what a scan keeps of a run (its histories are freed chunk by chunk)
+        return (r.tip.rms_deflection_m / h, r.tip.rms_velocity_m_s, r.tip.mean_deflection_m,
+                r.tip.dominant_frequency_hz)
+
+    done = iter(simulate_batch(system, runs, keep=stats))
     out = []
     for f, a in conditions:
         rms, vel, mean, dom = (np.full(U.size, np.nan) for _ in range(4))
@@ -295,10 +300,7 @@ def responses_vs_speed(system: CoupledSystem, conditions, speeds, amplitude_deg:
             if isinstance(r, AeroplateError):
                 stopped = f"stopped at {u:g} m/s: {r}"
                 continue
-            rms[i] = r.tip.rms_deflection_m / h
-            vel[i] = r.tip.rms_velocity_m_s
-            mean[i] = r.tip.mean_deflection_m
-            dom[i] = r.tip.dominant_frequency_hz
+            rms[i], vel[i], mean[i], dom[i] = r
         out.append(SpeedResponse(f, a, float(amplitude_deg), float(duration), U, rms, vel, mean,
                                  dom, stopped, model_labels(system), system.case))
     _progress(progress, 1, 1, "done")
@@ -377,11 +379,12 @@ def sweep_responses(system: CoupledSystem, conditions, max_frequency_hz: float =
     from ..analyses.simulation import simulate_batch
 
     conditions = [(float(u), float(a), sw) for u, a, sw in conditions]
-    runs = simulate_batch(system, [(u, a, sw, sw.duration + sw.onset) for u, a, sw in conditions],
-                          transient_s=0.0)
-    return [r if isinstance(r, AeroplateError) else
-            _sweep_result(system, u, a, sw, r, max_frequency_hz)
-            for (u, a, sw), r in zip(conditions, runs)]
+    def response(i, r):  # the SweepResponse of run i (its march histories freed chunk by chunk)
+        u, a, sw = conditions[i]
+        return _sweep_result(system, u, a, sw, r, max_frequency_hz)
+
+    return simulate_batch(system, [(u, a, sw, sw.duration + sw.onset) for u, a, sw in conditions],
+                          transient_s=0.0, keep=response)
 
 
 def _sweep_result(system, speed, alpha0_deg, sweep, r, max_frequency_hz) -> SweepResponse:
