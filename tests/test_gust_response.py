@@ -150,7 +150,10 @@ def test_batched_speed_scans_and_sweeps_equal_the_runs_alone(monkeypatch):
     h = system.structure.thickness
     speeds = [12.0, 18.0, 24.0]
     conditions = [(10.0, 0.0), (20.0, 2.0)]
-    scans = responses_vs_speed(system, conditions, speeds, 0.75, 0.6)
+    calls = []
+    scans = responses_vs_speed(system, conditions, speeds, 0.75, 0.6,
+                               progress=lambda i, n, label: calls.append((i, n)))
+    assert calls[0] == (0, 6) and calls[-1] == (6, 6)  # 2 scans x 3 speeds
     for (f, a), scan in zip(conditions, scans):
         for i, u in enumerate(speeds):
             r = simulate(system, u, a, Harmonic(amplitude_deg=0.75, frequency=f), 0.6)

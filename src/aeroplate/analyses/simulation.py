@@ -182,7 +182,7 @@ def simulate(system: CoupledSystem, speed: float, alpha0_deg: float,
 
 
 def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None,
-                   max_case_steps: int = 100_000, keep=None) -> list:
+                   max_case_steps: int = 100_000, keep=None, progress=None) -> list:
     """Many independent :func:`simulate` runs from their static equilibria, in batched marches.
 
     Parameters
@@ -195,6 +195,7 @@ def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None
         case-step, so the default keeps a chunk near 120 MB however many runs there are
     keep : ``keep(i, result)`` -> what to return for completed run i instead of its whole
         :class:`SimulationResult` (the histories are then freed chunk by chunk)
+    progress : ``progress(runs_done, n_runs)`` after each chunk
 
     Returns
     -------
@@ -222,11 +223,15 @@ def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None
             continue
         if chunk and size + n > max_case_steps:
             _march_chunk(system, runs, chunk, statics, out, transient_s, keep)
+            if progress is not None:
+                progress(k, len(runs))
             chunk, size = [], 0
         chunk.append(k)
         size += n
     if chunk:
         _march_chunk(system, runs, chunk, statics, out, transient_s, keep)
+    if progress is not None:
+        progress(len(runs), len(runs))
     return out
 
 

@@ -280,15 +280,16 @@ def responses_vs_speed(system: CoupledSystem, conditions, speeds, amplitude_deg:
     U = np.asarray(sorted(float(v) for v in speeds))
     conditions = [(float(f), float(a)) for f, a in conditions]
     h = system.structure.thickness
-    _progress(progress, 0, 1, f"{len(conditions) * U.size} runs")
     runs = [(u, a, Harmonic(amplitude_deg=amplitude_deg, frequency=f), duration)
             for f, a in conditions for u in U]
+    _progress(progress, 0, len(runs), f"{len(runs)} runs")
 
     def stats(_, r):  # what a scan keeps of a run (its histories are freed chunk by chunk)
         return (r.tip.rms_deflection_m / h, r.tip.rms_velocity_m_s, r.tip.mean_deflection_m,
                 r.tip.dominant_frequency_hz)
 
-    done = iter(simulate_batch(system, runs, keep=stats))
+    done = iter(simulate_batch(system, runs, keep=stats, progress=lambda i, n: _progress(
+        progress, i, n, f"{i} of {n} runs")))
     out = []
     for f, a in conditions:
         rms, vel, mean, dom = (np.full(U.size, np.nan) for _ in range(4))
@@ -303,7 +304,7 @@ def responses_vs_speed(system: CoupledSystem, conditions, speeds, amplitude_deg:
             rms[i], vel[i], mean[i], dom[i] = r
         out.append(SpeedResponse(f, a, float(amplitude_deg), float(duration), U, rms, vel, mean,
                                  dom, stopped, model_labels(system), system.case))
-    _progress(progress, 1, 1, "done")
+    _progress(progress, len(runs), len(runs), "done")
     return out
 
 
