@@ -204,7 +204,7 @@ def test_second_writer_is_refused_and_a_killed_writer_releases_the_store(
     assert (tmp_path / "shared.zarr.lock").is_file()  # beside the store, not in it
     resumed = run_sweep(spec, store, scheduler="synchronous", resume=True)
     assert resumed.done == 12
-    whole = run_sweep(spec, tmp_path / "whole.zarr", scheduler="synchronous")
+    assert run_sweep(spec, tmp_path / "whole.zarr", scheduler="synchronous").done == 12
     assert _open(store).identical(_open(tmp_path / "whole.zarr"))
 
 
