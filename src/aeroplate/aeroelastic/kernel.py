@@ -290,8 +290,8 @@ def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_
     na = a0.shape[0]
     nw = Ev.shape[0]
     # the products of a step, stacked so that each is one BLAS call:
-    # rhs = [Rq Rv Ra] [q; v; a] + [Qc Qn] [w_k; w_k+1] (the gust rows k, k + 1 are
-    # contiguous in wg), a' = [A_qc A_vc Pa] [q; v; a] + [A_qn A_vn] [q'; v'] + [Gc Gn] [w_k; w_k+1]
+    #   rhs = [Rq Rv Ra] [q; v; a] + [Qc Qn] [w_k; w_k+1]  (gust rows k, k + 1: contiguous)
+    #   a'  = [A_qc A_vc Pa] [q; v; a] + [A_qn A_vn] [q'; v'] + [Gc Gn] [w_k; w_k+1]
     Rs = _hstack3(Rq, Rv, Ra)
     Qs = _hstack2(Qc, Qn)
     wflat = wg.reshape(wg.shape[0] * wg.shape[1])

@@ -200,10 +200,11 @@ def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None
     Returns
     -------
     list
-        Per run, its :class:`SimulationResult`, or ``keep`` of it (bit-identical to ``simulate`` of the same
-        run: the batched march performs the single march's arithmetic, whatever the
-        chunks) or the :class:`~aeroplate.errors.AeroplateError` that ``simulate`` would
-        raise for it; a failing run does not stop the others.
+        Per run, its :class:`SimulationResult` or ``keep`` of it (the result is
+        bit-identical to ``simulate`` of the same run: the batched march performs the
+        single march's arithmetic, whatever the chunks), or the
+        :class:`~aeroplate.errors.AeroplateError` that ``simulate`` would raise for it; a
+        failing run does not stop the others.
     """
     from ..errors import AeroplateError
 
