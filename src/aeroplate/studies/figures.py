@@ -272,7 +272,7 @@ def figure_f4(settings: StudySettings) -> Figure:
 
 @functools.lru_cache(maxsize=8)
 def _speed_responses(settings: StudySettings) -> dict:
-    """The F5/F6 speed scans {(gust Hz, alpha0): SpeedResponse}, all runs in one batch."""
+    """The F5/F6 speed scans {(gust Hz, alpha0): SpeedResponse}, batched runs."""
     speeds = np.arange(5.0, 35.01, 2.5 if settings.quick else 1.0)
     conditions = [(f, a) for f in (10.0, 20.0) for a in ALPHAS]
     scans = responses_vs_speed(study_system(settings.case_toml), conditions, speeds, GUST_DEG,

@@ -261,7 +261,7 @@ def response_vs_speed(system: CoupledSystem, frequency: float, alpha0_deg: float
     """Tip RMS and velocity RMS vs airspeed at a fixed gust frequency.
 
     Every speed starts from its static equilibrium (the runs are independent and go
-    through one batched march); the first speed whose run fails stops the scan: it
+    through the batched march); the first speed whose run fails stops the scan: it
     and the speeds above it are NaN, and ``stopped`` says why.
     """
     return responses_vs_speed(system, [(frequency, alpha0_deg)], speeds, amplitude_deg,
@@ -272,7 +272,7 @@ def responses_vs_speed(system: CoupledSystem, conditions, speeds, amplitude_deg:
                        duration: float = 3.0, progress: Callable | None = None,
                        ) -> list[SpeedResponse]:
     """Several speed scans, ``conditions = [(gust frequency Hz, alpha0_deg), ...]``, as
-    :func:`response_vs_speed` each, all their runs in one batched march
+    :func:`response_vs_speed` each, all their runs through the batched march in chunks
     (:func:`aeroplate.analyses.simulation.simulate_batch`; each run bit-identical to
     ``simulate`` of it alone)."""
     from ..analyses.simulation import simulate_batch
@@ -374,9 +374,10 @@ def sweep_response(system: CoupledSystem, speed: float, alpha0_deg: float, sweep
 
 
 def sweep_responses(system: CoupledSystem, conditions, max_frequency_hz: float = 60.0) -> list:
-    """Several sweep responses, ``conditions = [(U, alpha0_deg, sweep), ...]``, in one batched
-    march; per condition its :class:`SweepResponse` (equal to :func:`sweep_response` of it)
-    or the :class:`~aeroplate.errors.AeroplateError` of its run."""
+    """Several sweep responses, ``conditions = [(U, alpha0_deg, sweep), ...]``, through the
+    batched march; per condition its :class:`SweepResponse` (equal to
+    :func:`sweep_response` of it) or the :class:`~aeroplate.errors.AeroplateError` of its
+    run."""
     from ..analyses.simulation import simulate_batch
 
     conditions = [(float(u), float(a), sw) for u, a, sw in conditions]
