@@ -13,7 +13,7 @@ import pytest
 from aeroplate import Case, build
 from aeroplate.analyses import floquet
 from aeroplate.analyses import harmonic_balance as hb
-from aeroplate.errors import CaseError
+from aeroplate.errors import CaseError, ConvergenceError
 from aeroplate.gusts import Harmonic
 
 from aeroplate.analyses.lco import limit_cycle
@@ -333,14 +333,18 @@ def test_stability_along_on_threads_equals_one_thread_and_a_real_curve(rom, fold
     # The first evaluations run on worker threads; the verdicts and the multipliers must not
     # depend on the number of workers (same evaluations, stored by index), for a synthetic
     # branch and for Hill's method along the fold curve.
+    # Three changes that are not folds (32|33, 40|41, 49|50) are bisected in the same
+    # rounds; every one must still be found, through the same points.
     truth = np.ones(60, dtype=bool)
     truth[17:33] = False
+    truth[41:50] = False
 
     def evaluate(i):
         return floquet.FloquetResult(np.array([1.0]), 0.5 + i / 100, 0.0, bool(truth[i]), 0)
 
     one = floquet.stability_along(evaluate, 60, breaks=[16], stride=7, workers=1)
     two = floquet.stability_along(evaluate, 60, breaks=[16], stride=7, workers=3)
+    np.testing.assert_array_equal(one[0], truth)
     for a, b in zip(one, two):
         np.testing.assert_array_equal(a, b)
     X = fold_curve.coefficients
@@ -354,6 +358,41 @@ def test_stability_along_on_threads_equals_one_thread_and_a_real_curve(rom, fold
     two = floquet.stability_along(hill, len(X), breaks, stride=10, workers=2)
     np.testing.assert_array_equal(one[0], two[0])
     np.testing.assert_array_equal(one[1], two[1])  # NaN where not evaluated, in both
+
+
+def test_curves_together_equal_each_alone_and_a_failure_stops_only_its_own(rom, fold_curve,
+                                                                         monkeypatch):
+    # frequency_responses_hb continues each curve while the previous one's Hill stability
+    # runs on a background thread: each curve must be what frequency_response_hb gives alone
+    # (the same calls on the same inputs), point for point and verdict for verdict.
+    conditions = [(SPEED, 0.0), (SPEED, 0.5)]
+    alone = hb.frequency_response_hb(rom, SPEED, 0.5, 11.8, 12.8, n_harmonics=5)
+    together = hb.frequency_responses_hb(rom, conditions, 11.8, 12.8, n_harmonics=5)
+    for a, b in zip((fold_curve, alone), together):
+        assert isinstance(b, hb.PeriodicCurve)
+        assert a.to_dict() == b.to_dict()
+        np.testing.assert_array_equal(a.coefficients, b.coefficients)
+        np.testing.assert_array_equal(a.max_multiplier, b.max_multiplier)
+    assert not together[0].stable.all()  # the fold curve's unstable segment is there
+    # a curve whose stability fails is reported as its error; the next one still runs
+    real = floquet.hill_stability
+
+    def failing(system, speed, omega, X, *a, **k):
+        if np.abs(X[0]).max() < 1e-12 * np.abs(X).max():  # alpha0 = 0: no mean deflection
+            raise ConvergenceError("Hill test failure")
+        return real(system, speed, omega, X, *a, **k)
+
+    monkeypatch.setattr(floquet, "hill_stability", failing)
+    out = hb.frequency_responses_hb(rom, conditions, 11.8, 12.8, n_harmonics=5)
+    assert isinstance(out[0], ConvergenceError) and "Hill test failure" in str(out[0])
+    assert out[1].to_dict() == alone.to_dict()
+    out = hb.frequency_responses_hb(rom, [(SPEED, 0.0), (SPEED, 0.5)], 12.0, 12.8,
+                                    n_harmonics=5, stability=False)
+    assert all(isinstance(c, hb.PeriodicCurve) and not c.stability_computed for c in out)
+    with pytest.raises(CaseError, match="unknown harmonic-balance option"):
+        hb.frequency_responses_hb(rom, conditions, 11.8, 12.8, harmonics=5)
+    with pytest.raises(CaseError, match="alpha0_deg must be a finite number"):
+        hb.frequency_responses_hb(rom, [(SPEED, float("nan"))], 11.8, 12.8)
 
 
 def test_forcing_harmonics_only_equal_the_whole_blocks(rom):

@@ -226,51 +226,54 @@ def stability_along(evaluate, n_points: int, breaks=(), stride: int = 10,
     all.  Returns (stable (n,), max_abs (n,), evaluated (n,) bool); ``max_abs`` is NaN
     where not evaluated.
 
-    The evaluations at the ends and strides are independent: they run on ``workers``
-    threads (default: the CPUs this process may use, at most 4; the eigensolver releases
-    the GIL).
-    The result does not depend on the number of workers.
+    The evaluations at the ends and strides are independent, and so are the bisections
+    of different changes: each round evaluates the midpoints of every open change at
+    once.  They run on ``workers`` threads (default: the CPUs this process may use, at
+    most 4; the eigensolver releases the GIL).  Every change is bisected through the same
+    points as one at a time, so the result does not depend on the number of workers.
     """
     stable = np.zeros(n_points, dtype=bool)
     mags = np.full(n_points, np.nan)
     done = np.zeros(n_points, dtype=bool)
-
-    def store(i, r):
-        stable[i], mags[i], done[i] = r.stable, r.max_abs, True
-
-    def run(i):
-        if not done[i]:
-            store(i, evaluate(i))
-        return stable[i]
-
     cuts = sorted({int(b) for b in breaks if 0 <= b < n_points - 1})
     starts = [0] + [b + 1 for b in cuts]
     ends = [b for b in cuts] + [n_points - 1]
     step = max(1, int(stride))
     segments = [sorted(set(range(s0, e0 + 1, step)) | {e0}) for s0, e0 in zip(starts, ends)]
-    first = sorted({i for marks in segments for i in marks})
     n_workers = min(4, _usable_cpus()) if workers is None else max(1, int(workers))
-    if n_workers > 1 and len(first) > 1:
-        pool = ThreadPoolExecutor(max_workers=n_workers)
-        try:
-            for i, r in zip(first, pool.map(evaluate, first)):
-                store(i, r)
-        finally:  # on an error or Ctrl-C, do not wait for the queued evaluations
-            pool.shutdown(wait=True, cancel_futures=True)
-    for marks in segments:
-        for i in marks:
-            run(i)
-        for a, b in zip(marks[:-1], marks[1:]):
-            lo, hi = a, b
-            if stable[lo] == stable[hi]:
-                stable[lo + 1:hi] = stable[lo]
-                continue
-            while hi - lo > 1:  # bisect the change of verdict
+    pool = ThreadPoolExecutor(max_workers=n_workers) if n_workers > 1 else None
+
+    def run(indices):
+        todo = sorted({i for i in indices if not done[i]})
+        results = pool.map(evaluate, todo) if pool is not None and len(todo) > 1 else \
+            map(evaluate, todo)
+        for i, r in zip(todo, results):
+            stable[i], mags[i], done[i] = r.stable, r.max_abs, True
+
+    try:
+        run([i for marks in segments for i in marks])
+        changes = []
+        for marks in segments:
+            for lo, hi in zip(marks[:-1], marks[1:]):
+                if stable[lo] == stable[hi]:
+                    stable[lo + 1:hi] = stable[lo]
+                elif hi - lo > 1:
+                    changes.append((lo, hi))
+        while changes:  # bisect every change of verdict, one midpoint each per round
+            run([(lo + hi) // 2 for lo, hi in changes])
+            still = []
+            for lo, hi in changes:
                 mid = (lo + hi) // 2
-                if run(mid) == stable[lo]:
+                if stable[mid] == stable[lo]:
                     stable[lo + 1:mid] = stable[lo]
                     lo = mid
                 else:
                     stable[mid + 1:hi] = stable[hi]
                     hi = mid
+                if hi - lo > 1:
+                    still.append((lo, hi))
+            changes = still
+    finally:  # on an error or Ctrl-C, do not wait for the queued evaluations
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
     return stable, mags, done

@@ -63,8 +63,8 @@ from ..errors import CaseError, ConvergenceError
 from ..results import labelled as _labelled
 
 __all__ = [
-    "frequency_response_hb", "lco_branch_hb", "PeriodicCurve", "LcoBranch",
-    "HarmonicConvergence", "neimark_sacker_point", "periodic_state",
+    "frequency_response_hb", "frequency_responses_hb", "lco_branch_hb", "PeriodicCurve",
+    "LcoBranch", "HarmonicConvergence", "neimark_sacker_point", "periodic_state",
     "DiscreteOperators", "discrete_operators", "HarmonicBasis", "harmonic_basis",
     "ForcedProblem", "forced_problem", "LcoProblem", "lco_problem", "GustHarmonics",
     "gust_harmonics", "solve_forced", "solve_lco", "tip_statistics", "harmonic_energy",
@@ -838,33 +838,157 @@ def frequency_response_hb(system, speed: float, alpha0_deg: float, f_start: floa
     >>> curve = frequency_response_hb(model.system("rom"), 20.0, 0.0, 4.0, 16.0)  # doctest: +SKIP
     >>> curve.to_dict()["peak_frequency_hz"]  # doctest: +SKIP
     """
-    from .continuation import ContinuationSettings
-    from .floquet import hill_stability, stability_along
+    job = _CurveJob(system, speed, alpha0_deg, f_start, f_stop, amplitude_deg,
+                    second_amplitude_deg, phase_deg, n_harmonics, rms_tol, energy_tol,
+                    max_harmonics, bool(stability), stability_stride, settings, n_time)
+    branch = _curve_branch(job)
+    return _curve(job, branch, _curve_stability(job, branch) if job.stability else None)
 
-    for name, v in (("speed", speed), ("f_start", f_start), ("f_stop", f_stop)):
-        if not (isinstance(v, (int, float, np.floating)) and np.isfinite(v) and v > 0):
-            raise CaseError(f"{name} must be a positive number; got {v!r}")
-    if f_start == f_stop:
-        raise CaseError(f"f_start and f_stop must differ; got {f_start} and {f_stop}")
-    if n_harmonics is not None and (int(n_harmonics) != n_harmonics or n_harmonics < 1):
-        raise CaseError(f"n_harmonics must be a positive integer or None; got {n_harmonics!r}")
-    hill_size = (2 * (n_harmonics or 5) + 3) * (system.aero.n_states + 2 * system.n_modes)
-    if stability and hill_size > 2000:
-        raise CaseError(f"stability=True needs a Hill eigenproblem of size {hill_size} for this "
-                        f"system ({system.aero.n_states} aerodynamic states): use the ROM, or "
-                        "stability=False for the full-order curve")
-    settings = (ContinuationSettings(ds=0.1, ds_max=0.3, max_steps=2000) if settings is None
-                else settings)
-    gust = GustHarmonics(float(amplitude_deg), float(second_amplitude_deg), float(phase_deg))
+
+def frequency_responses_hb(system, conditions, f_start: float, f_stop: float,
+                           **options) -> list:
+    """Several harmonic-balance curves, each continued while the last one's stability runs.
+
+    The continuation of a curve is interpreter-bound and runs on this thread; Hill's
+    eigenproblems release the interpreter lock, so the stability of each curve runs on a
+    background thread (with its own ``floquet.stability_along`` workers) while the next
+    curve is continued.  Each curve is computed exactly as by :func:`frequency_response_hb`
+    alone (the same calls on the same inputs).
+
+    Parameters
+    ----------
+    conditions : iterable of (speed m/s, alpha0 deg)
+    f_start, f_stop, options : as for :func:`frequency_response_hb`
+
+    Returns
+    -------
+    list, in the order of ``conditions``, of a PeriodicCurve or, for a curve that
+    failed, the :class:`aeroplate.errors.AeroplateError` it raised (the others go on)
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    from ..errors import AeroplateError
+
+    jobs = [_CurveJob(system, U, a, f_start, f_stop, **_job_options(options))
+            for U, a in conditions]
+    background = ThreadPoolExecutor(max_workers=1)
+    pending = []
+    try:
+        for job in jobs:
+            try:
+                branch = _curve_branch(job)
+            except AeroplateError as exc:
+                pending.append((job, exc, None))
+                continue
+            pending.append((job, branch, background.submit(_curve_stability, job, branch)
+                            if job.stability else None))
+        out = []
+        for job, branch, future in pending:
+            if isinstance(branch, AeroplateError):
+                out.append(branch)
+                continue
+            try:
+                out.append(_curve(job, branch, None if future is None else future.result()))
+            except AeroplateError as exc:
+                out.append(exc)
+        return out
+    finally:  # on an error or Ctrl-C, drop the stability runs not yet started
+        background.shutdown(wait=True, cancel_futures=True)
+
+
+_JOB_DEFAULTS = dict(amplitude_deg=0.75, second_amplitude_deg=0.0, phase_deg=0.0,
+                     n_harmonics=None, rms_tol=1e-3, energy_tol=1e-4, max_harmonics=15,
+                     stability=True, stability_stride=10, settings=None, n_time=None)
+
+
+def _job_options(options: dict) -> dict:
+    bad = sorted(set(options) - set(_JOB_DEFAULTS))
+    if bad:
+        raise CaseError(f"unknown harmonic-balance option(s) {bad}; expected some of "
+                        f"{', '.join(_JOB_DEFAULTS)}")
+    return {**_JOB_DEFAULTS, **options}
+
+
+@dataclass(frozen=True, eq=False)
+class _CurveJob:
+    """The inputs of one frequency-response curve, checked (see frequency_response_hb)."""
+
+    system: object
+    speed: float
+    alpha0_deg: float
+    f_start: float
+    f_stop: float
+    amplitude_deg: float
+    second_amplitude_deg: float
+    phase_deg: float
+    n_harmonics: int | None
+    rms_tol: float
+    energy_tol: float
+    max_harmonics: int
+    stability: bool
+    stability_stride: int
+    settings: object
+    n_time: int | None
+
+    def __post_init__(self):
+        from .continuation import ContinuationSettings
+
+        for name in ("speed", "f_start", "f_stop"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float, np.floating)) and np.isfinite(v) and v > 0):
+                raise CaseError(f"{name} must be a positive number; got {v!r}")
+            object.__setattr__(self, name, float(v))
+        if not (isinstance(self.alpha0_deg, (int, float, np.floating))
+                and np.isfinite(self.alpha0_deg)):
+            raise CaseError(f"alpha0_deg must be a finite number; got {self.alpha0_deg!r}")
+        object.__setattr__(self, "alpha0_deg", float(self.alpha0_deg))
+        if self.f_start == self.f_stop:
+            raise CaseError(f"f_start and f_stop must differ; got {self.f_start} and "
+                            f"{self.f_stop}")
+        H = self.n_harmonics
+        if H is not None and (int(H) != H or H < 1):
+            raise CaseError(f"n_harmonics must be a positive integer or None; got {H!r}")
+        system = self.system
+        hill_size = (2 * (H or 5) + 3) * (system.aero.n_states + 2 * system.n_modes)
+        if self.stability and hill_size > 2000:
+            raise CaseError(f"stability=True needs a Hill eigenproblem of size {hill_size} for "
+                            f"this system ({system.aero.n_states} aerodynamic states): use the "
+                            "ROM, or stability=False for the full-order curve")
+        if self.settings is None:
+            object.__setattr__(self, "settings",
+                               ContinuationSettings(ds=0.1, ds_max=0.3, max_steps=2000))
+
+    @property
+    def gust(self) -> GustHarmonics:
+        return GustHarmonics(float(self.amplitude_deg), float(self.second_amplitude_deg),
+                             float(self.phase_deg))
+
+
+@dataclass(frozen=True, eq=False)
+class _CurveBranch:
+    """A continued curve at its final H, before its stability."""
+
+    harmonics: int
+    X: np.ndarray          # (n_points, 2H + 1, n) coefficients
+    freq: np.ndarray       # (n_points,) Hz
+    rms: np.ndarray        # (n_points,) tip RMS, m
+    peak: int              # index of the largest RMS
+    convergence: HarmonicConvergence
+    branch: object         # the continuation's Branch (folds, message)
+
+
+def _curve_branch(job: _CurveJob) -> _CurveBranch:
+    """Continue the curve, raising H at its peak until the criterion holds."""
+    system, speed, alpha0_deg, gust = job.system, job.speed, job.alpha0_deg, job.gust
     tip = _tip(system)
-    h = system.structure.thickness
     xs = _coordinate_scale(system)
     n = system.n_modes
-    H = 5 if n_harmonics is None else int(n_harmonics)
+    H = 5 if job.n_harmonics is None else int(job.n_harmonics)
     history = []
     while True:
-        problem = forced_problem(system, speed, alpha0_deg, gust, H, n_time)
-        branch = _forced_branch(problem, float(f_start), float(f_stop), settings, xs)
+        problem = forced_problem(system, speed, alpha0_deg, gust, H, job.n_time)
+        branch = _forced_branch(problem, float(job.f_start), float(job.f_stop), job.settings,
+                                xs)
         xsol = np.array([p.x * xs for p in branch.points])
         freq = np.array([p.p for p in branch.points])
         rms = np.array([tip_statistics(x.reshape(-1, n), tip)[1] for x in xsol])
@@ -877,37 +1001,59 @@ def frequency_response_hb(system, speed: float, alpha0_deg: float, f_start: floa
         Hc, xc = H, xsol[ipk]
         while True:
             change, top = _check_harmonics(system, speed, alpha0_deg, gust, Hc, xc, freq[ipk],
-                                           tip, n_time)
+                                           tip, job.n_time)
             history.append((Hc, change, top))
-            ok = change < rms_tol and top < energy_tol
-            if ok or n_harmonics is not None or Hc + 2 > max_harmonics:
+            ok = change < job.rms_tol and top < job.energy_tol
+            if ok or job.n_harmonics is not None or Hc + 2 > job.max_harmonics:
                 break
-            xc, _ = solve_forced(forced_problem(system, speed, alpha0_deg, gust, Hc + 2, n_time),
+            xc, _ = solve_forced(forced_problem(system, speed, alpha0_deg, gust, Hc + 2,
+                                                job.n_time),
                                  2 * np.pi * freq[ipk], resize(xc, n, Hc + 2))
             Hc += 2
         if Hc == H:
             break
         H = Hc  # rerun the curve once with the converged H
-    conv = HarmonicConvergence(H, float(freq[ipk]), float(change), float(top), rms_tol,
-                               energy_tol, bool(change < rms_tol and top < energy_tol),
+    conv = HarmonicConvergence(H, float(freq[ipk]), float(change), float(top), job.rms_tol,
+                               job.energy_tol,
+                               bool(change < job.rms_tol and top < job.energy_tol),
                                tuple(history))
-    X = xsol.reshape(len(xsol), 2 * H + 1, n)
-    stable = np.ones(len(X), dtype=bool)
-    mult = np.full(len(X), np.nan)
-    if stability:
-        stable, mult, _ = stability_along(
-            lambda i: hill_stability(system, speed, 2 * np.pi * freq[i], X[i]), len(X),
-            [fd.index for fd in branch.folds], stability_stride)
+    return _CurveBranch(H, xsol.reshape(len(xsol), 2 * H + 1, n), freq, rms, ipk, conv, branch)
+
+
+def _curve_stability(job: _CurveJob, curve: _CurveBranch) -> tuple[np.ndarray, np.ndarray]:
+    """(stable, max_multiplier) of every point by Hill's method (floquet.stability_along)."""
+    from .floquet import hill_stability, stability_along
+
+    X, freq = curve.X, curve.freq
+    stable, mult, _ = stability_along(
+        lambda i: hill_stability(job.system, job.speed, 2 * np.pi * freq[i], X[i]), len(X),
+        [fd.index for fd in curve.branch.folds], job.stability_stride)
+    return stable, mult
+
+
+def _curve(job: _CurveJob, curve: _CurveBranch, stability) -> PeriodicCurve:
+    """The PeriodicCurve of a continued branch and its stability (None: not computed)."""
+    system = job.system
+    tip = _tip(system)
+    h = system.structure.thickness
+    xs = _coordinate_scale(system)
+    n = system.n_modes
+    X = curve.X
+    if stability is None:
+        stable, mult = np.ones(len(X), dtype=bool), np.full(len(X), np.nan)
+    else:
+        stable, mult = stability
     means = np.array([tip_statistics(x, tip)[0] for x in X])
     folds = tuple((float(fd.p), tip_statistics((fd.x * xs).reshape(-1, n), tip)[1] / h)
-                  for fd in branch.folds)
-    return _labelled(system, PeriodicCurve(method="hb", harmonics=H, speed=float(speed),
-                         alpha0_deg=float(alpha0_deg), amplitude_deg=float(amplitude_deg),
-                         frequency_hz=_frozen(freq), rms_deflection_over_thickness=_frozen(rms / h),
-                         mean_deflection=_frozen(means), stable=_frozen(stable),
-                         max_multiplier=_frozen(mult), coefficients=_frozen(X), folds=folds,
-                         peak_frequency_hz=float(freq[ipk]), convergence=conv,
-                         message=branch.message, stability_computed=bool(stability)))
+                  for fd in curve.branch.folds)
+    return _labelled(system, PeriodicCurve(
+        method="hb", harmonics=curve.harmonics, speed=job.speed, alpha0_deg=job.alpha0_deg,
+        amplitude_deg=float(job.amplitude_deg), frequency_hz=_frozen(curve.freq),
+        rms_deflection_over_thickness=_frozen(curve.rms / h), mean_deflection=_frozen(means),
+        stable=_frozen(stable), max_multiplier=_frozen(mult), coefficients=_frozen(X),
+        folds=folds, peak_frequency_hz=float(curve.freq[curve.peak]),
+        convergence=curve.convergence, message=curve.branch.message,
+        stability_computed=stability is not None))
 
 
 # ----------------------------------------------------------------------------- LCO branch

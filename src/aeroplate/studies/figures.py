@@ -29,7 +29,7 @@ import numpy as np
 from ..aeroelastic import CoupledSystem
 from ..analyses.branches import track_branches
 from ..analyses.flutter import flutter_scan
-from ..analyses.harmonic_balance import frequency_response_hb
+from ..analyses.harmonic_balance import frequency_responses_hb
 from ..analyses.lco_map import lco_map
 from ..analyses.simulation import simulate
 from ..case import Case
@@ -208,21 +208,24 @@ def figure_f3(settings: StudySettings) -> Figure:
     curves, periodic, sets, summary = {}, {}, [], []
     conditions = [(U, a, d) for U in speeds for a in ALPHAS for d in ("up", "down")]
     stepped = iter(frequency_responses(system, conditions, freqs, GUST_DEG, dur))  # batched
+    # the periodic curves by harmonic balance around the resonances, each continued while
+    # the last one's stability runs (the quick run draws them at alpha0 = 0 only, where the
+    # jump is, with H = 5 fixed instead of the convergence criterion and without stability)
+    hb_conditions = [(U, a) for U in speeds for a in ALPHAS if not settings.quick or a == 0.0]
+    hb_curves = dict(zip(hb_conditions, frequency_responses_hb(
+        system, hb_conditions, 2.0, HB_STOP_HZ, amplitude_deg=GUST_DEG,
+        n_harmonics=QUICK_HARMONICS if settings.quick else None,
+        stability=not settings.quick)))
     for U in speeds:
         for a in ALPHAS:
             up, dn = next(stepped), next(stepped)
             curves[(U, a)] = (up, dn)
-            try:  # the periodic curve by harmonic balance around the resonances (the
-                # quick run draws it at alpha0 = 0 only, where the jump is, with H = 5 fixed
-                # instead of the convergence criterion and without its stability)
-                if not settings.quick or a == 0.0:
-                    periodic[(U, a)] = frequency_response_hb(
-                        system, U, a, 2.0, HB_STOP_HZ, amplitude_deg=GUST_DEG,
-                        n_harmonics=QUICK_HARMONICS if settings.quick else None,
-                        stability=not settings.quick)
-            except AeroplateError as exc:
+            hb = hb_curves.get((U, a))
+            if isinstance(hb, AeroplateError):
                 summary.append(("F3", f"U = {U:g} m/s, alpha0 = {a:g} deg",
-                                f"harmonic balance failed: {exc}"))
+                                f"harmonic balance failed: {hb}"))
+            elif hb is not None:
+                periodic[(U, a)] = hb
             jump = largest_jump(up.frequency, up.rms_deflection_over_thickness)
             hb = periodic.get((U, a))
             hb_text = "" if hb is None else (
