@@ -1,9 +1,10 @@
 """Wall time of the reference studies: `reproduce all --quick` and the full `reproduce all`.
 
-Run: python benchmarks/bench_reproduce.py [--quick-only]
+Run: python benchmarks/bench_reproduce.py [--quick-only] [--workers N]
 Targets (issue of parameter studies at scale): quick <= 10 s, full <= 30 s on this 2-core
 machine; measured and explained in docs/limits.md section 8.  Thread settings: one BLAS
-thread (set below unless given), numba threads = one per core.
+thread (set below unless given), numba threads = one per core, figures on ``--workers``
+processes (default 2, as the CLI).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_k, "1")  # before numpy is imported (inside main)
 
 
-def main(quick_only: bool = False) -> dict:
+def main(quick_only: bool = False, workers: int = 2) -> dict:
     import aeroplate
     from aeroplate.studies.reproduce import reproduce
 
@@ -27,14 +28,17 @@ def main(quick_only: bool = False) -> dict:
     for quick in ((True,) if quick_only else (True, False)):
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
-            res = reproduce(case, ["all"], tmp, quick=quick, force=True)
+            res = reproduce(case, ["all"], tmp, quick=quick, force=True, workers=workers)
             dt = time.perf_counter() - t0
         label = "quick" if quick else "full"
         out[label] = dt
         per = ", ".join(f"{k} {v:.1f}" for k, v in res.timings_s.items())
-        print(f"reproduce all {'--quick' if quick else '       '}  {dt:7.1f} s   ({per})")
+        print(f"reproduce all {'--quick' if quick else '       '}  {dt:7.1f} s on {workers} "
+              f"process(es)   ({per})")
     return out
 
 
 if __name__ == "__main__":
-    main(quick_only="--quick-only" in sys.argv)
+    args = sys.argv[1:]
+    main(quick_only="--quick-only" in args,
+         workers=int(args[args.index("--workers") + 1]) if "--workers" in args else 2)

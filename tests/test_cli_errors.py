@@ -72,6 +72,7 @@ def test_no_command_prints_the_help(capsys):
      ["--direction", "sideways"]),
     (["lco", "--speed", "20", "--alpha0-deg", "0", "--duration", "0"], ["--duration"]),
     (["reproduce", "F11", "--out", "x"], ["F11"]),
+    (["reproduce", "F4", "--out", "x", "--workers", "0"], ["--workers", "0", "[1, 64]"]),
 ])
 def test_bad_arguments_are_refused_before_any_model_is_built(no_build, capsys, argv, words):
     assert_clean_error(*run(argv, capsys), *words)
@@ -147,8 +148,8 @@ def test_ctrl_c_exits_130_and_leaves_only_complete_files(default_model, tmp_path
     env = dict(os.environ)
     start = ("import signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
              "from aeroplate.cli import run; run()")
-    proc = subprocess.Popen([sys.executable, "-c", start,
-                             "reproduce", "F3", "F4", "--quick", "--out", str(tmp_path)],
+    proc = subprocess.Popen([sys.executable, "-c", start, "reproduce", "F3", "F4", "--quick",
+                             "--workers", "1", "--out", str(tmp_path)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
     deadline = time.monotonic() + 120
     seen = ""

@@ -747,23 +747,33 @@ def reproduce(figures: list[str] = typer.Argument(None, help="F2, F2L, F3 ... F1
                   "quarter-chord lattice and ROM rule), artifacts included."),
               force: bool = typer.Option(False, "--force", help="Recompute figures whose files "
                                          "are already complete for the same inputs."),
+              workers: Optional[int] = typer.Option(
+                  None, "--workers", help="Processes computing figures (default: 2, or 1 on "
+                  "one CPU); the files do not depend on it."),
               case: Optional[Path] = CaseOption, json_out: bool = JsonOption) -> None:
     """The reference studies F2-F10 (and F2L, the LCO map): figures, NetCDF data, summary.md."""
-    from .studies.reproduce import figure_names, reproduce as run
+    from .cpus import usable_cpus
+    from .errors import CaseError
+    from .studies.reproduce import _check_workers, figure_names, reproduce as run
     from .validation import output_dir
     names = figure_names(figures)
+    n_workers = min(2, usable_cpus()) if workers is None else workers
+    try:
+        _check_workers(n_workers)
+    except CaseError as exc:
+        raise CaseError(str(exc).replace("workers", "--workers", 1)) from None
     folder = output_dir(out, "--out")
     c = _case(case)
     with Progress("reproduce") as progress:
         res = run(c, names, folder, quick=quick, as_published=as_published, force=force,
-                  progress=progress)
+                  progress=progress, workers=n_workers)
     data = res.to_dict()
     if json_out:
         emit(data)
         return
     skipped = f", {len(res.skipped)} already complete" if res.skipped else ""
     say(f"wrote {len(res.figures)} figures and summary.md to {out} "
-        f"({sum(res.timings_s.values()):.0f} s{skipped})")
+        f"({res.elapsed_s:.0f} s{skipped})")
 
 
 # ----------------------------------------------------------------------------- sweeps

@@ -30,11 +30,12 @@ orbit); it is reported but not counted in the stability decision.
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+
+from ..cpus import usable_cpus
 
 __all__ = ["FloquetResult", "hill_stability", "stability_along"]
 
@@ -205,14 +206,6 @@ def hill_stability(system, speed: float, omega: float, coefficients: np.ndarray,
                          hill_harmonics=Hs)
 
 
-def _usable_cpus() -> int:
-    """CPUs this process may run on (its affinity, e.g. a batch job's allocation)."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):
-        return os.cpu_count() or 1
-
-
 def stability_along(evaluate, n_points: int, breaks=(), stride: int = 10,
                     workers: int | None = None):
     """Stability of every point of a branch from Hill's method at a subset of them.
@@ -240,7 +233,7 @@ def stability_along(evaluate, n_points: int, breaks=(), stride: int = 10,
     ends = [b for b in cuts] + [n_points - 1]
     step = max(1, int(stride))
     segments = [sorted(set(range(s0, e0 + 1, step)) | {e0}) for s0, e0 in zip(starts, ends)]
-    n_workers = min(4, _usable_cpus()) if workers is None else max(1, int(workers))
+    n_workers = min(4, usable_cpus()) if workers is None else max(1, int(workers))
     pool = ThreadPoolExecutor(max_workers=n_workers) if n_workers > 1 else None
 
     def run(indices):

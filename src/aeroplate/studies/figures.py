@@ -417,3 +417,6 @@ FIGURES = {"F2": figure_f2, "F2L": figure_f2l, "F3": figure_f3, "F4": figure_f4,
            "F6": figure_f6, "F7": figure_f7, "F8": figure_f8, "F9": figure_f9,
            "F10": figure_f10}
 """The reference figures, by name."""
+
+SHARED_RUNS = (("F5", "F6"), ("F7", "F8"), ("F9", "F10"))
+"""Figures drawn from the same memoized runs: computed in one process, in this order."""

@@ -1,7 +1,10 @@
 """Run reference figures into a folder: PNG + NetCDF per figure and ``summary.md``.
 
 Every file is written atomically (a temporary name, then a rename), so an
-interrupted run leaves only complete files.  A figure whose PNG and NetCDF are
+interrupted run leaves only complete files.  With ``workers`` > 1 the figures are shared
+between this process and worker processes (started by spawn, each computing whole
+figures, those drawn from the same runs together); every figure is computed by the same
+function on the same inputs, so the files do not depend on the number of workers.  A figure whose PNG and NetCDF are
 there and whose NetCDF records the same case, settings and package version is
 skipped (``force=True`` recomputes), so an interrupted run resumes where it
 stopped.  The summary carries the package version and the case TOML.
@@ -9,7 +12,9 @@ stopped.  The summary carries the package version and the case TOML.
 
 from __future__ import annotations
 
+import threading
 import time
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -19,7 +24,7 @@ from ..case import Case
 from ..errors import CaseError
 from ..plots.base import save
 from ..results import write_atomically
-from .figures import FIGURES, StudySettings, study_system
+from .figures import FIGURES, SHARED_RUNS, StudySettings, study_system
 
 
 @dataclass(frozen=True)
@@ -29,8 +34,10 @@ class Reproduction:
     Attributes
     ----------
     out : the folder; figures : the names run or found complete, in order
-    timings_s : seconds per figure (0 for a skipped one); skipped : found complete
+    timings_s : seconds per figure (0 for a skipped one; with workers, figures overlap,
+        so these add up to more than the wall time); skipped : found complete
     configuration : which configuration ran; rows : the summary rows
+    elapsed_s : wall time of the whole run, s; workers : processes that computed figures
     """
 
     out: Path
@@ -39,13 +46,16 @@ class Reproduction:
     skipped: tuple[str, ...]
     configuration: str
     rows: tuple
+    elapsed_s: float = float("nan")
+    workers: int = 1
 
     def to_dict(self) -> dict:
         """The JSON form (keys of ``aeroplate reproduce --json``)."""
         return {"out": str(self.out), "figures": list(self.figures),
                 "timings_s": dict(self.timings_s), "skipped": list(self.skipped),
                 "configuration": self.configuration, "summary": str(self.out / "summary.md"),
-                "package_version": __version__}
+                "package_version": __version__, "elapsed_s": self.elapsed_s,
+                "workers": self.workers}
 
 
 def figure_names(figures) -> list[str]:
@@ -76,35 +86,93 @@ def _complete(out: Path, name: str, settings: StudySettings) -> tuple | None:
     return tuple(tuple(r.split(" | ", 2)) for r in rows.split("\n") if r)
 
 
-def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
-              as_published: bool = False, force: bool = False,
-              progress: Callable | None = None) -> Reproduction:
-    """Run the named figures (or all) into ``out``; writes summary.md.
-
-    ``progress(i, n, label)`` is called before each figure.
-    """
-    names = figure_names(figures)
-    settings = StudySettings.of(case, quick, as_published)
-    folder = Path(out)
-    folder.mkdir(parents=True, exist_ok=True)
-    rows, timings, skipped = [], {}, []
-    for i, name in enumerate(names):
-        if progress is not None:
-            progress(i, len(names), name)
-        done = None if force else _complete(folder, name, settings)
-        if done is not None:
-            rows += list(done)
-            timings[name] = 0.0
-            skipped.append(name)
-            continue
+def _compute(settings: StudySettings, names, folder: str) -> list:
+    """Compute and write the figures ``names`` in order: [(name, rows, seconds)]."""
+    out = []
+    for name in names:
         t0 = time.perf_counter()
         fig = FIGURES[name](settings)
         fig.data.attrs["summary_rows"] = "\n".join(" | ".join(r) for r in fig.rows)
-        write_atomically(folder / f"{name}.nc",
+        write_atomically(Path(folder) / f"{name}.nc",
                          lambda p, ds=fig.data: ds.to_netcdf(p, engine="h5netcdf"))
-        write_atomically(folder / f"{name}.png", lambda p, f=fig.figure: save(f, p))
-        rows += list(fig.rows)
-        timings[name] = time.perf_counter() - t0
+        write_atomically(Path(folder) / f"{name}.png", lambda p, f=fig.figure: save(f, p))
+        out.append((name, tuple(fig.rows), time.perf_counter() - t0))
+    return out
+
+
+def _groups(names) -> list[tuple[str, ...]]:
+    """The figures to compute as units of work: those drawn from the same runs together,
+    the others alone; in the order asked for."""
+    groups, seen = [], set()
+    for name in names:
+        if name in seen:
+            continue
+        shared = next((g for g in SHARED_RUNS if name in g), (name,))
+        group = tuple(n for n in shared if n in names)
+        groups.append(group)
+        seen.update(group)
+    return groups
+
+
+def _check_workers(workers) -> int:
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 64:
+        raise CaseError(f"workers must be an integer within [1, 64]; got {workers!r}")
+    return workers
+
+
+def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
+              as_published: bool = False, force: bool = False,
+              progress: Callable | None = None, workers: int = 1) -> Reproduction:
+    """Run the named figures (or all) into ``out``; writes summary.md.
+
+    ``progress(i, n, label)`` is called before each figure this process computes and as the
+    workers' figures come back.  ``workers`` > 1 computes figures in that many processes
+    in all (this one and ``workers - 1`` started by spawn: call it under
+    ``if __name__ == "__main__":`` in a script); this process takes F3, the longest, first
+    and then the figures no worker has started.  A figure that fails stops the run with its
+    error once the running figures are written; a worker that dies has its figures
+    computed here.
+    """
+    names = figure_names(figures)
+    n_proc = _check_workers(workers)
+    settings = StudySettings.of(case, quick, as_published)
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    study_system(settings.case_toml)  # built (and cached on disk) before any worker starts
+    done_rows, timings, skipped = {}, {}, []
+    todo = []
+    for name in names:
+        done = None if force else _complete(folder, name, settings)
+        if done is None:
+            todo.append(name)
+        else:
+            done_rows[name], timings[name] = list(done), 0.0
+            skipped.append(name)
+    groups = _groups(todo)
+    if "F3" in todo:  # the longest figure starts at once, here
+        groups.sort(key=lambda g: g != ("F3",))
+    n_proc = max(1, min(n_proc, len(groups)))
+    count = [len(skipped)]
+
+    def record(results):
+        for name, rows, seconds in results:
+            done_rows[name], timings[name] = list(rows), seconds
+
+    def tell(label):
+        if progress is not None:
+            progress(count[0], len(names), label)
+
+    if n_proc == 1:
+        for group in groups:
+            for name in group:
+                tell(name)
+                record(_compute(settings, (name,), str(folder)))
+                count[0] += 1
+    else:
+        _run_on_workers(settings, groups, folder, n_proc, record, tell, count)
+    rows = [r for name in names for r in done_rows[name]]
+    timings = {name: timings[name] for name in names}
     if progress is not None:
         progress(len(names), len(names), "summary")
     system = study_system(settings.case_toml)
@@ -126,4 +194,76 @@ def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
     write_atomically(folder / "summary.md",
                      lambda p: p.write_text("\n".join(lines) + "\n"))
     return Reproduction(folder, tuple(names), timings, tuple(skipped), settings.configuration,
-                        tuple(rows))
+                        tuple(rows), time.perf_counter() - t_start, n_proc)
+
+
+def _run_on_workers(settings, groups, folder, n_proc, record, tell, count):
+    """Compute ``groups`` here and on ``n_proc - 1`` spawned processes, each taking the next
+    group not started; this process starts with the first group."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
+
+    pending = deque(groups[1:])
+    lock = threading.Lock()
+    futures = []  # (group, future), in the order submitted
+    pool = ProcessPoolExecutor(max_workers=n_proc - 1,
+                               mp_context=multiprocessing.get_context("spawn"))
+
+    def take():
+        with lock:
+            return pending.popleft() if pending else None
+
+    def feed(_=None):  # one group per worker at a time, so this process can take the rest
+        with lock:  # popped and submitted under the lock: take() sees every group somewhere
+            if not pending:
+                return
+            group = pending.popleft()
+            try:
+                future = pool.submit(_compute, settings, group, str(folder))
+            except (BrokenProcessPool, RuntimeError):  # dead pool or shut down: do it here
+                pending.appendleft(group)
+                return
+            futures.append((group, future))
+        future.add_done_callback(feed)
+
+    try:
+        for _ in range(n_proc - 1):
+            feed()
+        group = groups[0]
+        while group is not None:
+            for name in group:
+                tell(name)
+                record(_compute(settings, (name,), str(folder)))
+                count[0] += 1
+            group = take()
+        error = None
+        i = 0
+        while True:
+            with lock:
+                if i >= len(futures):
+                    break
+                group, future = futures[i]
+            i += 1
+            try:
+                record(future.result())
+                count[0] += len(group)
+                tell(", ".join(group) + " (worker)")
+            except BrokenProcessPool:  # a worker died: compute its figures here
+                for name in group:
+                    for stale in folder.glob(f".{name}.*.tmp*"):  # what it was writing
+                        stale.unlink(missing_ok=True)
+                    tell(name)
+                    record(_compute(settings, (name,), str(folder)))
+                    count[0] += 1
+            except Exception as exc:  # noqa: BLE001 - re-raised once the others are written
+                error = error or exc
+        for group in list(pending):  # left by a pool that broke before taking them
+            for name in group:
+                tell(name)
+                record(_compute(settings, (name,), str(folder)))
+                count[0] += 1
+        if error is not None:
+            raise error
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)

@@ -1,0 +1,116 @@
+"""The reference studies on several processes: the same files as on one, a worker that is
+killed has its figures computed by the parent, and Ctrl-C leaves only complete files."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from aeroplate import Case
+from aeroplate.errors import CaseError
+from aeroplate.studies.reproduce import reproduce
+
+# F4 alone and the F7/F8 pair (one set of runs): with two processes the parent computes F4
+# and a spawned worker F7 and F8.  Quick runs: about 1 s of figures and 2 s of start-up.
+NAMES = ["F4", "F7", "F8"]
+
+
+def data(folder: Path, name: str) -> dict:
+    import xarray as xr
+    with xr.open_dataset(folder / f"{name}.nc", engine="h5netcdf") as ds:
+        return {k: ds[k].values.copy() for k in ds.variables}, dict(ds.attrs)
+
+
+@pytest.fixture(scope="module")
+def one_process(default_model, tmp_path_factory):
+    out = tmp_path_factory.mktemp("one")
+    return out, reproduce(Case.default(), NAMES, out, quick=True, workers=1)
+
+
+def assert_same_figures(a: Path, b: Path, names):
+    for name in names:
+        (va, aa), (vb, ab) = data(a, name), data(b, name)
+        assert va.keys() == vb.keys()
+        for k in va:
+            np.testing.assert_array_equal(va[k], vb[k], err_msg=f"{name}: {k}")
+        assert aa == ab, name  # provenance and summary rows included
+        assert (b / f"{name}.png").stat().st_size > 0
+
+
+def test_two_processes_write_what_one_writes(one_process, tmp_path):
+    ref_dir, ref = one_process
+    res = reproduce(Case.default(), NAMES, tmp_path, quick=True, workers=2)
+    assert res.workers == 2 and ref.workers == 1
+    assert res.rows == ref.rows and res.figures == ref.figures
+    assert_same_figures(ref_dir, tmp_path, NAMES)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [f"{n}.{e}" for n in NAMES for e in ("nc", "png")] + ["summary.md"])
+    assert res.to_dict()["elapsed_s"] > 0 and res.to_dict()["workers"] == 2
+
+
+def test_a_killed_worker_has_its_figures_computed_here(one_process, tmp_path):
+    # SIGKILL the spawned worker as soon as it exists: its pending figures (F7, F8) come
+    # back as a broken pool and the parent computes them; the files are the same.
+    ref_dir, ref = one_process
+    before = {p.pid for p in multiprocessing.active_children()}
+    killed = []
+
+    def kill_the_worker():
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not killed:
+            for p in multiprocessing.active_children():
+                if p.pid not in before:
+                    os.kill(p.pid, signal.SIGKILL)
+                    killed.append(p.pid)
+                    break
+            time.sleep(0.005)
+
+    killer = threading.Thread(target=kill_the_worker)
+    killer.start()
+    res = reproduce(Case.default(), NAMES, tmp_path, quick=True, workers=2)
+    killer.join()
+    assert killed, "no worker process was started"
+    assert res.rows == ref.rows
+    assert_same_figures(ref_dir, tmp_path, NAMES)
+    assert not [p for p in tmp_path.iterdir() if ".tmp" in p.name]
+
+
+def test_ctrl_c_on_two_processes_leaves_only_complete_files(default_model, tmp_path):
+    # As a terminal's Ctrl-C does: SIGINT to the whole process group (the parent computing
+    # F3, the worker F4), in a session of its own so the test runner is not hit.
+    start = ("import signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
+             "from aeroplate.cli import run; run()")
+    proc = subprocess.Popen([sys.executable, "-c", start, "reproduce", "F3", "F4", "--quick",
+                             "--workers", "2", "--out", str(tmp_path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    seen = ""
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        line = proc.stderr.readline()
+        seen += line
+        if "reproduce: 0/2 F3" in line or not line:
+            break
+    time.sleep(1.0)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, (proc.returncode, seen + err)
+    assert "interrupted" in err and "Traceback" not in err
+    names = sorted(p.name for p in Path(tmp_path).iterdir())
+    assert not [n for n in names if ".tmp" in n], names
+    assert "F3.nc" not in names  # interrupted during F3
+
+
+@pytest.mark.parametrize("workers", [0, 65, 1.5, True, "2"])
+def test_bad_worker_counts_are_refused(workers, tmp_path):
+    with pytest.raises(CaseError, match=r"workers must be an integer within \[1, 64\]"):
+        reproduce(Case.default(), ["F4"], tmp_path, quick=True, workers=workers)
