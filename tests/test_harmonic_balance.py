@@ -391,8 +391,12 @@ def test_curves_together_equal_each_alone_and_a_failure_stops_only_its_own(rom, 
     assert all(isinstance(c, hb.PeriodicCurve) and not c.stability_computed for c in out)
     with pytest.raises(CaseError, match="unknown harmonic-balance option"):
         hb.frequency_responses_hb(rom, conditions, 11.8, 12.8, harmonics=5)
-    with pytest.raises(CaseError, match="alpha0_deg must be a finite number"):
-        hb.frequency_responses_hb(rom, [(SPEED, float("nan"))], 11.8, 12.8)
+    # bad inputs of one curve are that curve's error; a malformed condition stops the call
+    bad = hb.frequency_responses_hb(rom, [(SPEED, float("nan")), (-1.0, 0.0)], 11.8, 12.8)
+    assert isinstance(bad[0], CaseError) and "alpha0_deg must be a finite number" in str(bad[0])
+    assert isinstance(bad[1], CaseError) and "speed must be a positive number" in str(bad[1])
+    with pytest.raises(CaseError, match=r"conditions must be \(speed m/s, alpha0 deg\) pairs"):
+        hb.frequency_responses_hb(rom, [SPEED], 11.8, 12.8)
 
 
 def test_forcing_harmonics_only_equal_the_whole_blocks(rom):

@@ -3,6 +3,8 @@ killed has its figures computed by the parent, and Ctrl-C leaves only complete f
 
 from __future__ import annotations
 
+import filecmp
+import functools
 import multiprocessing
 import os
 import signal
@@ -17,11 +19,12 @@ import pytest
 
 from aeroplate import Case
 from aeroplate.errors import CaseError
-from aeroplate.studies.reproduce import reproduce
+from aeroplate.studies.reproduce import _run_on_workers, reproduce
 
-# F4 alone and the F7/F8 pair (one set of runs): with two processes the parent computes F4
-# and a spawned worker F7 and F8.  Quick runs: about 1 s of figures and 2 s of start-up.
-NAMES = ["F4", "F7", "F8"]
+# F4 alone, the F7/F8 pair and the F9/F10 pair (each pair drawn from one set of runs): with
+# two processes the parent starts with F4 and a spawned worker takes a pair at a time.
+# Quick runs: about 2 s of figures and 2 s of start-up.
+NAMES = ["F4", "F7", "F8", "F9", "F10"]
 
 
 def data(folder: Path, name: str) -> dict:
@@ -43,7 +46,7 @@ def assert_same_figures(a: Path, b: Path, names):
         for k in va:
             np.testing.assert_array_equal(va[k], vb[k], err_msg=f"{name}: {k}")
         assert aa == ab, name  # provenance and summary rows included
-        assert (b / f"{name}.png").stat().st_size > 0
+        assert filecmp.cmp(a / f"{name}.png", b / f"{name}.png", shallow=False), name
 
 
 def test_two_processes_write_what_one_writes(one_process, tmp_path):
@@ -58,8 +61,9 @@ def test_two_processes_write_what_one_writes(one_process, tmp_path):
 
 
 def test_a_killed_worker_has_its_figures_computed_here(one_process, tmp_path):
-    # SIGKILL the spawned worker as soon as it exists: its pending figures (F7, F8) come
-    # back as a broken pool and the parent computes them; the files are the same.
+    # SIGKILL the spawned worker as soon as it exists, while both pairs are still to do:
+    # the one it was given comes back as a broken pool, the other was never given; the
+    # parent computes both, and the files are the same.
     ref_dir, ref = one_process
     before = {p.pid for p in multiprocessing.active_children()}
     killed = []
@@ -108,6 +112,40 @@ def test_ctrl_c_on_two_processes_leaves_only_complete_files(default_model, tmp_p
     names = sorted(p.name for p in Path(tmp_path).iterdir())
     assert not [n for n in names if ".tmp" in n], names
     assert "F3.nc" not in names  # interrupted during F3
+
+
+def stub_compute(mode, names, folder):
+    """A stand-in for the figures: in a worker it dies or fails on C as ``mode`` says."""
+    if multiprocessing.parent_process() is not None:
+        if mode == "die":
+            os._exit(1)
+        if mode == "fail" and "C" in names:
+            raise CaseError("figure C failed")
+    else:
+        time.sleep(0.3)  # the parent is slow: the workers take B and C first
+    return [(n, (("row", n),), 0.0) for n in names]
+
+
+@pytest.mark.parametrize("mode", ["ok", "die", "fail"])
+def test_every_group_is_computed_once_or_the_run_stops(mode, tmp_path):
+    # The scheduling alone, on two real spawned workers: every group once (here or on a
+    # worker, also when the workers die with groups still to give out), or, when a figure
+    # fails on a worker, its error, with no group started after it.
+    groups = [("A",), ("B",), ("C",), ("D", "E"), ("F",), ("G",)]
+    done = []
+
+    def record(results):
+        done.extend(name for name, _, _ in results)
+
+    run = functools.partial(_run_on_workers, mode, groups, tmp_path, 3, record,
+                            lambda label: None, [0], compute=stub_compute)
+    if mode == "fail":
+        with pytest.raises(CaseError, match="figure C failed"):
+            run()
+        assert "C" not in done and len(done) == len(set(done))
+    else:
+        run()
+        assert sorted(done) == list("ABCDEFG")
 
 
 @pytest.mark.parametrize("workers", [0, 65, 1.5, True, "2"])

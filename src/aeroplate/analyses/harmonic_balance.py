@@ -53,6 +53,7 @@ sine part of the first harmonic of the tip deflection vanishes.
 
 from __future__ import annotations
 
+import numbers
 import weakref
 from dataclasses import dataclass
 
@@ -865,22 +866,29 @@ def frequency_responses_hb(system, conditions, f_start: float, f_stop: float,
     list, in the order of ``conditions``, of a PeriodicCurve or, for a curve that
     failed, the :class:`aeroplate.errors.AeroplateError` it raised (the others go on)
     """
+    import threading
     from concurrent.futures import ThreadPoolExecutor
 
     from ..errors import AeroplateError
 
-    jobs = [_CurveJob(system, U, a, f_start, f_stop, **_job_options(options))
-            for U, a in conditions]
+    options = _job_options(options)
+    pairs = []
+    for c in conditions:
+        if not (isinstance(c, (tuple, list)) and len(c) == 2):
+            raise CaseError(f"conditions must be (speed m/s, alpha0 deg) pairs; got {c!r}")
+        pairs.append(tuple(c))
+    stop = threading.Event()  # set on an error or Ctrl-C: the stability runs stop early
     background = ThreadPoolExecutor(max_workers=1)
     pending = []
     try:
-        for job in jobs:
-            try:
+        for U, a in pairs:
+            try:  # a curve's inputs, its continuation and then its stability, in its slot
+                job = _CurveJob(system, U, a, f_start, f_stop, **options)
                 branch = _curve_branch(job)
             except AeroplateError as exc:
-                pending.append((job, exc, None))
+                pending.append((None, exc, None))
                 continue
-            pending.append((job, branch, background.submit(_curve_stability, job, branch)
+            pending.append((job, branch, background.submit(_curve_stability, job, branch, stop)
                             if job.stability else None))
         out = []
         for job, branch, future in pending:
@@ -892,8 +900,13 @@ def frequency_responses_hb(system, conditions, f_start: float, f_stop: float,
             except AeroplateError as exc:
                 out.append(exc)
         return out
-    finally:  # on an error or Ctrl-C, drop the stability runs not yet started
+    finally:  # on an error or Ctrl-C, stop the stability runs and drop those not started
+        stop.set()
         background.shutdown(wait=True, cancel_futures=True)
+
+
+class _Stopped(Exception):
+    """Raised inside a stability run that its caller no longer waits for."""
 
 
 _JOB_DEFAULTS = dict(amplitude_deg=0.75, second_amplitude_deg=0.0, phase_deg=0.0,
@@ -935,13 +948,16 @@ class _CurveJob:
 
         for name in ("speed", "f_start", "f_stop"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float, np.floating)) and np.isfinite(v) and v > 0):
+            if not (isinstance(v, numbers.Real) and np.isfinite(v) and v > 0):
                 raise CaseError(f"{name} must be a positive number; got {v!r}")
             object.__setattr__(self, name, float(v))
-        if not (isinstance(self.alpha0_deg, (int, float, np.floating))
-                and np.isfinite(self.alpha0_deg)):
+        try:
+            alpha0 = float(self.alpha0_deg)
+        except (TypeError, ValueError):
+            alpha0 = float("nan")
+        if not np.isfinite(alpha0):
             raise CaseError(f"alpha0_deg must be a finite number; got {self.alpha0_deg!r}")
-        object.__setattr__(self, "alpha0_deg", float(self.alpha0_deg))
+        object.__setattr__(self, "alpha0_deg", alpha0)
         if self.f_start == self.f_stop:
             raise CaseError(f"f_start and f_stop must differ; got {self.f_start} and "
                             f"{self.f_stop}")
@@ -1020,14 +1036,21 @@ def _curve_branch(job: _CurveJob) -> _CurveBranch:
     return _CurveBranch(H, xsol.reshape(len(xsol), 2 * H + 1, n), freq, rms, ipk, conv, branch)
 
 
-def _curve_stability(job: _CurveJob, curve: _CurveBranch) -> tuple[np.ndarray, np.ndarray]:
-    """(stable, max_multiplier) of every point by Hill's method (floquet.stability_along)."""
+def _curve_stability(job: _CurveJob, curve: _CurveBranch,
+                     stop=None) -> tuple[np.ndarray, np.ndarray]:
+    """(stable, max_multiplier) of every point by Hill's method (floquet.stability_along);
+    once the event ``stop`` is set, no further point is evaluated (raises _Stopped)."""
     from .floquet import hill_stability, stability_along
 
     X, freq = curve.X, curve.freq
-    stable, mult, _ = stability_along(
-        lambda i: hill_stability(job.system, job.speed, 2 * np.pi * freq[i], X[i]), len(X),
-        [fd.index for fd in curve.branch.folds], job.stability_stride)
+
+    def evaluate(i):
+        if stop is not None and stop.is_set():
+            raise _Stopped
+        return hill_stability(job.system, job.speed, 2 * np.pi * freq[i], X[i])
+
+    stable, mult, _ = stability_along(evaluate, len(X), [fd.index for fd in curve.branch.folds],
+                                      job.stability_stride)
     return stable, mult
 
 

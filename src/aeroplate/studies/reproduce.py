@@ -12,6 +12,7 @@ stopped.  The summary carries the package version and the case TOML.
 
 from __future__ import annotations
 
+import signal
 import threading
 import time
 from collections import deque
@@ -125,13 +126,14 @@ def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
               progress: Callable | None = None, workers: int = 1) -> Reproduction:
     """Run the named figures (or all) into ``out``; writes summary.md.
 
-    ``progress(i, n, label)`` is called before each figure this process computes and as the
-    workers' figures come back.  ``workers`` > 1 computes figures in that many processes
-    in all (this one and ``workers - 1`` started by spawn: call it under
-    ``if __name__ == "__main__":`` in a script); this process takes F3, the longest, first
-    and then the figures no worker has started.  A figure that fails stops the run with its
-    error once the running figures are written; a worker that dies has its figures
-    computed here.
+    ``progress(i, n, label)`` is called (on this thread) before each figure this process
+    computes and, between those, for the workers' figures that came back.  ``workers`` > 1
+    computes figures in that many processes in all (this one and ``workers - 1`` started by
+    spawn: call it under ``if __name__ == "__main__":`` in a script); this process takes
+    F3, the longest, first and then the figures no worker has started.  A figure that
+    fails stops the run with its error once the running figures are written; a worker
+    that dies has its figures computed here; Ctrl-C terminates the workers, leaving only
+    complete files.
     """
     names = figure_names(figures)
     n_proc = _check_workers(workers)
@@ -197,73 +199,152 @@ def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
                         tuple(rows), time.perf_counter() - t_start, n_proc)
 
 
-def _run_on_workers(settings, groups, folder, n_proc, record, tell, count):
-    """Compute ``groups`` here and on ``n_proc - 1`` spawned processes, each taking the next
-    group not started; this process starts with the first group."""
+def _ignore_sigint() -> None:
+    """Worker start-up: Ctrl-C is the parent's to handle (it stops the workers)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _start_workers(pool, n: int) -> None:
+    """Start the pool's ``n`` processes now, from this thread, with Ctrl-C ignored.
+
+    A spawned process inherits an ignored SIGINT, and Python then installs no
+    KeyboardInterrupt handler, so a Ctrl-C during its start-up (before the pool's
+    initializer runs) cannot kill it with a traceback.  (From a thread other than the main
+    one the signal handler cannot change; the initializer alone covers that case.)
+    """
+    try:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        previous = None
+    try:
+        for _ in range(n):  # each submit to a pool without idle processes starts one
+            pool.submit(int)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+
+
+def _stop_workers(pool) -> None:
+    """Terminate the pool's processes now (their running figures are dropped)."""
+    terminate = getattr(pool, "terminate_workers", None)  # Python >= 3.14
+    if terminate is not None:
+        terminate()
+        return
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        process.terminate()
+
+
+def _run_on_workers(settings, groups, folder, n_proc, record, tell, count,
+                    compute=None):
+    """Compute ``groups`` here and on ``n_proc - 1`` spawned processes.
+
+    One feeder thread per worker takes the next group not started, submits it and waits
+    for it (never submitting from a future's callback).  This process starts with the
+    first group, then takes the rest the same way, and reports the workers' figures
+    between its own.  A worker that dies puts its group back, to be computed here; a
+    figure that fails anywhere stops the taking of new groups.  On Ctrl-C the workers
+    are terminated and what they were writing is removed.  ``compute(settings, names,
+    folder) -> [(name, rows, seconds)]`` is ``_compute`` unless given (a module-level
+    function: the workers import it).
+    """
+    compute = _compute if compute is None else compute
     import multiprocessing
+    import queue
     from concurrent.futures import ProcessPoolExecutor
     from concurrent.futures.process import BrokenProcessPool
 
     pending = deque(groups[1:])
     lock = threading.Lock()
-    futures = []  # (group, future), in the order submitted
-    pool = ProcessPoolExecutor(max_workers=n_proc - 1,
+    failed = threading.Event()
+    finished = queue.Queue()      # (group, results or the exception raised)
+    running = {}                  # feeder -> the group on its worker
+    pool = ProcessPoolExecutor(max_workers=n_proc - 1, initializer=_ignore_sigint,
                                mp_context=multiprocessing.get_context("spawn"))
 
     def take():
         with lock:
-            return pending.popleft() if pending else None
+            return None if failed.is_set() or not pending else pending.popleft()
 
-    def feed(_=None):  # one group per worker at a time, so this process can take the rest
-        with lock:  # popped and submitted under the lock: take() sees every group somewhere
-            if not pending:
-                return
-            group = pending.popleft()
+    def feeder(k):
+        while (group := take()) is not None:
+            running[k] = group
             try:
-                future = pool.submit(_compute, settings, group, str(folder))
-            except (BrokenProcessPool, RuntimeError):  # dead pool or shut down: do it here
-                pending.appendleft(group)
-                return
-            futures.append((group, future))
-        future.add_done_callback(feed)
+                try:
+                    future = pool.submit(compute, settings, group, str(folder))
+                except RuntimeError:  # a broken or shut-down pool
+                    with lock:
+                        pending.appendleft(group)  # computed here, unless the run stops
+                    return
+                try:
+                    results = future.result()
+                except BrokenProcessPool:  # the worker died
+                    for name in group:  # what it was writing
+                        for path in folder.glob(f".{name}.*.tmp*"):
+                            path.unlink(missing_ok=True)
+                    with lock:
+                        pending.appendleft(group)
+                    return
+                except BaseException as exc:  # noqa: BLE001 - a figure failed there
+                    failed.set()
+                    finished.put((group, exc))
+                    return
+            finally:
+                running.pop(k, None)
+            finished.put((group, results))
 
+    def here(group):
+        for name in group:
+            tell(name)
+            record(compute(settings, (name,), str(folder)))
+            count[0] += 1
+
+    errors = []
+
+    def report():  # the workers' figures that came back
+        while True:
+            try:
+                group, results = finished.get_nowait()
+            except queue.Empty:
+                return
+            if isinstance(results, BaseException):
+                errors.append(results)
+                continue
+            record(results)
+            count[0] += len(group)
+            tell(", ".join(group) + " (worker)")
+
+    feeders = [threading.Thread(target=feeder, args=(k,), daemon=True)
+               for k in range(n_proc - 1)]
     try:
-        for _ in range(n_proc - 1):
-            feed()
+        _start_workers(pool, n_proc - 1)
+        for t in feeders:
+            t.start()
         group = groups[0]
         while group is not None:
-            for name in group:
-                tell(name)
-                record(_compute(settings, (name,), str(folder)))
-                count[0] += 1
+            here(group)
+            report()
             group = take()
-        error = None
-        i = 0
-        while True:
-            with lock:
-                if i >= len(futures):
-                    break
-                group, future = futures[i]
-            i += 1
-            try:
-                record(future.result())
-                count[0] += len(group)
-                tell(", ".join(group) + " (worker)")
-            except BrokenProcessPool:  # a worker died: compute its figures here
-                for name in group:
-                    for stale in folder.glob(f".{name}.*.tmp*"):  # what it was writing
-                        stale.unlink(missing_ok=True)
-                    tell(name)
-                    record(_compute(settings, (name,), str(folder)))
-                    count[0] += 1
-            except Exception as exc:  # noqa: BLE001 - re-raised once the others are written
-                error = error or exc
-        for group in list(pending):  # left by a pool that broke before taking them
-            for name in group:
-                tell(name)
-                record(_compute(settings, (name,), str(folder)))
-                count[0] += 1
-        if error is not None:
-            raise error
+        for t in feeders:
+            t.join()
+        report()
+        while (group := take()) is not None:  # put back by a worker that died
+            here(group)
+        if errors:
+            raise errors[0]
+    except KeyboardInterrupt:
+        failed.set()
+        stale = [name for g in list(running.values()) for name in g]
+        _stop_workers(pool)
+        for t in feeders:
+            if t.ident is not None:
+                t.join()
+        for name in stale:  # what the terminated workers were writing
+            for path in folder.glob(f".{name}.*.tmp*"):
+                path.unlink(missing_ok=True)
+        raise
     finally:
+        failed.set()  # after an error here: no new groups; the running ones are written
         pool.shutdown(wait=True, cancel_futures=True)
+        for t in feeders:
+            if t.ident is not None:
+                t.join()
