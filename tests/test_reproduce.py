@@ -134,11 +134,14 @@ def test_every_group_is_computed_once_or_the_run_stops(mode, tmp_path):
     groups = [("A",), ("B",), ("C",), ("D", "E"), ("F",), ("G",)]
     done = []
 
-    def record(results):
+    def here(group):
+        done.extend(name for name, _, _ in stub_compute(mode, group, str(tmp_path)))
+
+    def came_back(group, results):
         done.extend(name for name, _, _ in results)
 
-    run = functools.partial(_run_on_workers, mode, groups, tmp_path, 3, record,
-                            lambda label: None, [0], compute=stub_compute)
+    run = functools.partial(_run_on_workers, mode, groups, tmp_path, 3, here, came_back,
+                            compute=stub_compute)
     if mode == "fail":
         with pytest.raises(CaseError, match="figure C failed"):
             run()

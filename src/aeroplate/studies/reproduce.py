@@ -1,13 +1,15 @@
 """Run reference figures into a folder: PNG + NetCDF per figure and ``summary.md``.
 
 Every file is written atomically (a temporary name, then a rename), so an
-interrupted run leaves only complete files.  With ``workers`` > 1 the figures are shared
-between this process and worker processes (started by spawn, each computing whole
-figures, those drawn from the same runs together); every figure is computed by the same
-function on the same inputs, so the files do not depend on the number of workers.  A figure whose PNG and NetCDF are
+interrupted run leaves only complete files.  A figure whose PNG and NetCDF are
 there and whose NetCDF records the same case, settings and package version is
 skipped (``force=True`` recomputes), so an interrupted run resumes where it
 stopped.  The summary carries the package version and the case TOML.
+
+With ``workers`` > 1 the figures are shared between this process and worker processes
+(started by spawn, each computing whole figures, those drawn from the same runs
+together); every figure is computed by the same function on the same inputs, so the
+files do not depend on the number of workers.
 """
 
 from __future__ import annotations
@@ -152,27 +154,32 @@ def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
             done_rows[name], timings[name] = list(done), 0.0
             skipped.append(name)
     groups = _groups(todo)
-    if "F3" in todo:  # the longest figure starts at once, here
-        groups.sort(key=lambda g: g != ("F3",))
     n_proc = max(1, min(n_proc, len(groups)))
+    if n_proc > 1 and "F3" in todo:  # the longest figure starts at once, here
+        groups.sort(key=lambda g: g != ("F3",))
     count = [len(skipped)]
 
     def record(results):
         for name, rows, seconds in results:
             done_rows[name], timings[name] = list(rows), seconds
+            count[0] += 1
 
-    def tell(label):
+    def here(group):  # compute a group in this process, telling each figure as it starts
+        for name in group:
+            if progress is not None:
+                progress(count[0], len(names), name)
+            record(_compute(settings, (name,), str(folder)))
+
+    def came_back(group, results):  # a group a worker computed
+        record(results)
         if progress is not None:
-            progress(count[0], len(names), label)
+            progress(count[0], len(names), ", ".join(group) + " (done by the worker)")
 
     if n_proc == 1:
         for group in groups:
-            for name in group:
-                tell(name)
-                record(_compute(settings, (name,), str(folder)))
-                count[0] += 1
+            here(group)
     else:
-        _run_on_workers(settings, groups, folder, n_proc, record, tell, count)
+        _run_on_workers(settings, groups, folder, n_proc, here, came_back)
     rows = [r for name in names for r in done_rows[name]]
     timings = {name: timings[name] for name in names}
     if progress is not None:
@@ -234,8 +241,14 @@ def _stop_workers(pool) -> None:
         process.terminate()
 
 
-def _run_on_workers(settings, groups, folder, n_proc, record, tell, count,
-                    compute=None):
+def _remove_partial(folder: Path, names) -> None:
+    """Remove the temporary files a terminated worker left while writing ``names``."""
+    for name in names:
+        for path in Path(folder).glob(f".{name}.*.tmp*"):
+            path.unlink(missing_ok=True)
+
+
+def _run_on_workers(settings, groups, folder, n_proc, here, came_back, compute=None):
     """Compute ``groups`` here and on ``n_proc - 1`` spawned processes.
 
     One feeder thread per worker takes the next group not started, submits it and waits
@@ -243,15 +256,19 @@ def _run_on_workers(settings, groups, folder, n_proc, record, tell, count,
     first group, then takes the rest the same way, and reports the workers' figures
     between its own.  A worker that dies puts its group back, to be computed here; a
     figure that fails anywhere stops the taking of new groups.  On Ctrl-C the workers
-    are terminated and what they were writing is removed.  ``compute(settings, names,
-    folder) -> [(name, rows, seconds)]`` is ``_compute`` unless given (a module-level
-    function: the workers import it).
+    are terminated and what they were writing is removed.
+
+    ``here(group)`` computes a group in this process, ``came_back(group, results)`` takes
+    a worker's, and ``compute(settings, names, folder) -> [(name, rows, seconds)]`` is
+    what the workers run: ``_compute`` unless given (a module-level function: the workers
+    import it).
     """
-    compute = _compute if compute is None else compute
     import multiprocessing
     import queue
     from concurrent.futures import ProcessPoolExecutor
     from concurrent.futures.process import BrokenProcessPool
+
+    compute = _compute if compute is None else compute
 
     pending = deque(groups[1:])
     lock = threading.Lock()
@@ -278,9 +295,7 @@ def _run_on_workers(settings, groups, folder, n_proc, record, tell, count,
                 try:
                     results = future.result()
                 except BrokenProcessPool:  # the worker died
-                    for name in group:  # what it was writing
-                        for path in folder.glob(f".{name}.*.tmp*"):
-                            path.unlink(missing_ok=True)
+                    _remove_partial(folder, group)
                     with lock:
                         pending.appendleft(group)
                     return
@@ -292,15 +307,9 @@ def _run_on_workers(settings, groups, folder, n_proc, record, tell, count,
                 running.pop(k, None)
             finished.put((group, results))
 
-    def here(group):
-        for name in group:
-            tell(name)
-            record(compute(settings, (name,), str(folder)))
-            count[0] += 1
-
     errors = []
 
-    def report():  # the workers' figures that came back
+    def report():  # the workers' groups that came back
         while True:
             try:
                 group, results = finished.get_nowait()
@@ -308,10 +317,8 @@ def _run_on_workers(settings, groups, folder, n_proc, record, tell, count,
                 return
             if isinstance(results, BaseException):
                 errors.append(results)
-                continue
-            record(results)
-            count[0] += len(group)
-            tell(", ".join(group) + " (worker)")
+            else:
+                came_back(group, results)
 
     feeders = [threading.Thread(target=feeder, args=(k,), daemon=True)
                for k in range(n_proc - 1)]
@@ -338,9 +345,7 @@ def _run_on_workers(settings, groups, folder, n_proc, record, tell, count,
         for t in feeders:
             if t.ident is not None:
                 t.join()
-        for name in stale:  # what the terminated workers were writing
-            for path in folder.glob(f".{name}.*.tmp*"):
-                path.unlink(missing_ok=True)
+        _remove_partial(folder, stale)
         raise
     finally:
         failed.set()  # after an error here: no new groups; the running ones are written
