@@ -753,15 +753,11 @@ def reproduce(figures: list[str] = typer.Argument(None, help="F2, F2L, F3 ... F1
               case: Optional[Path] = CaseOption, json_out: bool = JsonOption) -> None:
     """The reference studies F2-F10 (and F2L, the LCO map): figures, NetCDF data, summary.md."""
     from .cpus import usable_cpus
-    from .errors import CaseError
-    from .studies.reproduce import _check_workers, figure_names, reproduce as run
+    from .studies.reproduce import check_workers, figure_names, reproduce as run
     from .validation import output_dir
     names = figure_names(figures)
-    n_workers = min(2, usable_cpus()) if workers is None else workers
-    try:
-        _check_workers(n_workers)
-    except CaseError as exc:
-        raise CaseError(str(exc).replace("workers", "--workers", 1)) from None
+    n_workers = check_workers(min(2, usable_cpus()) if workers is None else workers,
+                              "--workers")
     folder = output_dir(out, "--out")
     c = _case(case)
     with Progress("reproduce") as progress:

@@ -117,9 +117,10 @@ def _groups(names) -> list[tuple[str, ...]]:
     return groups
 
 
-def _check_workers(workers) -> int:
+def check_workers(workers, name: str = "workers") -> int:
+    """The number of processes for :func:`reproduce`, checked: an integer in [1, 64]."""
     if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 64:
-        raise CaseError(f"workers must be an integer within [1, 64]; got {workers!r}")
+        raise CaseError(f"{name} must be an integer within [1, 64]; got {workers!r}")
     return workers
 
 
@@ -138,7 +139,7 @@ def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
     complete files.
     """
     names = figure_names(figures)
-    n_proc = _check_workers(workers)
+    n_proc = check_workers(workers)
     settings = StudySettings.of(case, quick, as_published)
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
