@@ -83,6 +83,7 @@ def test_a_killed_worker_has_its_figures_computed_here(one_process, tmp_path):
     res = reproduce(Case.default(), NAMES, tmp_path, quick=True, workers=2)
     killer.join()
     assert killed, "no worker process was started"
+    assert res.workers == 1  # the parent computed every figure
     assert res.rows == ref.rows
     assert_same_figures(ref_dir, tmp_path, NAMES)
     assert not [p for p in tmp_path.iterdir() if ".tmp" in p.name]
@@ -149,6 +150,21 @@ def test_every_group_is_computed_once_or_the_run_stops(mode, tmp_path):
     else:
         run()
         assert sorted(done) == list("ABCDEFG")
+
+
+def test_workers_that_cannot_start_leave_every_group_to_this_process(tmp_path, monkeypatch):
+    # e.g. inside a daemonic process, where children are not allowed
+    from aeroplate.studies import reproduce as module
+
+    def refuse(pool, n):
+        raise AssertionError("daemonic processes are not allowed to have children")
+
+    monkeypatch.setattr(module, "_start_workers", refuse)
+    groups = [("A",), ("B",), ("C",)]
+    done = []
+    _run_on_workers("ok", groups, tmp_path, 2, lambda g: done.extend(g),
+                    lambda g, r: pytest.fail("no worker ran"), compute=stub_compute)
+    assert done == ["A", "B", "C"]
 
 
 @pytest.mark.parametrize("workers", [0, 65, 1.5, True, "2"])

@@ -41,6 +41,7 @@ class Reproduction:
         so these add up to more than the wall time); skipped : found complete
     configuration : which configuration ran; rows : the summary rows
     elapsed_s : wall time of the whole run, s; workers : processes that computed figures
+        (1 when the workers could not start or died before computing any)
     """
 
     out: Path
@@ -135,7 +136,8 @@ def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
     spawn: call it under ``if __name__ == "__main__":`` in a script); this process takes
     F3, the longest, first and then the figures no worker has started.  A figure that
     fails stops the run with its error once the running figures are written; a worker
-    that dies has its figures computed here; Ctrl-C terminates the workers, leaving only
+    that dies has its figures computed here, and so do all figures if the workers cannot
+    start (e.g. in a daemonic process); Ctrl-C terminates the workers, leaving only
     complete files.
     """
     names = figure_names(figures)
@@ -171,7 +173,10 @@ def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
                 progress(count[0], len(names), name)
             record(_compute(settings, (name,), str(folder)))
 
+    by_workers = []
+
     def came_back(group, results):  # a group a worker computed
+        by_workers.append(group)
         record(results)
         if progress is not None:
             progress(count[0], len(names), ", ".join(group) + " (done by the worker)")
@@ -181,6 +186,8 @@ def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
             here(group)
     else:
         _run_on_workers(settings, groups, folder, n_proc, here, came_back)
+        if not by_workers:  # the workers could not start or died: all computed here
+            n_proc = 1
     rows = [r for name in names for r in done_rows[name]]
     timings = {name: timings[name] for name in names}
     if progress is not None:
@@ -324,7 +331,13 @@ def _run_on_workers(settings, groups, folder, n_proc, here, came_back, compute=N
     feeders = [threading.Thread(target=feeder, args=(k,), daemon=True)
                for k in range(n_proc - 1)]
     try:
-        _start_workers(pool, n_proc - 1)
+        try:
+            _start_workers(pool, n_proc - 1)
+        except Exception:  # noqa: BLE001 - e.g. no child processes allowed: all here
+            failed.set()
+            for group in groups:
+                here(group)
+            return
         for t in feeders:
             t.start()
         group = groups[0]
