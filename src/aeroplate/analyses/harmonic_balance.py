@@ -909,17 +909,18 @@ class _Stopped(Exception):
     """Raised inside a stability run that its caller no longer waits for."""
 
 
-_JOB_DEFAULTS = dict(amplitude_deg=0.75, second_amplitude_deg=0.0, phase_deg=0.0,
-                     n_harmonics=None, rms_tol=1e-3, energy_tol=1e-4, max_harmonics=15,
-                     stability=True, stability_stride=10, settings=None, n_time=None)
-
-
 def _job_options(options: dict) -> dict:
-    bad = sorted(set(options) - set(_JOB_DEFAULTS))
+    """``options`` completed by frequency_response_hb's defaults (its signature is the one
+    source of them); an unknown name is a CaseError."""
+    import inspect
+
+    defaults = {k: p.default for k, p in inspect.signature(frequency_response_hb)
+                .parameters.items() if p.default is not inspect.Parameter.empty}
+    bad = sorted(set(options) - set(defaults))
     if bad:
         raise CaseError(f"unknown harmonic-balance option(s) {bad}; expected some of "
-                        f"{', '.join(_JOB_DEFAULTS)}")
-    return {**_JOB_DEFAULTS, **options}
+                        f"{', '.join(defaults)}")
+    return {**defaults, **options}
 
 
 @dataclass(frozen=True, eq=False)
