@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..cpus import usable_cpus
+from .fourier import real_basis
 
 __all__ = ["FloquetResult", "hill_stability", "stability_along"]
 
@@ -131,11 +132,7 @@ def hill_stability(system, speed: float, omega: float, coefficients: np.ndarray,
     nk = 2 * Hs + 1
     # harmonics J_m, |m| <= 2 Hs, of the tangent stiffness along the orbit
     M = max(64, 8 * max(Hs, Hn) + 8) if n_time is None else n_time
-    th = 2 * np.pi * np.arange(M) / M
-    basis = [np.ones(M)]
-    for k in range(1, Hn + 1):
-        basis += [np.cos(k * th), np.sin(k * th)]
-    q = np.stack(basis, axis=1) @ X
+    q = real_basis(Hn, M)[0] @ X
     nonlinear = bool(system.nonlinear)
     if nonlinear:
         Jt = system.structure.cubic.jacobian(q)  # (M, n, n)
@@ -158,13 +155,7 @@ def hill_stability(system, speed: float, omega: float, coefficients: np.ndarray,
         Areal[i + d:i + 2 * d, i + d:i + 2 * d] = A0
     if nonlinear:
         # J(theta) P(theta) in the real basis: the AFT matrix of the tangent stiffness
-        Vb = [np.ones(M)]
-        for k in range(1, Hs + 1):
-            Vb += [np.cos(k * th), np.sin(k * th)]
-        Vb = np.stack(Vb, axis=1)
-        Pb = Vb.T * (2.0 / M)
-        Pb[0] *= 0.5
-        W = (Pb.T[:, :, None] * Vb[:, None, :]).reshape(M, nk * nk)
+        W = real_basis(Hs, M)[2].reshape(M, nk * nk)
         C = (W.T @ Jt.reshape(M, n * n)).reshape(nk, nk, n, n)  # [r, s] blocks of J
         # E side: (J P)(theta + omega dt), the product shifted by one step: Rot @ C
         Rot = np.zeros((nk, nk))

@@ -62,6 +62,7 @@ import scipy.linalg as sla
 
 from ..errors import CaseError, ConvergenceError
 from ..results import labelled as _labelled
+from .fourier import real_basis
 
 __all__ = [
     "frequency_response_hb", "frequency_responses_hb", "lco_branch_hb", "PeriodicCurve",
@@ -278,14 +279,7 @@ def harmonic_basis(n_harmonics: int, n_time: int | None = None) -> HarmonicBasis
     if M < 4 * Hn + 2:
         raise CaseError(f"n_time must be >= 4 n_harmonics + 2 = {4 * Hn + 2} for an alias-free "
                         f"cubic; got {M}")
-    th = 2 * np.pi * np.arange(M) / M
-    cols = [np.ones(M)]
-    for k in range(1, Hn + 1):
-        cols += [np.cos(k * th), np.sin(k * th)]
-    V = np.stack(cols, axis=1)
-    P = V.T * (2.0 / M)
-    P[0] *= 0.5
-    W = P.T[:, :, None] * V[:, None, :]  # (M, 2H + 1, 2H + 1): P[r, t] V[t, s]
+    V, P, W = real_basis(Hn, M)
     return HarmonicBasis(Hn, M, V, P, W)
 
 
