@@ -115,6 +115,35 @@ def test_ctrl_c_on_two_processes_leaves_only_complete_files(default_model, tmp_p
     assert "F3.nc" not in names  # interrupted during F3
 
 
+def test_a_run_of_some_figures_keeps_the_others_in_the_summary(one_process, tmp_path):
+    # Running F4 into a folder that already holds F7 and F8 (same inputs) must not drop
+    # their headlines from summary.md; a figure from other inputs is named, not listed.
+    import shutil
+
+    ref_dir, ref = one_process
+    for name in ("F7", "F8"):
+        for ext in ("nc", "png"):
+            shutil.copy(ref_dir / f"{name}.{ext}", tmp_path / f"{name}.{ext}")
+    shutil.copy(ref_dir / "F9.nc", tmp_path / "F9.nc")
+    shutil.copy(ref_dir / "F9.png", tmp_path / "F9.png")
+    res = reproduce(Case.default(), ["F4"], tmp_path, quick=False, workers=1)  # F4 full
+    summary = (tmp_path / "summary.md").read_text()
+    assert res.rows and all(f"| {a} | {b} | {r} |" in summary for a, b, r in res.rows)
+    assert "F9" not in "".join(r[0] for r in res.rows)
+    quick_rows = [r for r in ref.rows if r[0] in ("F7", "F8", "F9")]
+    assert quick_rows
+    for a, b, r in quick_rows:  # quick-run rows: other inputs than this full run
+        assert f"| {a} | {b} | {r} |" not in summary
+    assert "from a run with other inputs" in summary and "F7, F8, F9" in summary
+    again = reproduce(Case.default(), ["F7"], tmp_path, quick=True, workers=1)
+    summary = (tmp_path / "summary.md").read_text()
+    assert again.skipped == ("F7",)
+    for a, b, r in [r for r in ref.rows if r[0] in ("F8", "F9")]:  # same inputs: listed
+        assert f"| {a} | {b} | {r} |" in summary
+    assert "Also complete in this folder, from an earlier run with the same inputs" in summary
+    assert "F4" in summary.split("from a run with other inputs")[1]
+
+
 def stub_compute(mode, names, folder):
     """A stand-in for the figures: in a worker it dies or fails on C as ``mode`` says."""
     if multiprocessing.parent_process() is not None:

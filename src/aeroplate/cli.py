@@ -748,8 +748,8 @@ def reproduce(figures: list[str] = typer.Argument(None, help="F2, F2L, F3 ... F1
               force: bool = typer.Option(False, "--force", help="Recompute figures whose files "
                                          "are already complete for the same inputs."),
               workers: Optional[int] = typer.Option(
-                  None, "--workers", help="Processes computing figures (default: 2, or 1 on "
-                  "one CPU); the files do not depend on it."),
+                  None, "--workers", help="Processes computing figures, 1-64 (default: 2, or "
+                  "1 on one CPU); the files do not depend on it."),
               case: Optional[Path] = CaseOption, json_out: bool = JsonOption) -> None:
     """The reference studies F2-F10 (and F2L, the LCO map): figures, NetCDF data, summary.md."""
     from .cpus import usable_cpus
@@ -767,8 +767,9 @@ def reproduce(figures: list[str] = typer.Argument(None, help="F2, F2L, F3 ... F1
     if json_out:
         emit(data)
         return
-    skipped = f", {len(res.skipped)} already complete" if res.skipped else ""
-    say(f"wrote {len(res.figures)} figures and summary.md to {out} "
+    computed = len(res.figures) - len(res.skipped)
+    skipped = f"; {len(res.skipped)} already complete" if res.skipped else ""
+    say(f"wrote {computed} figure{'' if computed == 1 else 's'} and summary.md to {out} "
         f"({res.elapsed_s:.0f} s{skipped})")
 
 

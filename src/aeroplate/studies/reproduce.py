@@ -204,6 +204,18 @@ def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
              f"{'quick (coarse steps, short runs)' if quick else 'full'} run. Gust 0.75 deg.", "",
              "| figure | case | headline |", "|---|---|---|"]
     lines += [f"| {a} | {b} | {r} |" for a, b, r in rows]
+    # the folder's other figures: a run of some figures must not hide the rest
+    earlier = {name: _complete(folder, name, settings) for name in FIGURES if name not in names}
+    same = [name for name, r in earlier.items() if r is not None]
+    other = [name for name, r in earlier.items()
+             if r is None and (folder / f"{name}.nc").is_file()]
+    if same:
+        lines += ["", "Also complete in this folder, from an earlier run with the same inputs:", "",
+                  "| figure | case | headline |", "|---|---|---|"]
+        lines += [f"| {a} | {b} | {r} |" for name in same for a, b, r in earlier[name]]
+    if other:
+        lines += ["", f"Also in this folder, from a run with other inputs (case, configuration, "
+                  f"--quick or version; not listed): {', '.join(other)}."]
     lines += ["", "| figure | seconds |", "|---|---|"]
     lines += [f"| {f} | {t:.1f}{' (complete, skipped)' if f in skipped else ''} |"
               for f, t in timings.items()]
