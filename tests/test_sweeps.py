@@ -128,12 +128,18 @@ def _status(path):
 
 def _sweep_subprocess(tmp_path, name):
     """SIMULATE_SPEC running in a real Python subprocess into tmp_path / name (in process
-    there, scheduler 'synchronous'): (spec path, store path, the Popen)."""
+    there, scheduler 'synchronous'): (spec path, store path, the Popen).
+
+    Its progress callback waits 0.25 s after each point is written: a point takes only
+    15-20 ms once the model is loaded, so unpaced, a poll of the store (tens of ms) could
+    see none done and then all twelve (it did once in CI), and the kill missed the sweep.  The
+    pause changes nothing that is written."""
     spec = tmp_path / "SPEC.toml"
     spec.write_text(SIMULATE_SPEC)
     store = tmp_path / name
-    code = ("from aeroplate.sweeps import run_sweep; "
-            f"run_sweep({str(spec)!r}, {str(store)!r}, scheduler='synchronous')")
+    code = ("import time; from aeroplate.sweeps import run_sweep; "
+            f"run_sweep({str(spec)!r}, {str(store)!r}, scheduler='synchronous', "
+            "progress=lambda i, n, label: time.sleep(0.25))")
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     proc = subprocess.Popen([sys.executable, "-c", code], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
