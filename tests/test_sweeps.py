@@ -132,8 +132,8 @@ def _sweep_subprocess(tmp_path, name):
 
     Its progress callback waits 0.25 s after each point is written: a point takes only
     15-20 ms once the model is loaded, so unpaced, a poll of the store (tens of ms) could
-    see none done and then all twelve (it did once in CI), and the kill missed the sweep.  The
-    pause changes nothing that is written."""
+    see none done and then all twelve (it did once in CI), and the kill missed the sweep.
+    The pause changes nothing that is written."""
     spec = tmp_path / "SPEC.toml"
     spec.write_text(SIMULATE_SPEC)
     store = tmp_path / name

@@ -210,8 +210,8 @@ def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
     other = [name for name, r in earlier.items()
              if r is None and (folder / f"{name}.nc").is_file()]
     if same:
-        lines += ["", "Also complete in this folder, from an earlier run with the same inputs:", "",
-                  "| figure | case | headline |", "|---|---|---|"]
+        lines += ["", "Also complete in this folder, from an earlier run with the same "
+                  "inputs:", "", "| figure | case | headline |", "|---|---|---|"]
         lines += [f"| {a} | {b} | {r} |" for name in same for a, b, r in earlier[name]]
     if other:
         lines += ["", f"Also in this folder, from a run with other inputs (case, configuration, "
