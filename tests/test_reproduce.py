@@ -181,6 +181,25 @@ def test_every_group_is_computed_once_or_the_run_stops(mode, tmp_path):
         assert sorted(done) == list("ABCDEFG")
 
 
+def test_a_workers_figures_are_told_while_this_process_still_computes(tmp_path):
+    # The worker's groups are reported as they come back, not only between this process's
+    # own: the first group here waits (up to 60 s) for the first report.
+    reported = threading.Event()
+    told_during_here = []
+
+    def here(group):
+        if group == ("A",):
+            told_during_here.append(reported.wait(60.0))
+
+    def came_back(group, results):
+        assert [name for name, _, _ in results] == list(group)
+        reported.set()
+
+    _run_on_workers("ok", [("A",), ("B",)], tmp_path, 2, here, came_back,
+                    compute=stub_compute)
+    assert told_during_here == [True]
+
+
 def test_workers_that_cannot_start_leave_every_group_to_this_process(tmp_path, monkeypatch):
     # e.g. inside a daemonic process, where children are not allowed
     from aeroplate.studies import reproduce as module

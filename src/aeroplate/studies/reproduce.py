@@ -130,8 +130,9 @@ def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
               progress: Callable | None = None, workers: int = 1) -> Reproduction:
     """Run the named figures (or all) into ``out``; writes summary.md.
 
-    ``progress(i, n, label)`` is called (on this thread) before each figure this process
-    computes and, between those, for the workers' figures that came back.  ``workers`` > 1
+    ``progress(i, n, label)`` is called before each figure this process computes and, as
+    they come back, for the workers' figures (then from a thread of this process that
+    waits for them; the calls never overlap).  ``workers`` > 1
     computes figures in that many processes in all (this one and ``workers - 1`` started by
     spawn: call it under ``if __name__ == "__main__":`` in a script); this process takes
     F3, the longest, first and then the figures no worker has started.  A figure that
@@ -161,25 +162,29 @@ def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
     if n_proc > 1 and "F3" in todo:  # the longest figure starts at once, here
         groups.sort(key=lambda g: g != ("F3",))
     count = [len(skipped)]
+    telling = threading.Lock()  # the workers' figures are told from the threads awaiting them
 
     def record(results):
-        for name, rows, seconds in results:
-            done_rows[name], timings[name] = list(rows), seconds
-            count[0] += 1
+        with telling:
+            for name, rows, seconds in results:
+                done_rows[name], timings[name] = list(rows), seconds
+                count[0] += 1
 
     def here(group):  # compute a group in this process, telling each figure as it starts
         for name in group:
             if progress is not None:
-                progress(count[0], len(names), name)
+                with telling:
+                    progress(count[0], len(names), name)
             record(_compute(settings, (name,), str(folder)))
 
     by_workers = []
 
-    def came_back(group, results):  # a group a worker computed
+    def came_back(group, results):  # a group a worker computed, told as it comes back
         by_workers.append(group)
         record(results)
         if progress is not None:
-            progress(count[0], len(names), ", ".join(group) + " (done by the worker)")
+            with telling:
+                progress(count[0], len(names), ", ".join(group) + " (done by the worker)")
 
     if n_proc == 1:
         for group in groups:
@@ -273,13 +278,13 @@ def _run_on_workers(settings, groups, folder, n_proc, here, came_back, compute=N
 
     One feeder thread per worker takes the next group not started, submits it and waits
     for it (never submitting from a future's callback).  This process starts with the
-    first group, then takes the rest the same way, and reports the workers' figures
-    between its own.  A worker that dies puts its group back, to be computed here; a
-    figure that fails anywhere stops the taking of new groups.  On Ctrl-C the workers
-    are terminated and what they were writing is removed.
+    first group, then takes the rest the same way.  A worker that dies puts its group
+    back, to be computed here; a figure that fails anywhere stops the taking of new
+    groups.  On Ctrl-C the workers are terminated and what they were writing is removed.
 
-    ``here(group)`` computes a group in this process, ``came_back(group, results)`` takes
-    a worker's, and ``compute(settings, names, folder) -> [(name, rows, seconds)]`` is
+    ``here(group)`` computes a group in this process; ``came_back(group, results)`` takes
+    a worker's as soon as it is back, called from that worker's feeder thread (so
+    possibly while ``here`` runs, and from two feeders at once with more workers); and ``compute(settings, names, folder) -> [(name, rows, seconds)]`` is
     what the workers run: ``_compute`` unless given (a module-level function: the workers
     import it).
     """
@@ -325,20 +330,21 @@ def _run_on_workers(settings, groups, folder, n_proc, here, came_back, compute=N
                     return
             finally:
                 running.pop(k, None)
-            finished.put((group, results))
+            try:
+                came_back(group, results)
+            except BaseException as exc:  # noqa: BLE001 - raised here, at the end
+                failed.set()
+                finished.put((group, exc))
+                return
 
     errors = []
 
-    def report():  # the workers' groups that came back
+    def report():  # the errors of the workers' groups
         while True:
             try:
-                group, results = finished.get_nowait()
+                errors.append(finished.get_nowait()[1])
             except queue.Empty:
                 return
-            if isinstance(results, BaseException):
-                errors.append(results)
-            else:
-                came_back(group, results)
 
     feeders = [threading.Thread(target=feeder, args=(k,), daemon=True)
                for k in range(n_proc - 1)]
