@@ -284,8 +284,8 @@ def _run_on_workers(settings, groups, folder, n_proc, here, came_back, compute=N
 
     ``here(group)`` computes a group in this process; ``came_back(group, results)`` takes
     a worker's as soon as it is back, called from that worker's feeder thread (so
-    possibly while ``here`` runs, and from two feeders at once with more workers); and ``compute(settings, names, folder) -> [(name, rows, seconds)]`` is
-    what the workers run: ``_compute`` unless given (a module-level function: the workers
+    possibly while ``here`` runs, and from two feeders at once with more workers); and
+    ``compute(settings, names, folder) -> [(name, rows, seconds)]`` is what the workers run: ``_compute`` unless given (a module-level function: the workers
     import it).
     """
     import multiprocessing

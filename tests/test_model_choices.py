@@ -1,0 +1,166 @@
+"""The model-choice study read back from a real sweep store: tables and figure
+(aeroplate.sweeps.model_choices, aeroplate.plots.sweeps)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from aeroplate.errors import CaseError
+from aeroplate.plots.sweeps import model_choices_figure
+from aeroplate.sweeps import run_sweep
+from aeroplate.sweeps.model_choices import boundary_table, headline_table, read_model_choices
+
+# The four studies of examples/sweeps/model_choices.toml, cut down: two variants, one angle
+# for the scan, three gust frequencies, a short sweep (the flutter scan unclassified: the
+# classification builds a second lattice per variant).
+SPEC = """
+[variants]
+reference = {}
+rom_R_a_6 = {rom = {n_aero_modes = 6}}
+
+[studies.static]
+analysis = "static"
+axes = {}
+settings = {U = 20.0, alpha0_deg = 1.0}
+
+[studies.flutter]
+analysis = "flutter"
+axes = {alpha0_deg = [0.0]}
+settings = {speeds = "17:23:1", max_boundaries = 4}
+
+[studies.rms_peak]
+analysis = "frequency-response"
+axes = {alpha0_deg = [0.0, 1.0]}
+settings = {U = 10.0, frequencies = [8.0, 9.0, 10.0], duration = 0.4}
+
+[studies.sweep_dominant]
+analysis = "simulate"
+axes = {alpha0_deg = [0.0]}
+[studies.sweep_dominant.settings]
+U = 20.0
+duration = 0.6
+gust = {kind = "sweep", f_start_hz = 0.0, f_end_hz = 40.0, sweep_duration = 0.5}
+"""
+
+
+@pytest.fixture(scope="module")
+def study(default_model, tmp_path_factory):
+    """The cut-down study, with the third march of the run made to fail (one stepping
+    stops as a stepping whose response runs away does): (the study read back, its store)."""
+    from aeroplate.aeroelastic.system import CoupledSystem
+    from aeroplate.errors import DivergenceError
+
+    real = CoupledSystem.march
+    calls = []
+
+    def third_fails(self, *args, **kw):
+        calls.append(1)
+        if len(calls) == 3:
+            raise DivergenceError("ran away (injected)")
+        return real(self, *args, **kw)
+
+    store = tmp_path_factory.mktemp("choices") / "choices.zarr"
+    mp = pytest.MonkeyPatch()
+    mp.setattr(CoupledSystem, "march", third_fails)
+    try:
+        result = run_sweep(SPEC, store, scheduler="synchronous")
+    finally:
+        mp.undo()
+    assert result.failed == 1
+    return read_model_choices(store), store
+
+
+def test_headline_values_are_the_librarys(study, default_model):
+    study, _ = study
+    # Read back through the store, the static tip and the onsets equal the library's own
+    # computations of the same points (to the table's printed digits).
+    from aeroplate.analyses.branches import track_branches
+
+    ref = study.variant("reference")
+    system = default_model.system("rom")
+    tip = system.static(20.0, 1.0).tip_deflection_over_thickness
+    assert ref.static_tip_over_thickness == pytest.approx(tip, rel=1e-12)
+    scan = track_branches(system, 0.0, np.arange(17.0, 23.5, 1.0), classify=False)
+    crossings = sorted((c.speed, c.kind == "onset") for b in scan.branches for c in b.crossings)
+    assert [(b.speed_m_s, b.onset) for b in ref.boundaries[0.0]] == crossings
+    onsets = [s for s, is_onset in crossings if is_onset]
+    assert onsets and ref.first_onset[0.0][0] == onsets[0]
+    assert not study.classified and study.configuration.startswith("published configuration")
+    table = headline_table(study)
+    row = next(line for line in table.splitlines() if line.startswith("| reference |"))
+    assert f"| {tip:.3f} |" in row and f"| {onsets[0]:.1f} |" in row
+    assert "first onset (not classified) at 0 deg" in table
+    assert f"on {onsets[0]:.1f} m/s" in boundary_table(study)
+
+
+def failed_stepping(store):
+    """(variant, alpha0) of the stepping that stopped, from the store itself."""
+    import xarray as xr
+    ds = xr.open_zarr(store, group="rms_peak")
+    (i, j), = np.argwhere(ds.status.values == 2)
+    return str(ds.variant.values[i]), float(ds.alpha0_deg.values[j])
+
+
+def test_a_stepping_that_stopped_is_reported_stopped_not_as_a_peak(study):
+    study, store = study
+    name, alpha = failed_stepping(store)
+    for v in study.variants:
+        for a in (0.0, 1.0):
+            if (v.name, a) == (name, alpha):
+                assert math.isnan(v.rms_peak_hz[a]) and "ran away (injected)" in v.rms_peak_note[a]
+            else:
+                assert v.rms_peak_hz[a] in (8.0, 9.0, 10.0) and v.rms_peak_note[a] == ""
+    row = next(line for line in headline_table(study).splitlines()
+               if line.startswith(f"| {name} |"))
+    assert "stopped at" in row.split("|")[5].split("/")[[0.0, 1.0].index(alpha)]
+
+
+def test_figure_draws_every_variant_and_leaves_out_what_failed(study, tmp_path):
+    study, store = study
+    name, alpha = failed_stepping(store)
+    fig = model_choices_figure(study)
+    axes = fig.axes
+    assert [t.get_text() for t in axes[0].get_yticklabels()] == ["rom_R_a_6", "reference"]
+    # the RMS peak panel: one series per angle, over the variants in the spec's order
+    drawn = [line.get_xdata() for line in axes[2].lines if len(line.get_xdata()) == 2]
+    names = [v.name for v in study.variants]
+    for a, x in zip((0.0, 1.0), drawn):
+        for n, value in zip(names, x):
+            assert math.isnan(value) == ((n, a) == (name, alpha))
+    n_boundaries = sum(len(v.boundaries[0.0]) for v in study.variants)
+    assert sum(len(line.get_xdata()) for line in axes[1].lines
+               if len(line.get_xdata()) == 1) == n_boundaries
+    path = model_choices_figure(study, tmp_path / "choices.png")
+    assert path.stat().st_size > 10_000
+
+
+def test_a_store_that_is_not_a_model_choice_study_is_refused(tmp_path):
+    with pytest.raises(CaseError, match="does not exist"):
+        read_model_choices(tmp_path / "missing.zarr")
+    spec = '[studies.static]\nanalysis = "static"\naxes = {alpha0_deg = [1.0]}\n' \
+           'settings = {U = 20.0}\n'
+    run_sweep(spec, tmp_path / "only.zarr", scheduler="synchronous")
+    with pytest.raises(CaseError, match="has no 'flutter' sweep"):
+        read_model_choices(tmp_path / "only.zarr")
+
+
+@pytest.mark.slow
+def test_the_docs_tables_are_what_the_shipped_study_spec_gives(tmp_path):
+    # The whole study in the study configuration (162 points, about 40 s with the models
+    # cached, 2.5 min without, on two workers), against the table printed in
+    # docs/model-choices.md; the published configuration is not checked this way: there
+    # the artifact drives the 10 m/s steppings to Newton failures whose frequencies change
+    # with round-off (docs/model-choices.md).
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    run_sweep(root / "examples" / "sweeps" / "model_choices_study.toml", tmp_path / "s.zarr",
+              workers=2)
+    table = headline_table(read_model_choices(tmp_path / "s.zarr"))
+    docs = (root / "docs" / "model-choices.md").read_text()
+    section = docs.split("## Study configuration", 1)[1].split("## Published configuration")[0]
+    assert table.strip() in section
+    assert boundary_table(read_model_choices(tmp_path / "s.zarr")).strip() in section
