@@ -60,6 +60,17 @@ def test_modes_are_mass_normalized_and_orthogonal():
                                atol=1e-9 * lin.omega[-1] ** 2)
 
 
+def test_the_same_modes_come_out_of_every_solve():
+    # Bit for bit, also after other eigen-solves in the process: ARPACK's default start
+    # vector is random, and a model rebuilt by a resumed sweep must equal the first build.
+    case = _level(Case.default(), 1)
+    mesh, facets = plate_mesh(case)
+    mat, h = case.material, case.geometry.thickness
+    first = bending_modes(mesh, facets, "morley", 3.3e9, mat.poisson_ratio, mat.density, h, 8)[0]
+    again = bending_modes(mesh, facets, "morley", 3.3e9, mat.poisson_ratio, mat.density, h, 8)[0]
+    assert np.array_equal(first.omega, again.omega) and np.array_equal(first.modes, again.modes)
+
+
 def test_default_mesh_is_within_half_a_percent_of_the_extrapolated_limit():
     # docs/model.md section 2.1: first six frequencies at three mesh levels; the default (level 3)
     # within 0.5 % of the Richardson limit.  The graded mesh should restore the

@@ -136,7 +136,10 @@ def spectrum(system, speed: float, q_static: np.ndarray, solver: str = "auto") -
         from scipy.sparse.linalg import ArpackNoConvergence, eigs
         k = min(_arnoldi_count(system), Phi.shape[0] - 2)
         try:
-            z, X = eigs(Phi, k=k, which="LM", tol=1e-10)
+            # a fixed start vector (ARPACK's default is random): the same scan twice gives
+            # the same eigenvalues
+            v0 = np.random.default_rng(0).uniform(0.5, 1.5, Phi.shape[0])
+            z, X = eigs(Phi, k=k, which="LM", tol=1e-10, v0=v0)
         except ArpackNoConvergence:  # rare; the dense solve is exact, only slower
             z, X = np.linalg.eig(Phi)
     else:

@@ -182,8 +182,11 @@ def generalized_modes(K, M, free: np.ndarray, n_modes: int,
                         "(expected fewer modes or a finer mesh)")
     lu = stiffness_factor if stiffness_factor is not None else spla.splu(Kf)
     OPinv = spla.LinearOperator(Kf.shape, matvec=lu.solve, dtype=float)
+    # A fixed start vector: ARPACK's default is random (a seed that advances with every
+    # call in the process), so two builds of one model would differ by round-off.
+    v0 = np.random.default_rng(0).uniform(0.5, 1.5, n_free)
     try:
-        lam, vec = spla.eigsh(Kf, k=n_modes, M=Mf, sigma=0.0, which="LM", OPinv=OPinv)
+        lam, vec = spla.eigsh(Kf, k=n_modes, M=Mf, sigma=0.0, which="LM", OPinv=OPinv, v0=v0)
     except (spla.ArpackNoConvergence, RuntimeError) as exc:  # pragma: no cover
         raise ConvergenceError(f"eigen solve for {n_modes} modes did not converge: {exc}")
     order = np.argsort(lam)
