@@ -73,6 +73,11 @@ def test_no_command_prints_the_help(capsys):
     (["lco", "--speed", "20", "--alpha0-deg", "0", "--duration", "0"], ["--duration"]),
     (["reproduce", "F11", "--out", "x"], ["F11"]),
     (["reproduce", "F4", "--out", "x", "--workers", "0"], ["--workers", "0", "[1, 64]"]),
+    # a value the option's type refuses: the value given and the command's own help
+    (["reproduce", "F4", "--out", "x", "--workers", "x"],
+     ["--workers", "got 'x'", "(see 'aeroplate reproduce --help')"]),
+    (["sweep", "--example", "--workers=2.5"],
+     ["--workers", "got '2.5'", "(see 'aeroplate sweep --help')"]),
 ])
 def test_bad_arguments_are_refused_before_any_model_is_built(no_build, capsys, argv, words):
     assert_clean_error(*run(argv, capsys), *words)

@@ -306,6 +306,18 @@ duration = 0.5
     ('analysis = "static"\n[axes]\nU = [10.0]\n[variants]\nbad = {material = {poisson_ratio '
      '= 0.7}}', r"variants.bad: material.poisson_ratio"),
     ('analysis = "static"\nspeed = 3\n[axes]\nU = [10.0]', r"unknown key 'speed'"),
+    # axes and settings that would leave every point the same, or measure nothing
+    ('analysis = "simulate"\n[axes]\n"gust.frequency_hz" = [5.0, 10.0]\n[settings]\nU = 10.0'
+     '\ngust = {kind = "sweep"}', r"axes.gust.frequency_hz applies to gust.kind 'harmonic'"),
+    ('analysis = "simulate"\n[axes]\n"gust.amplitude_deg" = [0.5]\n[settings]\nU = 10.0\n'
+     'gust = {kind = "none"}', r"axes.gust.amplitude_deg applies to gust.kind 'harmonic' or"),
+    ('analysis = "simulate"\n[axes]\nU = [10.0]\n[settings]\ngust = {f_end_hz = 30.0}',
+     r"settings.gust.f_end_hz applies to gust.kind 'sweep'; settings.gust.kind is 'harmonic'"),
+    ('analysis = "simulate"\n[axes]\nU = [10.0]\n[settings]\nduration = 1.0\ntransient_s = 5.0',
+     r"settings.transient_s must be shorter than settings.duration \(1 s\).*got 5"),
+    ('analysis = "static"\n[variants]\na = {modes = {n_inplane = 20}}\n[axes]\n'
+     '"modes.n_inplane" = [5]\n[settings]\nU = 10.0',
+     r"variants.a sets modes.n_inplane, which is also an axis"),
 ])
 def test_bad_spec_is_refused_before_anything_runs(tmp_path, text, match):
     with pytest.raises(CaseError, match=match):
@@ -316,8 +328,9 @@ def test_bad_spec_is_refused_before_anything_runs(tmp_path, text, match):
 def test_bad_scheduler_store_and_resume_mismatch(default_model, tmp_path):
     with pytest.raises(CaseError, match="--scheduler must be one of"):
         run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler="threads")
-    with pytest.raises(CaseError, match=r"--workers must be an integer within \[1, 1024\]"):
-        run_sweep(STATIC_SPEC, tmp_path / "x.zarr", workers=0)
+    for bad in (0, 65):
+        with pytest.raises(CaseError, match=r"--workers must be an integer within \[1, 64\]"):
+            run_sweep(STATIC_SPEC, tmp_path / "x.zarr", workers=bad)
     assert not (tmp_path / "x.zarr").exists()
     run_sweep(STATIC_SPEC.replace('"10:20:5"', "[10.0]"), tmp_path / "x.zarr",
               scheduler="synchronous")
@@ -325,6 +338,14 @@ def test_bad_scheduler_store_and_resume_mismatch(default_model, tmp_path):
         run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler="synchronous")
     with pytest.raises(CaseError, match="was made by another sweep"):
         run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler="synchronous", resume=True)
+
+
+def test_a_scheduler_that_cannot_be_reached_leaves_no_store(tmp_path, monkeypatch):
+    from aeroplate.sweeps import runner
+    monkeypatch.setattr(runner, "CONNECT_TIMEOUT_S", 2)
+    with pytest.raises(CaseError, match=r"--scheduler tcp://127.0.0.1:1: cannot connect"):
+        run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler="tcp://127.0.0.1:1")
+    assert not (tmp_path / "x.zarr").exists()  # so the same command can be run again
 
 
 def test_example_spec_is_the_shipped_file_and_valid():

@@ -117,6 +117,15 @@ def test_parse_range_checks_its_ends():
     assert v.parse_range("5:45:0.5", "--speeds", positive=True, each=v.speed).size == 81
 
 
+def test_parse_range_gives_the_points_as_written():
+    # start + k step in floating point gives 0.30000000000000004 at k = 3; a point of a
+    # sweep axis must be selectable by the value written (ds.sel(alpha0_deg=0.3))
+    assert v.parse_range("0:1:0.1", "x").tolist() == [k / 10 for k in range(11)]
+    assert v.parse_range("0.05:0.3:0.05", "x").tolist() == [0.05, 0.1, 0.15, 0.2, 0.25, 0.3]
+    assert v.parse_range("1e-3:3e-3:1e-3", "x").tolist() == [0.001, 0.002, 0.003]
+    assert v.parse_range("5:45:0.5", "x").tolist() == [5 + k / 2 for k in range(81)]
+
+
 def test_parse_range_points():
     np.testing.assert_array_equal(v.parse_range("5:7:0.5", "--speeds", positive=True),
                                   [5.0, 5.5, 6.0, 6.5, 7.0])

@@ -921,6 +921,19 @@ def main(argv: list[str] | None = None) -> int:
     return code
 
 
+def _bad_value(exc, argv) -> str | None:
+    """The text given to the option a click usage error names, from the command line."""
+    opts = getattr(getattr(exc, "param", None), "opts", None) or []
+    argv = list(argv or [])
+    for i, item in enumerate(argv):
+        for opt in opts:
+            if item == opt and i + 1 < len(argv):
+                return argv[i + 1]
+            if opt.startswith("--") and item.startswith(opt + "="):
+                return item[len(opt) + 1:]
+    return None
+
+
 def _dispatch(command, argv, AeroplateError) -> int:
     try:
         command.main(args=argv, prog_name="aeroplate", standalone_mode=False)
@@ -948,7 +961,12 @@ def _dispatch(command, argv, AeroplateError) -> int:
             return 130
         if hasattr(exc, "format_message") and hasattr(exc, "exit_code"):  # usage error
             message = " ".join(exc.format_message().split())
-            sys.stderr.write(f"error: {message} (see 'aeroplate --help')\n")
+            value = _bad_value(exc, sys.argv[1:] if argv is None else argv)
+            if value is not None and repr(value) not in message:
+                message += f"; got {value!r}"
+            ctx = getattr(exc, "ctx", None)
+            where = getattr(ctx, "command_path", None) or "aeroplate"
+            sys.stderr.write(f"error: {message} (see '{where} --help')\n")
             return 2
         if _STATE["debug"]:
             raise

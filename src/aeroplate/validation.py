@@ -145,6 +145,16 @@ def _parse_number(item: str) -> float | None:
     return v if math.isfinite(v) else None
 
 
+def _decimals(item: str) -> int:
+    """The decimal places of a number as written ("0.25" -> 2, "5" -> 0, "1e-3" -> 3)."""
+    from decimal import Decimal, InvalidOperation
+    try:
+        exponent = Decimal(item.strip()).as_tuple().exponent
+    except InvalidOperation:
+        return 99
+    return max(0, -exponent) if isinstance(exponent, int) else 99
+
+
 def parse_list(text: Any, name: str,
                each: Callable[[float, str], float] | None = None) -> list[float]:
     """Parse a comma-separated list of finite numbers, e.g. ``"0, 0.5, 1"``.
@@ -222,6 +232,11 @@ def parse_range(text: Any, name: str, positive: bool = False, *,
                         f"({steps + 1:.3g} points)")
     n = int(math.floor(steps + 1e-9)) + 1
     points = start + step * np.arange(n)
+    # the points as written: "0:1:0.1" gives 0.3, not 0.30000000000000004, so that a
+    # point can be selected by the value it was written with
+    digits = max(_decimals(t) for t in text.split(":")[::2])
+    if digits <= 12:
+        points = np.round(points, digits)
     if each is not None:
         each(float(points[0]), name)
         each(float(points[-1]), name)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from .._interrupts import sigint_ignored
 from .._version import __version__
 from ..case import Case
 from ..errors import CaseError
@@ -239,21 +240,14 @@ def _ignore_sigint() -> None:
 def _start_workers(pool, n: int) -> None:
     """Start the pool's ``n`` processes now, from this thread, with Ctrl-C ignored.
 
-    A spawned process inherits an ignored SIGINT, and Python then installs no
-    KeyboardInterrupt handler, so a Ctrl-C during its start-up (before the pool's
-    initializer runs) cannot kill it with a traceback.  (From a thread other than the main
-    one the signal handler cannot change; the initializer alone covers that case.)
+    A spawned process inherits an ignored SIGINT (:func:`.._interrupts.sigint_ignored`),
+    so a Ctrl-C during its start-up (before the pool's initializer runs) cannot kill it
+    with a traceback.  (From a thread other than the main one the signal handler cannot
+    change; the initializer alone covers that case.)
     """
-    try:
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except ValueError:  # not the main thread
-        previous = None
-    try:
+    with sigint_ignored():
         for _ in range(n):  # each submit to a pool without idle processes starts one
             pool.submit(int)
-    finally:
-        if previous is not None:
-            signal.signal(signal.SIGINT, previous)
 
 
 def _stop_workers(pool) -> None:

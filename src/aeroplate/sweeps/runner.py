@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._interrupts import sigint_ignored
 from ..errors import CaseError
 from . import store as _store
 from .analyses import STATUS_DONE, STATUS_FAILED, evaluate
@@ -41,6 +42,10 @@ WORKER_ENV = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_N
                                "NUMBA_NUM_THREADS")}
 #: Most tasks in flight at once on a cluster (the rest are submitted as these finish).
 MAX_IN_FLIGHT = 512
+#: Most local worker processes (each holds its own copy of the model).
+MAX_WORKERS = 64
+#: Seconds to wait for an existing scheduler to answer.
+CONNECT_TIMEOUT_S = 20
 
 
 @dataclass(frozen=True)
@@ -88,8 +93,10 @@ def _check_scheduler(scheduler, workers):
         raise CaseError(f"--scheduler must be one of {', '.join(SCHEDULERS)} or a scheduler "
                         f"address such as tcp://127.0.0.1:8786; got {scheduler!r}")
     if workers is not None:
-        if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 1024:
-            raise CaseError(f"--workers must be an integer within [1, 1024]; got {workers!r}")
+        if isinstance(workers, bool) or not isinstance(workers, int) or \
+                not 1 <= workers <= MAX_WORKERS:
+            raise CaseError(f"--workers must be an integer within [1, {MAX_WORKERS}]; got "
+                            f"{workers!r}")
         if "://" in scheduler:
             raise CaseError("--workers applies to a local cluster; an existing scheduler "
                             f"({scheduler}) has the workers it has")
@@ -146,8 +153,18 @@ def run_sweep(spec, store, scheduler: str = "local", workers: int | None = None,
     _check_scheduler(scheduler, workers)
     exists = _store.check_path(store, resume)
     multi = isinstance(sweep, StudySet)
-    if not exists:
-        (_store.create_set if multi else _store.create)(store, sweep)
+    # the workers first: a scheduler that cannot be reached leaves no store behind
+    session = None if scheduler == "synchronous" else _connect(scheduler, workers)
+    try:
+        if not exists:
+            (_store.create_set if multi else _store.create)(store, sweep)
+        return _run(sweep, store, multi, session, scheduler, progress, t0)
+    finally:
+        if session is not None:
+            session.close()
+
+
+def _run(sweep, store, multi: bool, session, scheduler: str, progress, t0: float):
     with _store.writer_lock(store):  # one run writes a store at a time
         if multi:
             _store.open_group(store, sweep)  # checks it is this spec's store
@@ -174,12 +191,13 @@ def run_sweep(spec, store, scheduler: str = "local", workers: int | None = None,
             _store.write_point(group, task.index, result, outputs)
             prog.step(task.values if not multi else {"study": task.study, **task.values})
 
-        if scheduler == "synchronous":
+        if session is None:
             for t in tasks:
                 write(t, evaluate(t.analysis, t.case_toml, t.parameters, t.settings))
             n_workers = None
         else:
-            n_workers = _run_distributed(tasks, scheduler, workers, write)
+            n_workers = session.n_workers
+            _run_distributed(tasks, session.client, write)
         done = failed = 0
         variables = []
         for name, (group, outputs) in groups.items():
@@ -203,54 +221,71 @@ class _Task:
     settings: dict
 
 
-def _run_distributed(tasks, scheduler, workers, write) -> int:
-    from distributed import Client, LocalCluster, as_completed
+@dataclass(frozen=True, eq=False)
+class _Session:
+    """A dask client, its local cluster (or None for an existing scheduler) and its size."""
+
+    client: object
+    cluster: object
+    n_workers: int
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def _connect(scheduler: str, workers: int | None) -> _Session:
+    """Start the local cluster, or connect to the scheduler at an address."""
+    from distributed import Client, LocalCluster
     if scheduler in ("local", "processes"):
         n = 2 if workers is None else workers
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None, env=dict(WORKER_ENV),
-                               silence_logs=logging.ERROR)
-        client = Client(cluster)
-    else:
-        cluster = None
-        try:
-            client = Client(scheduler, timeout="20s")
-        except OSError as exc:
-            raise CaseError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
-        n = len(client.scheduler_info().get("workers", {}))
+        # ":0": the scheduler's HTTP server on a free port (8787 may be another run's).
+        # The workers start with Ctrl-C ignored: it stops them through this process
+        # (a Ctrl-C during these 1-3 s of start-up is ignored too; press it again).
+        with sigint_ignored():
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   dashboard_address=":0", env=dict(WORKER_ENV),
+                                   silence_logs=logging.ERROR)
+        return _Session(Client(cluster), cluster, n)
     try:
-        pending = iter(tasks)
-        where = {}
-        ac = as_completed()
+        client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
+    except OSError as exc:
+        raise CaseError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
+    return _Session(client, None, len(client.scheduler_info().get("workers", {})))
 
-        def submit_next() -> bool:
-            t = next(pending, None)
-            if t is None:
-                return False
-            fut = client.submit(evaluate, t.analysis, t.case_toml, t.parameters, t.settings,
-                                pure=False)
-            where[fut.key] = t
-            ac.add(fut)
-            return True
 
-        for _ in range(MAX_IN_FLIGHT):
-            if not submit_next():
-                break
-        for fut in ac:
-            task = where.pop(fut.key)
-            try:
-                result = fut.result()
-            except Exception as exc:  # noqa: BLE001 - a lost worker fails its point only
-                result = {"values": {}, "status": STATUS_FAILED,
-                          "error": f"{type(exc).__name__}: {exc}"}
-            write(task, result)
-            fut.release()
-            submit_next()
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-    return n
+def _run_distributed(tasks, client, write) -> None:
+    """Run the tasks on the client's workers, at most MAX_IN_FLIGHT at a time, writing each
+    point as it comes back."""
+    from distributed import as_completed
+    pending = iter(tasks)
+    where = {}
+    ac = as_completed()
+
+    def submit_next() -> bool:
+        t = next(pending, None)
+        if t is None:
+            return False
+        fut = client.submit(evaluate, t.analysis, t.case_toml, t.parameters, t.settings,
+                            pure=False)
+        where[fut.key] = t
+        ac.add(fut)
+        return True
+
+    for _ in range(MAX_IN_FLIGHT):
+        if not submit_next():
+            break
+    for fut in ac:
+        task = where.pop(fut.key)
+        try:
+            result = fut.result()
+        except Exception as exc:  # noqa: BLE001 - a lost worker fails its point only
+            result = {"values": {}, "status": STATUS_FAILED,
+                      "error": f"{type(exc).__name__}: {exc}"}
+        write(task, result)
+        fut.release()
+        submit_next()
 
 
 EXAMPLE_SPEC = '''\

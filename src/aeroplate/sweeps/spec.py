@@ -400,6 +400,8 @@ def _from_dict(data: dict, text: str, source: str, base_dir: Path | None,
     if variants:
         axes.insert(0, Axis(VARIANT_AXIS, tuple(n for n, _ in variants), "variant"))
     settings = kind.check_settings(data.get("settings", {}))
+    _check_applies(analysis, axes_table, data.get("settings", {}), settings)
+    _check_variants_against_axes(data.get("variants", {}), axes_table)
     spec = SweepSpec(analysis, tuple(axes), base, variants, tuple(settings.items()), text, source)
     if spec.n_points > MAX_POINTS:
         raise CaseError(f"the sweep has {spec.n_points} points ({' x '.join(map(str, spec.shape))}"
@@ -413,6 +415,54 @@ def _from_dict(data: dict, text: str, source: str, base_dir: Path | None,
                             f"(axes.{name} = ...) or a setting (settings.{name} = ...)")
     _check_case_variants(spec)
     return spec
+
+
+# what each gust parameter applies to (the others leave the points unchanged)
+_GUST_APPLIES = {"gust.frequency_hz": ("harmonic",), "gust.amplitude_deg": ("harmonic", "sweep"),
+                 "gust.f_start_hz": ("sweep",), "gust.f_end_hz": ("sweep",),
+                 "gust.sweep_duration": ("sweep",)}
+
+
+def _check_applies(analysis: str, axes_table: dict, raw: Any, settings: dict) -> None:
+    """Refuse an axis or setting that would leave every point the same, and a steady
+    window (transient_s) that leaves nothing of the run."""
+    if analysis != "simulate":
+        return
+    given = set()
+    if isinstance(raw, dict):
+        given = {k for k in raw if k.startswith("gust.")}
+        if isinstance(raw.get("gust"), dict):
+            given |= {f"gust.{k}" for k in raw["gust"]}
+    kind = settings["gust.kind"]
+    for name, kinds in _GUST_APPLIES.items():
+        if kind in kinds:
+            continue
+        where = f"axes.{name}" if name in axes_table else \
+            f"settings.{name}" if name in given else None
+        if where is not None:
+            raise CaseError(f"{where} applies to gust.kind {' or '.join(map(repr, kinds))}; "
+                            f"settings.gust.kind is {kind!r}, so every point would be the "
+                            f"same (remove it, or set the gust kind)")
+    transient = settings.get("transient_s")
+    if transient is not None and transient >= settings["duration"]:
+        raise CaseError(f"settings.transient_s must be shorter than settings.duration "
+                        f"({settings['duration']:g} s): the response after it is what is "
+                        f"measured; got {transient:g}")
+
+
+def _check_variants_against_axes(variants: Any, axes_table: dict) -> None:
+    """Refuse a [variants] override of a case field that is also an axis (one would win)."""
+    if not isinstance(variants, dict):
+        return
+    for vname, over in variants.items():
+        if not isinstance(over, dict):
+            continue
+        for section, fields in over.items():
+            for key in (fields if isinstance(fields, dict) else {}):
+                field = f"{section}.{key}"
+                if field in axes_table:
+                    raise CaseError(f"variants.{vname} sets {field}, which is also an axis "
+                                    f"(axes.{field}); give it in one place")
 
 
 def _studies(data: dict, text: str, source: str, base_dir: Path | None) -> StudySet:
