@@ -138,6 +138,7 @@ def test_a_run_of_some_figures_keeps_the_others_in_the_summary(one_process, tmp_
     again = reproduce(Case.default(), ["F7"], tmp_path, quick=True, workers=1)
     summary = (tmp_path / "summary.md").read_text()
     assert again.skipped == ("F7",)
+    assert "| F7 | - (complete from an earlier run, skipped) |" in summary  # not 0.0 s
     for a, b, r in [r for r in ref.rows if r[0] in ("F8", "F9")]:  # same inputs: listed
         assert f"| {a} | {b} | {r} |" in summary
     assert "Also complete in this folder, from an earlier run with the same inputs" in summary

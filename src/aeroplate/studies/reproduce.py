@@ -223,8 +223,8 @@ def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
         lines += ["", f"Also in this folder, from a run with other inputs (case, configuration, "
                   f"--quick or version; not listed): {', '.join(other)}."]
     lines += ["", "| figure | seconds |", "|---|---|"]
-    lines += [f"| {f} | {t:.1f}{' (complete, skipped)' if f in skipped else ''} |"
-              for f, t in timings.items()]
+    was_complete = "- (complete from an earlier run, skipped)"
+    lines += [f"| {f} | {was_complete if f in skipped else f'{t:.1f}'} |" for f, t in timings.items()]
     lines += ["", "The case that ran:", "", "```toml", settings.case_toml.rstrip(), "```"]
     write_atomically(folder / "summary.md",
                      lambda p: p.write_text("\n".join(lines) + "\n"))
