@@ -47,3 +47,23 @@ def test_cache_can_be_switched_off(monkeypatch, tmp_path):
     build(case)
     build(case)
     assert len(calls) == 2
+
+
+def test_a_model_built_anew_computes_what_the_cached_model_computes(default_model):
+    # Bit for bit: a sweep resumed in a fresh process, or on a machine whose cache is
+    # cold, must write what the uninterrupted run wrote.  Before, a fresh build held its
+    # cubic stiffness in another memory layout than the arrays loaded from the cache, and
+    # the march's products differed by round-off (which a response near a runaway grows).
+    cached = build(Case.default())  # the session's cache holds the default case
+    fresh = build(Case.default(), use_cache=False)
+    for name in ("coefficients", "jacobian_coefficients"):
+        assert np.array_equal(getattr(fresh.structure.cubic, name),
+                              getattr(cached.structure.cubic, name))
+    a, b = (m.system("rom") for m in (fresh, cached))
+    eq_a, eq_b = a.static(20.0, 1.0), b.static(20.0, 1.0)
+    assert eq_a.tip_deflection == eq_b.tip_deflection
+    pert = np.zeros(a.n_modes)
+    pert[:3] = 1e-4
+    run_a = a.march(20.0, 1.0, 0.05, initial=eq_a, perturbation=pert)
+    run_b = b.march(20.0, 1.0, 0.05, initial=eq_b, perturbation=pert)
+    assert np.array_equal(run_a.q, run_b.q)

@@ -78,6 +78,7 @@ def test_no_command_prints_the_help(capsys):
      ["--workers", "got 'x'", "(see 'aeroplate reproduce --help')"]),
     (["sweep", "--example", "--workers=2.5"],
      ["--workers", "got '2.5'", "(see 'aeroplate sweep --help')"]),
+    (["sweep", "--example", "--workers", "2", "--workers", "x"], ["--workers", "got 'x'"]),
 ])
 def test_bad_arguments_are_refused_before_any_model_is_built(no_build, capsys, argv, words):
     assert_clean_error(*run(argv, capsys), *words)

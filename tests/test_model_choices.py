@@ -124,10 +124,15 @@ def test_figure_draws_every_variant_and_leaves_out_what_failed(study, tmp_path):
     fig = model_choices_figure(study)
     axes = fig.axes
     assert [t.get_text() for t in axes[0].get_yticklabels()] == ["rom_R_a_6", "reference"]
-    # the RMS peak panel: one series per angle, over the variants in the spec's order
-    drawn = [line.get_xdata() for line in axes[2].lines if len(line.get_xdata()) == 2]
+    # the RMS peak panel: one series of dots per angle (labelled), over the variants in the
+    # spec's order (the dashed reference lines are not series)
+    drawn = {line.get_label(): line.get_xdata() for line in axes[2].lines
+             if line.get_marker() == "o"}
+    assert sorted(drawn) == ["0 deg", "1 deg"]
     names = [v.name for v in study.variants]
-    for a, x in zip((0.0, 1.0), drawn):
+    for a in (0.0, 1.0):
+        x = drawn[f"{a:g} deg"]
+        assert len(x) == len(names)
         for n, value in zip(names, x):
             assert math.isnan(value) == ((n, a) == (name, alpha))
     n_boundaries = sum(len(v.boundaries[0.0]) for v in study.variants)
@@ -164,3 +169,26 @@ def test_the_docs_tables_are_what_the_shipped_study_spec_gives(tmp_path):
     section = docs.split("## Study configuration", 1)[1].split("## Published configuration")[0]
     assert table.strip() in section
     assert boundary_table(read_model_choices(tmp_path / "s.zarr")).strip() in section
+
+
+def test_points_not_computed_failed_or_truncated_are_said_so(study, tmp_path):
+    # Edited copies of the real store: a static point an interrupted run had not reached,
+    # a failed static point, and a finished scan that stored only its first boundaries.
+    import shutil
+
+    import zarr
+
+    study, store = study
+    copy = tmp_path / "edited.zarr"
+    shutil.copytree(store, copy)
+    root = zarr.open_group(str(copy), mode="r+")
+    root["static"]["status"][0] = 0  # reference: pending
+    root["static"]["status"][1] = 2  # rom_R_a_6: failed
+    root["static"]["error"][1] = "ConvergenceError: Newton did not converge"
+    root["flutter"]["error"][0, 0] = "6 boundaries, only the first 4 stored"
+    edited = read_model_choices(copy)
+    rows = {line.split(" | ")[0][2:]: line.split(" | ")
+            for line in headline_table(edited).splitlines()[2:]}
+    assert rows["reference"][1] == "not computed" and rows["rom_R_a_6"][1] == "failed"
+    assert "(6 boundaries, only the first 4 stored)" in boundary_table(edited).splitlines()[2]
+    assert headline_table(edited) != headline_table(study)

@@ -124,6 +124,10 @@ def test_parse_range_gives_the_points_as_written():
     assert v.parse_range("0.05:0.3:0.05", "x").tolist() == [0.05, 0.1, 0.15, 0.2, 0.25, 0.3]
     assert v.parse_range("1e-3:3e-3:1e-3", "x").tolist() == [0.001, 0.002, 0.003]
     assert v.parse_range("5:45:0.5", "x").tolist() == [5 + k / 2 for k in range(81)]
+    # exact where the arithmetic was exact, and never worse than it
+    assert v.parse_range("1e15:1.000000000001e15:0.5", "x").tolist()[:2] == [1e15, 1e15 + 0.5]
+    assert v.parse_range("1.7e308:1.7e308:1e-12", "x").tolist() == [1.7e308]
+    assert str(v.parse_range("-0.9:0:0.3", "x")[-1]) == "0.0"  # not -0.0
 
 
 def test_parse_range_points():

@@ -925,7 +925,10 @@ def _bad_value(exc, argv) -> str | None:
     """The text given to the option a click usage error names, from the command line."""
     opts = getattr(getattr(exc, "param", None), "opts", None) or []
     argv = list(argv or [])
-    for i, item in enumerate(argv):
+    if "--" in argv:  # what follows is not options
+        argv = argv[:argv.index("--")]
+    for i in range(len(argv) - 1, -1, -1):  # the last occurrence is the one used
+        item = argv[i]
         for opt in opts:
             if item == opt and i + 1 < len(argv):
                 return argv[i + 1]

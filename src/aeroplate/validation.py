@@ -145,14 +145,22 @@ def _parse_number(item: str) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def _decimals(item: str) -> int:
-    """The decimal places of a number as written ("0.25" -> 2, "5" -> 0, "1e-3" -> 3)."""
+def _points_as_written(start: str, step: str, n: int) -> np.ndarray | None:
+    """start + k step for k < n, each the double nearest the exact decimal value.
+
+    "0:1:0.1" gives 0.3, not the 0.30000000000000004 of floating-point arithmetic, so
+    that a point is selected by the value it was written with.  None if the numbers are
+    not decimals or a point is not finite.
+    """
     from decimal import Decimal, InvalidOperation
     try:
-        exponent = Decimal(item.strip()).as_tuple().exponent
-    except InvalidOperation:
-        return 99
-    return max(0, -exponent) if isinstance(exponent, int) else 99
+        a, h = Decimal(start.strip()), Decimal(step.strip())
+        out = np.array([float(a + k * h) for k in range(n)])
+    except (InvalidOperation, OverflowError, ValueError):
+        return None
+    if not np.all(np.isfinite(out)):
+        return None
+    return out + 0.0  # -0.0 (from "-0.9:0:0.3") as 0.0
 
 
 def parse_list(text: Any, name: str,
@@ -231,12 +239,9 @@ def parse_range(text: Any, name: str, positive: bool = False, *,
         raise CaseError(f"{name} must have at most {max_points} points; got {text!r} "
                         f"({steps + 1:.3g} points)")
     n = int(math.floor(steps + 1e-9)) + 1
-    points = start + step * np.arange(n)
-    # the points as written: "0:1:0.1" gives 0.3, not 0.30000000000000004, so that a
-    # point can be selected by the value it was written with
-    digits = max(_decimals(t) for t in text.split(":")[::2])
-    if digits <= 12:
-        points = np.round(points, digits)
+    points = _points_as_written(text.split(":")[0], text.split(":")[2], n)
+    if points is None:
+        points = start + step * np.arange(n)
     if each is not None:
         each(float(points[0]), name)
         each(float(points[-1]), name)

@@ -34,6 +34,7 @@ import scipy.sparse.linalg as spla
 import skfem
 from skfem.helpers import ddot, sym_grad, trace
 
+from .._arrays import readonly
 from ..case import CONDENSATIONS  # one source of truth
 
 
@@ -81,6 +82,13 @@ class CubicStiffness:
     jacobian_coefficients: np.ndarray
     condensation: str
     n_inplane_modes: int
+
+    def __post_init__(self):
+        # C-contiguous and read-only, as the arrays loaded from the disk cache are: the
+        # products of the march differ by round-off between memory layouts, and a model
+        # built here must give what the same model loaded from the cache gives
+        for name in ("cubic_index", "coefficients", "quadratic_index", "jacobian_coefficients"):
+            object.__setattr__(self, name, readonly(getattr(self, name)))
 
     @property
     def n_modes(self) -> int:

@@ -32,7 +32,8 @@ __all__ = ["Boundary", "ModelChoices", "VariantResult", "boundary_table", "headl
            "read_model_choices"]
 
 STUDIES = ("static", "flutter", "rms_peak", "sweep_dominant")
-DONE = 1  # the store's status code of a finished point
+DONE = 1  # the store's status code of a finished point (0 pending, 2 failed)
+PENDING = "not computed"  # the note of a point an interrupted run has not computed
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,7 @@ class VariantResult:
     ----------
     name : the variant's name in the spec
     static_tip_over_thickness : static tip deflection / h at the static study's (U, alpha0)
+    static_note : "" when computed, else why not (:data:`PENDING` or the error text)
     boundaries : {alpha0 (deg): every boundary in the scanned speeds, by speed}
     first_onset : {alpha0: (speed m/s, frequency Hz)} of the first onset judged physical
         (of the first onset when the scan did not classify), NaN when none
@@ -68,11 +70,14 @@ class VariantResult:
     sweep_dominant_hz : {alpha0: dominant tip frequency (Hz) of the gust sweep}, NaN when
         the run failed (see ``sweep_note``)
     sweep_note : {alpha0: the error text of a failed run, or ""}
-    flutter_note : {alpha0: the error text of a failed speed scan, or ""}
+    flutter_note : {alpha0: "" when the speed scan finished, else why not}
+    flutter_remark : {alpha0: the note of a finished scan (e.g. "8 boundaries, only the first
+        4 stored"), or ""}
     """
 
     name: str
     static_tip_over_thickness: float
+    static_note: str
     boundaries: dict
     first_onset: dict
     rms_peak_hz: dict
@@ -80,6 +85,7 @@ class VariantResult:
     sweep_dominant_hz: dict
     sweep_note: dict
     flutter_note: dict
+    flutter_remark: dict
 
 
 @dataclass(frozen=True)
@@ -128,17 +134,22 @@ def _group(tree, name: str, store: str):
                         f"{', '.join(STUDIES)} (examples/sweeps/model_choices.toml)") from None
 
 
-def _by_alpha(ds, variable: str, variant: str) -> dict:
-    da = ds[variable].sel(variant=variant)
-    return {float(a): da.sel(alpha0_deg=a) for a in ds.alpha0_deg.values}
-
-
 def _value(ds, variable: str, variant: str, **at) -> tuple[float, str]:
-    """(value, "") at a done point, (NaN, its error text) otherwise."""
+    """(value, "") at a done point; (NaN, why) otherwise: :data:`PENDING` for a point not
+    computed yet (an interrupted run), the error text (or "failed") for a failed one."""
     point = dict(variant=variant, **at)
-    if int(ds.status.sel(**point)) != DONE:
-        return math.nan, str(ds.error.sel(**point).values) or "not computed"
-    return float(ds[variable].sel(**point)), ""
+    status = int(ds.status.sel(**point))
+    if status == DONE:
+        return float(ds[variable].sel(**point)), ""
+    if status == 0:
+        return math.nan, PENDING
+    return math.nan, str(ds.error.sel(**point).values) or "failed"
+
+
+def _remark(ds, variant: str, **at) -> str:
+    """The note a done point carries (e.g. a scan that stored only its first boundaries)."""
+    point = dict(variant=variant, **at)
+    return str(ds.error.sel(**point).values) if int(ds.status.sel(**point)) == DONE else ""
 
 
 def _boundaries(ds, variant: str, alpha: float) -> tuple[Boundary, ...]:
@@ -187,16 +198,18 @@ def read_model_choices(store: str | Path) -> ModelChoices:
                 for a in rms.alpha0_deg.values}
         dom = {float(a): _value(sw, "dominant_frequency_hz", name, alpha0_deg=a)
                for a in sw.alpha0_deg.values}
+        tip, tip_note = _value(st, "tip_deflection_over_thickness", name)
         variants.append(VariantResult(
-            name=name,
-            static_tip_over_thickness=_value(st, "tip_deflection_over_thickness", name)[0],
+            name=name, static_tip_over_thickness=tip, static_note=tip_note,
             boundaries=bounds, first_onset=first,
             rms_peak_hz={a: v for a, (v, _) in peak.items()},
             rms_peak_note={a: n for a, (_, n) in peak.items()},
             sweep_dominant_hz={a: v for a, (v, _) in dom.items()},
             sweep_note={a: n for a, (_, n) in dom.items()},
             flutter_note={float(a): _value(fl, "n_onsets", name, alpha0_deg=a)[1]
-                          for a in fl.alpha0_deg.values}))
+                          for a in fl.alpha0_deg.values},
+            flutter_remark={float(a): _remark(fl, name, alpha0_deg=a)
+                            for a in fl.alpha0_deg.values}))
     return ModelChoices(path, configuration_of(case),
                         str(tree.attrs.get("package_version", "")), settings, classified,
                         tuple(variants))
@@ -206,40 +219,49 @@ def _num(x: float, digits: int = 1) -> str:
     return "-" if not math.isfinite(x) else f"{x:.{digits}f}"
 
 
-def _stopped(note: str) -> str:
-    """'stopped at 29 Hz' from a stepping's error text, else 'failed'."""
+def _g(x) -> str:
+    return f"{x:g}" if isinstance(x, (int, float)) else "?"
+
+
+def _cell(value: float, note: str, text) -> str:
+    """A table cell: the value, "not computed" for a pending point, "failed" otherwise."""
+    if not note:
+        return text(value)
+    if note == PENDING:
+        return PENDING
     head = note.split(":", 1)[0].strip()
     return head if head.startswith("stopped at") else "failed"
 
 
 def headline_table(mc: ModelChoices) -> str:
-    """The headline results per variant, as a Markdown table."""
+    """The headline results per variant, as a Markdown table ("-": none found, "failed":
+    the point failed, "stopped at f Hz": the stepping stopped there, "not computed": a
+    point the run has not reached)."""
     v0 = mc.variants[0]
     fa = sorted(v0.first_onset)
     ra = sorted(v0.rms_peak_hz)
     sa = sorted(v0.sweep_dominant_hz)
     st = mc.settings["static"]
     f0 = fa[0]
-    head = (f"| variant | static tip at {st.get('U', '?'):g} m/s, "
-            f"{st.get('alpha0_deg', '?'):g} deg (`h`) "
-            f"| first {'physical ' if mc.classified else ''}onset"
+    head = (f"| variant | static tip at {_g(st.get('U'))} m/s, {_g(st.get('alpha0_deg'))} deg "
+            f"(`h`) | first {'physical ' if mc.classified else ''}onset"
             f"{'' if mc.classified else ' (not classified)'} at "
             f"{' / '.join(f'{a:g}' for a in fa)} deg (m/s) "
             f"| its frequency at {f0:g} deg (Hz) "
-            f"| RMS peak at {mc.settings['rms_peak'].get('U', '?'):g} m/s, "
+            f"| RMS peak at {_g(mc.settings['rms_peak'].get('U'))} m/s, "
             f"{' / '.join(f'{a:g}' for a in ra)} deg (Hz) "
-            f"| sweep dominant at {mc.settings['sweep_dominant'].get('U', '?'):g} m/s, "
+            f"| sweep dominant at {_g(mc.settings['sweep_dominant'].get('U'))} m/s, "
             f"{' / '.join(f'{a:g}' for a in sa)} deg (Hz) |")
     lines = [head, "|---|---|---|---|---|---|"]
     for v in mc.variants:
-        onsets = " / ".join("failed" if v.flutter_note[a] else
-                            _num(v.first_onset[a][0]) for a in fa)
-        peaks = " / ".join(_num(v.rms_peak_hz[a], 0) if not v.rms_peak_note[a]
-                           else _stopped(v.rms_peak_note[a]) for a in ra)
-        doms = " / ".join(_num(v.sweep_dominant_hz[a]) if not v.sweep_note[a] else "failed"
-                          for a in sa)
-        lines.append(f"| {v.name} | {_num(v.static_tip_over_thickness, 3)} | {onsets} "
-                     f"| {_num(v.first_onset[f0][1])} | {peaks} | {doms} |")
+        onsets = " / ".join(_cell(v.first_onset[a][0], v.flutter_note[a], _num) for a in fa)
+        freq = _cell(v.first_onset[f0][1], v.flutter_note[f0], _num)
+        peaks = " / ".join(_cell(v.rms_peak_hz[a], v.rms_peak_note[a],
+                                 lambda x: "-" if not math.isfinite(x) else f"{x:g}")
+                           for a in ra)
+        doms = " / ".join(_cell(v.sweep_dominant_hz[a], v.sweep_note[a], _num) for a in sa)
+        tip = _cell(v.static_tip_over_thickness, v.static_note, lambda x: _num(x, 3))
+        lines.append(f"| {v.name} | {tip} | {onsets} | {freq} | {peaks} | {doms} |")
     return "\n".join(lines) + "\n"
 
 
@@ -256,8 +278,9 @@ def boundary_table(mc: ModelChoices) -> str:
     lines = ["| variant | " + " | ".join(f"alpha0 = {a:g} deg" for a in alphas) + " |",
              "|---|" + "---|" * len(alphas)]
     for v in mc.variants:
-        cells = ["failed" if v.flutter_note[a] else
-                 "; ".join(_boundary_text(b) for b in v.boundaries[a]) or "none"
+        cells = [_cell(math.nan, v.flutter_note[a], lambda _: "; ".join(
+                     _boundary_text(b) for b in v.boundaries[a]) or "none")
+                 + (f" ({v.flutter_remark[a]})" if v.flutter_remark[a] else "")
                  for a in alphas]
         lines.append(f"| {v.name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -153,61 +153,68 @@ def run_sweep(spec, store, scheduler: str = "local", workers: int | None = None,
     _check_scheduler(scheduler, workers)
     exists = _store.check_path(store, resume)
     multi = isinstance(sweep, StudySet)
-    # the workers first: a scheduler that cannot be reached leaves no store behind
-    session = None if scheduler == "synchronous" else _connect(scheduler, workers)
-    try:
-        if not exists:
-            (_store.create_set if multi else _store.create)(store, sweep)
-        return _run(sweep, store, multi, session, scheduler, progress, t0)
-    finally:
-        if session is not None:
-            session.close()
-
-
-def _run(sweep, store, multi: bool, session, scheduler: str, progress, t0: float):
     with _store.writer_lock(store):  # one run writes a store at a time
-        if multi:
-            _store.open_group(store, sweep)  # checks it is this spec's store
-            parts = [(name, sp, _store.open_group(Path(store) / name, sp))
-                     for name, sp in sweep.studies]
-        else:
-            parts = [("", sweep, _store.open_group(store, sweep))]
-        tasks, skipped, groups = [], 0, {}
-        for name, sp, group in parts:
-            status = _store.read_status(group)
-            skipped += int(np.count_nonzero(status == STATUS_DONE))
-            settings = sp.settings_dict()
-            groups[name] = (group, sp.kind.outputs(settings))
-            for idx, values in sp.points():
-                if status[idx] != STATUS_DONE:
-                    tasks.append(_Task(sp.case_toml(values), name, idx, values, sp.analysis,
-                                       sp.parameters(values), settings))
-        tasks.sort(key=lambda t: t.case_toml)  # stable: points of one case variant together
-        prog = _Progress(progress, sweep.n_points, skipped)
-        prog.start()
+        # a resumed store is checked, and the scheduler reached, before anything is
+        # created: a refused run or an unreachable scheduler leaves no store behind
+        parts = _open_parts(store, sweep, multi) if exists else None
+        session = None if scheduler == "synchronous" else _connect(scheduler, workers)
+        try:
+            if parts is None:
+                (_store.create_set if multi else _store.create)(store, sweep)
+                parts = _open_parts(store, sweep, multi)
+            return _run(sweep, store, multi, parts, session, scheduler, progress, t0)
+        finally:
+            if session is not None:
+                session.close()
 
-        def write(task, result):
-            group, outputs = groups[task.study]
-            _store.write_point(group, task.index, result, outputs)
-            prog.step(task.values if not multi else {"study": task.study, **task.values})
 
-        if session is None:
-            for t in tasks:
-                write(t, evaluate(t.analysis, t.case_toml, t.parameters, t.settings))
-            n_workers = None
-        else:
-            n_workers = session.n_workers
-            _run_distributed(tasks, session.client, write)
-        done = failed = 0
-        variables = []
-        for name, (group, outputs) in groups.items():
-            status = _store.read_status(group)
-            done += int(np.count_nonzero(status == STATUS_DONE))
-            failed += int(np.count_nonzero(status == STATUS_FAILED))
-            variables += [f"{name}/{o.name}" if name else o.name for o in outputs]
-        return SweepResult(str(store), sweep.n_points, done, failed, skipped, len(tasks),
-                           tuple(variables), time.perf_counter() - t0, scheduler,
-                           n_workers, tuple(n for n, _, _ in parts if n))
+def _open_parts(store, sweep, multi: bool) -> list:
+    """[(study name, spec, zarr group)] of the store, checked to be this spec's."""
+    if multi:
+        _store.open_group(store, sweep)  # checks it is this spec's store
+        return [(name, sp, _store.open_group(Path(store) / name, sp))
+                for name, sp in sweep.studies]
+    return [("", sweep, _store.open_group(store, sweep))]
+
+
+def _run(sweep, store, multi: bool, parts, session, scheduler: str, progress, t0: float):
+    """Compute the points not marked done, writing each as it comes back."""
+    tasks, skipped, groups = [], 0, {}
+    for name, sp, group in parts:
+        status = _store.read_status(group)
+        skipped += int(np.count_nonzero(status == STATUS_DONE))
+        settings = sp.settings_dict()
+        groups[name] = (group, sp.kind.outputs(settings))
+        for idx, values in sp.points():
+            if status[idx] != STATUS_DONE:
+                tasks.append(_Task(sp.case_toml(values), name, idx, values, sp.analysis,
+                                   sp.parameters(values), settings))
+    tasks.sort(key=lambda t: t.case_toml)  # stable: points of one case variant together
+    prog = _Progress(progress, sweep.n_points, skipped)
+    prog.start()
+
+    def write(task, result):
+        group, outputs = groups[task.study]
+        _store.write_point(group, task.index, result, outputs)
+        prog.step(task.values if not multi else {"study": task.study, **task.values})
+
+    if session is None:
+        for t in tasks:
+            write(t, evaluate(t.analysis, t.case_toml, t.parameters, t.settings))
+        n_workers = None
+    else:
+        n_workers = session.n_workers
+        _run_distributed(tasks, session.client, write)
+    done = failed = 0
+    variables = []
+    for name, (group, outputs) in groups.items():
+        status = _store.read_status(group)
+        done += int(np.count_nonzero(status == STATUS_DONE))
+        failed += int(np.count_nonzero(status == STATUS_FAILED))
+        variables += [f"{name}/{o.name}" if name else o.name for o in outputs]
+    return SweepResult(str(store), sweep.n_points, done, failed, skipped, len(tasks),
+                       tuple(variables), time.perf_counter() - t0, scheduler,
+                       n_workers, tuple(n for n, _, _ in parts if n))
 
 
 @dataclass(frozen=True)
@@ -240,14 +247,18 @@ def _connect(scheduler: str, workers: int | None) -> _Session:
     from distributed import Client, LocalCluster
     if scheduler in ("local", "processes"):
         n = 2 if workers is None else workers
-        # ":0": the scheduler's HTTP server on a free port (8787 may be another run's).
-        # The workers start with Ctrl-C ignored: it stops them through this process
-        # (a Ctrl-C during these 1-3 s of start-up is ignored too; press it again).
+        # The scheduler's HTTP server on a free port of the loopback interface (8787 may
+        # be another run's).  The workers start with Ctrl-C ignored: it stops them through
+        # this process (a Ctrl-C during these 1-3 s of start-up is ignored too).
         with sigint_ignored():
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0", env=dict(WORKER_ENV),
+                                   dashboard_address="127.0.0.1:0", env=dict(WORKER_ENV),
                                    silence_logs=logging.ERROR)
-        return _Session(Client(cluster), cluster, n)
+        try:
+            return _Session(Client(cluster), cluster, n)
+        except BaseException:
+            cluster.close()
+            raise
     try:
         client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
     except OSError as exc:
