@@ -910,9 +910,16 @@ def main(argv: list[str] | None = None) -> int:
     previous = signal.getsignal(signal.SIGINT)
     if previous is signal.default_int_handler:
         signal.signal(signal.SIGINT, _on_sigint)
+    # A Ctrl-C that lands in a callback Python cannot raise from (a garbage-collector
+    # callback of dask's) is remembered above and reported as "interrupted", not printed
+    # as an ignored exception with its traceback.
+    unraisable = sys.unraisablehook
+    sys.unraisablehook = lambda u: None if isinstance(u.exc_value, KeyboardInterrupt) \
+        else unraisable(u)
     try:
         code = _dispatch(command, argv, AeroplateError)
     finally:
+        sys.unraisablehook = unraisable
         if previous is signal.default_int_handler:
             signal.signal(signal.SIGINT, previous)
     if _STATE["interrupted"] and code != 130:
