@@ -228,7 +228,8 @@ def parse_range(text: Any, name: str, positive: bool = False, *,
     expected = f"{name} must be start:stop:step with {rule}"
     if not isinstance(text, str):
         raise CaseError(f"{expected}; got {text!r}")
-    parts = [_parse_number(p.strip()) for p in text.split(":")]
+    texts = text.split(":")
+    parts = [_parse_number(p.strip()) for p in texts]
     if len(parts) != 3 or any(p is None for p in parts):
         raise CaseError(f"{expected} (finite numbers); got {text!r}")
     start, stop, step = parts
@@ -239,7 +240,7 @@ def parse_range(text: Any, name: str, positive: bool = False, *,
         raise CaseError(f"{name} must have at most {max_points} points; got {text!r} "
                         f"({steps + 1:.3g} points)")
     n = int(math.floor(steps + 1e-9)) + 1
-    points = _points_as_written(text.split(":")[0], text.split(":")[2], n)
+    points = _points_as_written(texts[0], texts[2], n)
     if points is None:
         points = start + step * np.arange(n)
     if each is not None:
