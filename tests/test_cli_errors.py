@@ -95,6 +95,25 @@ def test_output_paths_are_checked_before_the_run(no_build, capsys, tmp_path):
     assert_clean_error(*run(["reproduce", "F4", "--out", str(a_file)], capsys), "--out")
 
 
+@pytest.mark.parametrize("argv, words", [
+    # an empty value (an unset shell variable) is not the current directory
+    (["reproduce", "F4", "--out", ""], ["--out", "got ''"]),
+    (["sweep", "spec.toml", "--out", ""], ["--out", "got ''"]),
+    (["simulate", "--speed", "20", "--alpha0-deg", "1", "--out", ""], ["--out", "got ''"]),
+    # a folder-like value is not a file name
+    (["modes", "--plot", "figs/"], ["--plot", "got 'figs/'"]),
+    (["flutter", "--root-locus", ""], ["--root-locus", "got ''"]),
+])
+def test_output_paths_are_checked_as_typed(no_build, capsys, tmp_path, monkeypatch, argv,
+                                           words):
+    monkeypatch.chdir(tmp_path)
+    if argv[0] == "sweep":
+        from aeroplate.sweeps import example_spec
+        (tmp_path / "spec.toml").write_text(example_spec())
+    assert_clean_error(*run(argv, capsys), *words)
+    assert list(tmp_path.iterdir()) == ([tmp_path / "spec.toml"] if argv[0] == "sweep" else [])
+
+
 def test_bad_case_files_name_the_file(no_build, capsys, tmp_path):
     binary = tmp_path / "binary.toml"
     binary.write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe")

@@ -121,7 +121,8 @@ def _model(case, progress: Progress | None = None):
     return build(case)
 
 
-def _out_file(path: Optional[Path], name: str) -> Optional[Path]:
+def _out_file(path: Optional[str], name: str) -> Optional[Path]:
+    """The checked output file of an option (as typed: "" and a trailing "/" are refused)."""
     from .validation import output_file
     return None if path is None else output_file(path, name)
 
@@ -196,7 +197,7 @@ def case_validate(path: Path = typer.Argument(..., help="Case file (TOML)."),
 
 @app.command()
 def modes(case: Optional[Path] = CaseOption, json_out: bool = JsonOption,
-          plot: Optional[Path] = typer.Option(None, "--plot", help="Draw the first six mode "
+          plot: Optional[str] = typer.Option(None, "--plot", help="Draw the first six mode "
                                               "shapes to this PNG file."),
           convergence: bool = typer.Option(False, "--convergence", help="Also report the first "
                                            "six frequencies at mesh levels L-2, L-1, L and their "
@@ -330,15 +331,15 @@ def flutter(alpha0_deg: str = typer.Option("0,0.5,1,1.5,2", "--alpha0-deg",
             speeds: str = typer.Option("5:45:0.5", "--speeds", help="start:stop:step (m/s)."),
             case: Optional[Path] = CaseOption, aero: str = AeroOption,
             json_out: bool = JsonOption,
-            plot: Optional[Path] = typer.Option(None, "--plot", help="Draw the boundaries "
+            plot: Optional[str] = typer.Option(None, "--plot", help="Draw the boundaries "
                                                 "(speed and frequency vs alpha0) to a PNG."),
             check_grid: bool = typer.Option(False, "--grid-check", help="Repeat on a lattice "
                                             "twice as fine (km, kn, kmm doubled) and report how "
                                             "far each boundary moves (slow)."),
-            vg: Optional[Path] = typer.Option(None, "--vg", help="Draw damping and frequency "
+            vg: Optional[str] = typer.Option(None, "--vg", help="Draw damping and frequency "
                                               "versus speed per tracked branch (V-g / V-f) to "
                                               "a PNG; artifacts faint."),
-            root_locus: Optional[Path] = typer.Option(None, "--root-locus", help="Draw the "
+            root_locus: Optional[str] = typer.Option(None, "--root-locus", help="Draw the "
                                                       "tracked eigenvalues in the z-plane, "
                                                       "coloured by speed, to a PNG.")
             ) -> None:
@@ -440,7 +441,7 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
                                            "the previous end state) | hb (the LCO branch by "
                                            "harmonic balance from the flutter onset, with its "
                                            "stability)"),
-                plot: Optional[Path] = typer.Option(None, "--plot", help="Amplitude and "
+                plot: Optional[str] = typer.Option(None, "--plot", help="Amplitude and "
                                                     "frequency versus speed, PNG."),
                 json_out: bool = JsonOption) -> None:
     """LCO amplitude and frequency versus airspeed: marched from speed to speed, or the
@@ -532,8 +533,8 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
              seed: int = SeedOption,
              duration: float = typer.Option(4.0, "--duration", help="Simulated time (s)."),
              case: Optional[Path] = CaseOption, aero: str = AeroOption,
-             out: Optional[Path] = typer.Option(None, "--out", help="Write the run as NetCDF."),
-             plot: Optional[Path] = typer.Option(None, "--plot", help="Tip history PNG."),
+             out: Optional[str] = typer.Option(None, "--out", help="Write the run as NetCDF."),
+             plot: Optional[str] = typer.Option(None, "--plot", help="Tip history PNG."),
              json_out: bool = JsonOption) -> None:
     """Nonlinear gust response from the static equilibrium; tip statistics."""
     from . import validation as v
@@ -595,7 +596,7 @@ def gust_envelope_cmd(speed: float = SpeedOption, alpha0_deg: float = AlphaOptio
                       altitude_m: Optional[float] = AltitudeOption,
                       fg: Optional[float] = FgOption, case: Optional[Path] = CaseOption,
                       aero: str = AeroOption,
-                      plot: Optional[Path] = typer.Option(None, "--plot", help="Peaks versus "
+                      plot: Optional[str] = typer.Option(None, "--plot", help="Peaks versus "
                                                           "H, PNG."),
                       json_out: bool = JsonOption) -> None:
     """Peak responses to 1-cosine gusts versus the gust gradient H, and the tuned gust."""
@@ -634,7 +635,7 @@ def turbulence_response_cmd(
         realizations: int = typer.Option(16, "--realizations", help="Monte Carlo samples."),
         duration: float = typer.Option(30.0, "--duration", help="s per realization."),
         seed: int = SeedOption, case: Optional[Path] = CaseOption,
-        plot: Optional[Path] = typer.Option(None, "--plot", help="PSD of the tip response, "
+        plot: Optional[str] = typer.Option(None, "--plot", help="PSD of the tip response, "
                                             "PNG."),
         json_out: bool = JsonOption) -> None:
     """RMS response to continuous turbulence: linear PSD beside linear and nonlinear Monte Carlo."""
@@ -682,8 +683,8 @@ def frequency_response_cmd(
         phase: str = typer.Option("continuous", "--phase", help="march stepping: continuous "
                                   "(each run continues the gust phase of the previous one, as a "
                                   "gust generator does) | restart (each run starts at phase 0)"),
-        out: Optional[Path] = typer.Option(None, "--out", help="NetCDF file."),
-        plot: Optional[Path] = typer.Option(None, "--plot", help="PNG file."),
+        out: Optional[str] = typer.Option(None, "--out", help="NetCDF file."),
+        plot: Optional[str] = typer.Option(None, "--plot", help="PNG file."),
         json_out: bool = JsonOption) -> None:
     """Tip RMS vs gust frequency: stepping the march up or down (each run from the previous
     end), or the periodic solutions by harmonic balance and continuation (--method hb)."""
@@ -740,7 +741,7 @@ def frequency_response_cmd(
 
 @app.command()
 def reproduce(figures: list[str] = typer.Argument(None, help="F2, F2L, F3 ... F10 or all"),
-              out: Path = typer.Option(..., "--out", help="Output folder."),
+              out: str = typer.Option(..., "--out", help="Output folder."),
               quick: bool = typer.Option(False, "--quick", help="Coarser steps, shorter runs."),
               as_published: bool = typer.Option(
                   False, "--as-published", help="Run the case exactly as given (the published "
@@ -777,7 +778,7 @@ def reproduce(figures: list[str] = typer.Argument(None, help="F2, F2L, F3 ... F1
 
 @app.command()
 def sweep(spec: Optional[Path] = typer.Argument(None, help="Sweep spec (TOML)."),
-          out: Optional[Path] = typer.Option(None, "--out", help="The zarr store (a folder)."),
+          out: Optional[str] = typer.Option(None, "--out", help="The zarr store (a folder)."),
           scheduler: str = typer.Option("local", "--scheduler", help="local | processes | "
                                         "synchronous | a dask scheduler address tcp://host:port"),
           workers: Optional[int] = typer.Option(None, "--workers", help="Local worker "
@@ -798,7 +799,7 @@ def sweep(spec: Optional[Path] = typer.Argument(None, help="Sweep spec (TOML).")
         raise CaseError("sweep needs SPEC.toml and --out STORE (or --example)")
     load_spec(spec)  # a bad spec is refused before anything runs
     from .validation import output_dir
-    output_dir(out, "--out")
+    out = output_dir(out, "--out")
     with Progress("sweep") as progress:
         result = run_sweep(spec, out, scheduler=scheduler, workers=workers, resume=resume,
                            progress=lambda i, n, label: progress.note(label))
@@ -819,7 +820,7 @@ AsPublishedOption = typer.Option(
 
 
 @measured_app.command("synthesize")
-def measured_synthesize(out: Path = typer.Option(..., "--out", help="Folder for the campaign."),
+def measured_synthesize(out: str = typer.Option(..., "--out", help="Folder for the campaign."),
                         quick: bool = typer.Option(False, "--quick", help="15 runs and one "
                                                    "short sweep instead of 43 runs."),
                         case: Optional[Path] = CaseOption, json_out: bool = JsonOption) -> None:
@@ -840,7 +841,7 @@ def measured_synthesize(out: Path = typer.Option(..., "--out", help="Folder for 
 
 @app.command()
 def correlate(campaign: Path = typer.Argument(..., help="Campaign folder (campaign.toml)."),
-              out: Path = typer.Option(..., "--out", help="Folder for the figures and "
+              out: str = typer.Option(..., "--out", help="Folder for the figures and "
                                        "report.md."),
               case: Optional[Path] = CaseOption, as_published: bool = AsPublishedOption,
               json_out: bool = JsonOption) -> None:
