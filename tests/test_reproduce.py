@@ -220,3 +220,33 @@ def test_workers_that_cannot_start_leave_every_group_to_this_process(tmp_path, m
 def test_bad_worker_counts_are_refused(workers, tmp_path):
     with pytest.raises(CaseError, match=r"workers must be an integer within \[1, 64\]"):
         reproduce(Case.default(), ["F4"], tmp_path, quick=True, workers=workers)
+
+
+def test_a_run_stopped_between_a_figures_files_leaves_no_pair_marked_complete(
+        one_process, tmp_path, monkeypatch):
+    # A complete F4 from the quick run; a full run of F4 stops after its image is written
+    # (as a kill between the two files would): the folder then holds the full run's image,
+    # and neither the quick nor the full inputs may find F4 complete.
+    import shutil
+
+    import aeroplate.studies.reproduce as rp
+
+    ref_dir, _ = one_process
+    for ext in ("nc", "png"):
+        shutil.copy(ref_dir / f"F4.{ext}", tmp_path / f"F4.{ext}")
+    written = rp.write_atomically
+
+    def stop_at_the_netcdf(path, writer):
+        if Path(path).suffix == ".nc":
+            raise KeyboardInterrupt
+        written(path, writer)
+
+    monkeypatch.setattr(rp, "write_atomically", stop_at_the_netcdf)
+    with pytest.raises(KeyboardInterrupt):
+        reproduce(Case.default(), ["F4"], tmp_path, quick=False, workers=1)
+    monkeypatch.setattr(rp, "write_atomically", written)
+    assert not filecmp.cmp(ref_dir / "F4.png", tmp_path / "F4.png", shallow=False)
+    assert not (tmp_path / "F4.nc").exists()
+    again = reproduce(Case.default(), ["F4"], tmp_path, quick=True, workers=1)
+    assert again.skipped == ()  # recomputed, to the quick run's files
+    assert_same_figures(ref_dir, tmp_path, ["F4"])

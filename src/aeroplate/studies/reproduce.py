@@ -91,6 +91,19 @@ def _complete(out: Path, name: str, settings: StudySettings) -> tuple | None:
     return tuple(tuple(r.split(" | ", 2)) for r in rows.split("\n") if r)
 
 
+def _write_figure(folder: Path, name: str, fig) -> None:
+    """Write NAME.png, then NAME.nc, whose inputs mark the pair complete (``_complete``).
+
+    An older NAME.nc goes first: a run stopped between the two files must not leave the
+    new image beside a NetCDF whose inputs (perhaps other inputs than the image's) would
+    mark the pair complete.
+    """
+    (folder / f"{name}.nc").unlink(missing_ok=True)
+    write_atomically(folder / f"{name}.png", lambda p, f=fig.figure: save(f, p))
+    write_atomically(folder / f"{name}.nc",
+                     lambda p, ds=fig.data: ds.to_netcdf(p, engine="h5netcdf"))
+
+
 def _compute(settings: StudySettings, names, folder: str) -> list:
     """Compute and write the figures ``names`` in order: [(name, rows, seconds)]."""
     out = []
@@ -98,9 +111,7 @@ def _compute(settings: StudySettings, names, folder: str) -> list:
         t0 = time.perf_counter()
         fig = FIGURES[name](settings)
         fig.data.attrs["summary_rows"] = "\n".join(" | ".join(r) for r in fig.rows)
-        write_atomically(Path(folder) / f"{name}.nc",
-                         lambda p, ds=fig.data: ds.to_netcdf(p, engine="h5netcdf"))
-        write_atomically(Path(folder) / f"{name}.png", lambda p, f=fig.figure: save(f, p))
+        _write_figure(Path(folder), name, fig)
         out.append((name, tuple(fig.rows), time.perf_counter() - t0))
     return out
 
