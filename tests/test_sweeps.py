@@ -331,7 +331,15 @@ def test_bad_scheduler_store_and_resume_mismatch(default_model, tmp_path):
     for bad in (0, 65):
         with pytest.raises(CaseError, match=r"--workers must be an integer within \[1, 64\]"):
             run_sweep(STATIC_SPEC, tmp_path / "x.zarr", workers=bad)
-    assert not (tmp_path / "x.zarr").exists()
+    # malformed addresses and --workers where no local cluster starts: refused before the
+    # store or its lock is touched
+    for bad in ("foo://bar", "tcp://", "tcp://127.0.0.1:notaport", "tcp://127.0.0.1:70000"):
+        with pytest.raises(CaseError, match=r"is not a scheduler address .*expected an "
+                                            r"address such as tcp://127\.0\.0\.1:8786"):
+            run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler=bad)
+    with pytest.raises(CaseError, match="--scheduler synchronous runs every point in this"):
+        run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler="synchronous", workers=2)
+    assert list(tmp_path.iterdir()) == []
     run_sweep(STATIC_SPEC.replace('"10:20:5"', "[10.0]"), tmp_path / "x.zarr",
               scheduler="synchronous")
     with pytest.raises(CaseError, match="exists; pass --resume"):
@@ -372,6 +380,8 @@ def test_sweep_command(default_model, tmp_path, capsys):
 
     assert main(["sweep", "--example"]) == 0
     assert capsys.readouterr().out == example_spec()
+    assert main(["sweep", "--example", "--json"]) == 0  # stdout: one JSON object, always
+    assert json.loads(capsys.readouterr().out) == {"spec": example_spec()}
     spec = tmp_path / "s.toml"
     spec.write_text(STATIC_SPEC)
     code = main(["sweep", str(spec), "--out", str(tmp_path / "c.zarr"), "--scheduler",

@@ -793,7 +793,10 @@ def sweep(spec: Optional[Path] = typer.Argument(None, help="Sweep spec (TOML).")
     from .errors import CaseError
     from .sweeps import example_spec, load_spec, run_sweep
     if example:
-        sys.stdout.write(example_spec())
+        if json_out:  # stdout under --json holds one JSON object, also here
+            emit({"spec": example_spec()})
+        else:
+            sys.stdout.write(example_spec())
         return
     if spec is None or out is None:
         raise CaseError("sweep needs SPEC.toml and --out STORE (or --example)")

@@ -92,6 +92,8 @@ def _check_scheduler(scheduler, workers):
     if scheduler not in SCHEDULERS and "://" not in scheduler:
         raise CaseError(f"--scheduler must be one of {', '.join(SCHEDULERS)} or a scheduler "
                         f"address such as tcp://127.0.0.1:8786; got {scheduler!r}")
+    if "://" in scheduler:
+        _check_address(scheduler)
     if workers is not None:
         if isinstance(workers, bool) or not isinstance(workers, int) or \
                 not 1 <= workers <= MAX_WORKERS:
@@ -100,6 +102,27 @@ def _check_scheduler(scheduler, workers):
         if "://" in scheduler:
             raise CaseError("--workers applies to a local cluster; an existing scheduler "
                             f"({scheduler}) has the workers it has")
+        if scheduler == "synchronous":
+            raise CaseError("--workers applies to a local cluster; --scheduler synchronous "
+                            "runs every point in this process")
+
+
+def _check_address(scheduler: str) -> None:
+    """A scheduler address dask can dial (scheme known, host and port well formed), checked
+    without connecting."""
+    from distributed.comm import registry
+    from distributed.comm.addressing import parse_address, parse_host_port
+    expected = "expected an address such as tcp://127.0.0.1:8786"
+    try:
+        scheme, location = parse_address(scheduler, strict=True)
+        registry.get_backend(scheme)
+        if scheme in ("tcp", "tls"):
+            host, port = parse_host_port(location, default_port=8786)
+            if not host or not 0 < int(port) < 65536:
+                raise ValueError(f"host {host!r}, port {port!r}")
+    except (ValueError, TypeError) as exc:
+        raise CaseError(f"--scheduler {scheduler!r} is not a scheduler address ({exc}); "
+                        f"{expected}") from None
 
 
 def _label(values: dict) -> str:
