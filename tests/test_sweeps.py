@@ -318,6 +318,17 @@ duration = 0.5
     ('analysis = "static"\n[variants]\na = {modes = {n_inplane = 20}}\n[axes]\n'
      '"modes.n_inplane" = [5]\n[settings]\nU = 10.0',
      r"variants.a sets modes.n_inplane, which is also an axis"),
+    # a number given as text is not read as one (TOML strings are strings)
+    ('analysis = "static"\n[axes]\nalpha0_deg = ["1", "2"]\n[settings]\nU = 10.0',
+     r"axes.alpha0_deg\[0\] must be a finite angle of attack .*got '1'"),
+    ('analysis = "static"\n[axes]\nalpha0_deg = [1.0]\n[settings]\nU = "1_5"',
+     r"settings.U must be a finite airspeed .*got '1_5'"),
+    # one setting written two ways
+    ('analysis = "simulate"\n[axes]\nU = [10.0]\n[settings]\n"gust.frequency_hz" = 5.0\n'
+     'gust = {frequency_hz = 7.0}', r"settings.gust.frequency_hz is given twice"),
+    # an unquoted dotted axis is the same axis as the quoted one: its own checks apply
+    ('analysis = "static"\n[axes]\nmodes.n_inplane = [5, -1]\n[settings]\nU = 10.0',
+     r"case variant modes.n_inplane = -1: modes.n_inplane must be"),
 ])
 def test_bad_spec_is_refused_before_anything_runs(tmp_path, text, match):
     with pytest.raises(CaseError, match=match):
@@ -360,6 +371,19 @@ def test_example_spec_is_the_shipped_file_and_valid():
     assert (ROOT / "examples" / "sweeps" / "example.toml").read_text() == example_spec()
     spec = load_spec(example_spec())
     assert spec.n_points == 48 and spec.analysis == "simulate"
+
+
+def test_dotted_axes_read_the_same_quoted_or_not():
+    # TOML reads an unquoted gust.frequency_hz = [...] as a nested table; it is the same
+    # axis as the quoted key, and a {start, stop, step} table stays one axis's grid
+    quoted = load_spec('analysis = "simulate"\n[axes]\n"gust.frequency_hz" = [5.0, 8.0]\n'
+                       '"modes.n_inplane" = {start = 5, stop = 10, step = 5}\n'
+                       '[settings]\nU = 10.0')
+    bare = load_spec('analysis = "simulate"\n[axes]\ngust.frequency_hz = [5.0, 8.0]\n'
+                     'modes.n_inplane = {start = 5, stop = 10, step = 5}\n[settings]\nU = 10.0')
+    assert [(a.name, a.values, a.kind) for a in bare.axes] == \
+        [(a.name, a.values, a.kind) for a in quoted.axes] == \
+        [("gust.frequency_hz", (5.0, 8.0), "point"), ("modes.n_inplane", (5, 10), "case")]
 
 
 def test_model_choices_spec_is_valid():

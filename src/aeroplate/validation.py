@@ -66,8 +66,13 @@ MAX_RANGE_POINTS = 100_000
 
 
 def _real(value: Any, name: str, expected: str) -> float:
-    """``value`` as a finite float, or CaseError '<name> must be <expected>; got <value>'."""
-    if isinstance(value, bool):
+    """``value`` as a finite float, or CaseError '<name> must be <expected>; got <value>'.
+
+    A number must be given as a number: a string (``"20"``, a quoted TOML value) is
+    refused rather than read, as bools are.  Text is parsed by :func:`parse_list` and
+    :func:`parse_range`.
+    """
+    if isinstance(value, (bool, str, bytes)):
         raise CaseError(f"{name} must be {expected}; got {value!r}")
     try:
         v = float(value)

@@ -183,6 +183,9 @@ class AnalysisKind:
                                 if "gust" not in known else
                                 f"settings.gust must be a table; got {gust!r}")
             for k, v in gust.items():
+                if f"gust.{k}" in flat:
+                    raise CaseError(f"settings.gust.{k} is given twice (as \"gust.{k}\" and "
+                                    f"in settings.gust); give it once")
                 flat[f"gust.{k}"] = v
         for key, value in flat.items():
             if key not in known or known[key] is None:

@@ -234,6 +234,23 @@ def _grid(name: str, value: Any, positive: bool, each) -> list:
                     f"{{start, stop, step}} table; got {_show(value)}")
 
 
+GRID_KEYS = frozenset(("start", "stop", "step"))
+
+
+def _dotted_axes(table: dict) -> dict:
+    """[axes] with dotted keys written unquoted read as written: TOML makes
+    ``gust.frequency_hz = [...]`` the table {gust: {frequency_hz: [...]}}, which is the
+    axis "gust.frequency_hz" (a {start, stop, step} table stays one axis's grid)."""
+    out: dict = {}
+    for name, value in table.items():
+        if isinstance(value, dict) and value and not set(value) & GRID_KEYS:
+            for key, inner in value.items():
+                out[f"{name}.{key}"] = inner
+        else:
+            out[name] = value
+    return out
+
+
 def _point_axis(name: str, value: Any) -> Axis:
     p = POINT_PARAMETERS[name]
     check = p.check
@@ -377,6 +394,7 @@ def _from_dict(data: dict, text: str, source: str, base_dir: Path | None,
     axes_table = data.get("axes", {})
     if not isinstance(axes_table, dict):
         raise CaseError(f"[axes] must be a table of axis = values; got {_show(axes_table)}")
+    axes_table = _dotted_axes(axes_table)
     if not axes_table and not variants:
         raise CaseError("the sweep spec has no [axes] (and no [variants]): nothing to sweep")
     axes = []
