@@ -359,6 +359,16 @@ def test_bad_scheduler_store_and_resume_mismatch(default_model, tmp_path):
         run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler="synchronous", resume=True)
 
 
+def test_a_store_resumes_only_with_the_version_that_wrote_it(default_model, tmp_path,
+                                                              monkeypatch):
+    from aeroplate.sweeps import store
+    spec = STATIC_SPEC.replace('"10:20:5"', "[10.0, 15.0]")
+    run_sweep(spec, tmp_path / "x.zarr", scheduler="synchronous")
+    monkeypatch.setattr(store, "__version__", "99.0")
+    with pytest.raises(CaseError, match=r"was written by aeroplate \S+; this is aeroplate 99.0"):
+        run_sweep(spec, tmp_path / "x.zarr", scheduler="synchronous", resume=True)
+
+
 def test_a_scheduler_that_cannot_be_reached_leaves_no_store(tmp_path, monkeypatch):
     from aeroplate.sweeps import runner
     monkeypatch.setattr(runner, "CONNECT_TIMEOUT_S", 2)

@@ -239,6 +239,11 @@ def open_group(path: str | Path, spec: SweepSpec | StudySet | None = None):
             raise CaseError(f"store {str(path)!r} was made by another sweep (sweep_key "
                             f"{key!r}, this spec {want!r}); resume it with the "
                             f"spec that made it, or choose a new --out")
+        made_by = g.attrs.get("package_version")
+        if made_by != __version__:  # a resumed store holds the results of one version
+            raise CaseError(f"store {str(path)!r} was written by aeroplate {made_by}; this is "
+                            f"aeroplate {__version__}, whose points could differ: complete it "
+                            f"with aeroplate {made_by}, or run the spec to a new --out")
     return g
 
 
