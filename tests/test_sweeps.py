@@ -199,6 +199,10 @@ def test_second_writer_is_refused_and_a_killed_writer_releases_the_store(
         monkeypatch.setattr(runner, "evaluate", lambda *a, **k: evaluated.append(a))
         with pytest.raises(CaseError, match=rf"being written by another run \(pid {proc.pid} "):
             run_sweep(spec, store, scheduler="synchronous", resume=True)
+        link = tmp_path / "link.zarr"  # the same store by another path: the same lock
+        link.symlink_to(store, target_is_directory=True)
+        with pytest.raises(CaseError, match=rf"being written by another run \(pid {proc.pid} "):
+            run_sweep(spec, link, scheduler="synchronous", resume=True)
         assert evaluated == []  # refused before computing anything
         monkeypatch.undo()
         proc.send_signal(signal.SIGKILL)
@@ -329,6 +333,11 @@ duration = 0.5
     # an unquoted dotted axis is the same axis as the quoted one: its own checks apply
     ('analysis = "static"\n[axes]\nmodes.n_inplane = [5, -1]\n[settings]\nU = 10.0',
      r"case variant modes.n_inplane = -1: modes.n_inplane must be"),
+    # the point limit holds for a [studies] file as a whole
+    ('[studies.a]\nanalysis = "static"\n[studies.a.axes]\nU = "1:40:0.001"\n'
+     'alpha0_deg = "0:10:0.5"\n[studies.b]\nanalysis = "static"\n[studies.b.axes]\n'
+     'U = "1:40:0.001"\nalpha0_deg = "0:10:0.5"',
+     r"the studies have 1638042 points together \(819021 \+ 819021\); at most 1000000"),
 ])
 def test_bad_spec_is_refused_before_anything_runs(tmp_path, text, match):
     with pytest.raises(CaseError, match=match):

@@ -508,6 +508,10 @@ def _studies(data: dict, text: str, source: str, base_dir: Path | None) -> Study
             out.append((str(name), _from_dict(sub, text, source, base_dir)))
         except CaseError as exc:
             raise CaseError(f"studies.{name}: {exc}") from None
+    total = sum(sp.n_points for _, sp in out)
+    if total > MAX_POINTS:
+        raise CaseError(f"the studies have {total} points together "
+                        f"({' + '.join(str(sp.n_points) for _, sp in out)}); at most {MAX_POINTS}")
     return StudySet(tuple(out), text, source)
 
 

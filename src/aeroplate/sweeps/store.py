@@ -150,8 +150,12 @@ LOCK_SUFFIX = ".lock"
 
 def lock_path(path: str | Path) -> Path:
     """The writer lock of a store: the file STORE.lock beside it (inside the store, zarr would
-    warn about an unknown object whenever the store is read without consolidated metadata)."""
-    p = Path(path)
+    warn about an unknown object whenever the store is read without consolidated metadata).
+
+    The path is resolved first, so runs that reach one store through different paths (a
+    symbolic link, a relative path) take the same lock.
+    """
+    p = Path(path).resolve()
     return p.with_name(p.name + LOCK_SUFFIX)
 
 
