@@ -128,3 +128,57 @@ def test_tests_named_in_the_verification_table_exist():
             missing.append(f"{filename}::{test}")
     assert not missing, ("docs/verification.md names tests that do not exist:\n"
                          + "\n".join(missing))
+
+
+# -- the Python examples of the pages, run as written ----------------------------------------
+
+# What a page's examples read that a reader makes first, with the commands the page gives.
+EXAMPLE_SETUP = {
+    "sweeps.md": [["sweep", "--example"], ["sweep", "example.toml", "--out", "example.zarr",
+                                           "--workers", "2"]],
+    "measurements.md": [["measured", "synthesize", "--out", "my_campaign"]],
+}
+NOT_RUN = "<!-- not run by the tests:"
+
+
+def _python_examples(page: Path) -> list[str]:
+    """The ```python blocks of a page, in order, but those marked not run (the comment
+    NOT_RUN on the line before, saying why)."""
+    blocks = []
+    for m in re.finditer(r"^```python\n(.*?)^```", page.read_text(), re.S | re.M):
+        before = page.read_text()[:m.start()].rstrip("\n").rsplit("\n", 1)[-1]
+        if not before.startswith(NOT_RUN):
+            blocks.append(m.group(1))
+    return blocks
+
+
+EXAMPLE_PAGES = sorted(p.name for p in [*DOCS.glob("*.md"), ROOT / "README.md"]
+                       if _python_examples(p))
+
+
+def test_the_example_pages_are_found():
+    # the slow test below runs these; a page whose examples stop being found is a failure
+    assert {"README.md", "design-gusts.md", "flutter-branches.md", "sweeps.md",
+            "measurements.md"} <= set(EXAMPLE_PAGES)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", EXAMPLE_PAGES)
+def test_the_python_examples_of_a_page_run_as_written(name, tmp_path):
+    # A page's blocks run in order in one interpreter (a later block uses the names of an
+    # earlier one, as a reader's session would), in an empty folder, after the commands
+    # the page tells the reader to run first.
+    page = ROOT / name if name == "README.md" else DOCS / name
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg")
+    for argv in EXAMPLE_SETUP.get(name, []):
+        proc = subprocess.run([sys.executable, "-c", "from aeroplate.cli import run; run()",
+                               *argv], cwd=tmp_path,
+                              env=env, capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        if argv == ["sweep", "--example"]:
+            (tmp_path / "example.toml").write_text(proc.stdout)
+    script = tmp_path / "examples.py"
+    script.write_text("\n\n".join(_python_examples(page)))
+    proc = subprocess.run([sys.executable, str(script)], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=1200)
+    assert proc.returncode == 0, f"{name}:\n{proc.stderr[-3000:]}"
