@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from aeroplate import Case
@@ -165,6 +166,36 @@ def test_simulate_json(default_model, capsys, tmp_path):
     assert {"mean_deflection_m", "rms_deflection_m", "rms_deflection_over_thickness",
             "rms_velocity_m_s", "dominant_frequency_hz"} <= set(data["tip"])
     assert data["n_steps"] > 0 and data["dt_s"] > 0 and nc.exists()
+
+
+def test_a_simulation_that_stops_early_keeps_what_it_computed(default_model, capsys,
+                                                              tmp_path):
+    # 15 m/s is past the default case's mode-8 (quarter-chord artifact) onset: forced at
+    # 5 Hz, the response grows until Newton's method fails, some 16 s into a 30 s run.
+    # The CLI writes and reports the run up to there, flagged; the library raises unless
+    # asked to keep it.
+    import xarray as xr
+
+    from aeroplate.errors import ConvergenceError, DivergenceError
+    from aeroplate.gusts import Harmonic
+
+    nc = tmp_path / "run.nc"
+    argv = ["simulate", "--speed", "15", "--alpha0-deg", "1", "--gust", "harmonic",
+            "--gust-frequency", "5", "--duration", "30", "--out", str(nc)]
+    assert main([*argv, "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["completed"] is False and "did not converge" in data["message"]
+    assert 1.0 < data["simulated_s"] < 30.0
+    assert data["n_steps"] == round(data["simulated_s"] / data["dt_s"])
+    with xr.open_dataset(nc, engine="h5netcdf") as ds:
+        assert ds.attrs["completed"] == 0 and ds.attrs["message"] == data["message"]
+        assert float(ds.time[-1]) == data["simulated_s"]
+        assert np.isfinite(ds.q.values).all()
+    assert main(argv[:-2]) == 0
+    assert "stopped early at t = " in capsys.readouterr().out
+    gust = Harmonic(amplitude_deg=0.75, frequency=5.0)
+    with pytest.raises((ConvergenceError, DivergenceError)):
+        default_model.simulate(15.0, 1.0, gust, 30.0)
 
 
 def test_simulate_sweep_and_bad_gust(default_model, capsys):

@@ -426,8 +426,9 @@ def lco(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
     if json_out:
         emit(data)
         return
-    state = "settled" if lc.settled else ("stopped early: " + lc.message if not lc.completed
-                                          else "not settled")
+    state = "settled" if lc.settled else (
+        f"stopped early at t = {lc.simulated_s:.4g} s of {T:g} s: {lc.message}"
+        if not lc.completed else "not settled")
     say(f"tip RMS {lc.rms_tip_deflection_over_thickness:.4f} h at {lc.frequency_hz:.2f} Hz "
         f"(growth {lc.growth:.3f}, {state}); {data['aero']}")
 
@@ -572,7 +573,8 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
             g = from_options(gust, dt=system.blocks(U).dt, chord_m=system.lattice.chord,
                              **options)
             transient = default_transient_s(system)
-        r = model.simulate(U, a, g, T, aero=kind, transient_s=transient)
+        # a march that stops early keeps what it computed: written, reported, flagged
+        r = model.simulate(U, a, g, T, aero=kind, transient_s=transient, keep_partial=True)
     data = r.to_dict()
     from .plots import plot_history
     _write(out, lambda p: r.to_xarray().to_netcdf(p, engine="h5netcdf"), data, "out")
@@ -584,7 +586,9 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
     h = c.geometry.thickness
     say(f"tip: mean {t.mean_deflection_m / h:.4f} h, RMS {t.rms_deflection_over_thickness:.4f} h, "
         f"velocity RMS {t.rms_velocity_m_s:.4g} m/s, dominant {t.dominant_frequency_hz:.2f} Hz "
-        f"({r.n_steps} steps of {r.dt * 1e3:.3f} ms; {data['aero']})")
+        f"({r.n_steps} steps of {r.dt * 1e3:.3f} ms; {data['aero']})" +
+        ("" if r.completed else f"; stopped early at t = {r.simulated_s:.4g} s of {T:g} s: "
+         f"{r.message}"))
 
 
 @app.command("gust-envelope")

@@ -60,6 +60,11 @@ class LimitCycle:
     case: object = None
 
     @property
+    def simulated_s(self) -> float:
+        """The simulated time reached, s (``duration`` for a completed run)."""
+        return float(self.march.time[-1])
+
+    @property
     def settled(self) -> bool:
         """A completed run whose RMS neither grows nor decays (|growth - 1| < 2 %)."""
         return bool(self.completed and abs(self.growth - 1) < SETTLED_GROWTH)
@@ -89,6 +94,7 @@ class LimitCycle:
                "mean_tip_deflection_m": self.mean_tip_deflection,
                "frequency_hz": self.frequency_hz, "growth_last_quarter": self.growth,
                "settled": self.settled, "completed": self.completed, "message": self.message,
+               "simulated_s": self.simulated_s,
                "dt_s": self.march.dt, "n_steps": int(self.march.q.shape[0] - 1)}
         return out | ({} if self.labels is None else self.labels.to_dict())
 

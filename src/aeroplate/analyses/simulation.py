@@ -10,6 +10,7 @@ velocity RMS, and the dominant frequency.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,6 +49,10 @@ class SimulationResult:
     march : the underlying MarchResult (final state for continuation)
     settings : what produced it (speed, alpha0, gust, duration, dt)
     labels : the model that produced it
+    completed : False for a run that stopped early (``simulate(..., keep_partial=True)``):
+        the histories then end where the march stopped, at ``simulated_s``, and the
+        statistics are those of what was computed
+    message : "completed", or why the march stopped
     """
 
     time: np.ndarray
@@ -62,6 +67,13 @@ class SimulationResult:
     settings: dict
     labels: ModelLabels
     case: object = None
+    completed: bool = True
+    message: str = "completed"
+
+    @property
+    def simulated_s(self) -> float:
+        """The simulated time reached, s (the requested duration for a completed run)."""
+        return float(self.time[-1])
 
     @property
     def dt(self) -> float:
@@ -85,6 +97,8 @@ class SimulationResult:
                         "dominant_frequency_hz": t.dominant_frequency_hz},
                 "dt_s": self.dt, "n_steps": self.n_steps,
                 "steady_from_s": float(self.time[self.steady_from]), "settled": self.settled,
+                "completed": self.completed, "message": self.message,
+                "simulated_s": self.simulated_s,
                 "gust": self.settings["gust"], **self.labels.to_dict()}
 
     def to_xarray(self):
@@ -102,6 +116,8 @@ class SimulationResult:
         ds.attrs.update({f"tip_{k}": v for k, v in self.tip.__dict__.items()})
         ds.attrs["steady_from_s"] = float(self.time[self.steady_from])
         ds.attrs["settled"] = int(self.settled)
+        ds.attrs["completed"] = int(self.completed)
+        ds.attrs["message"] = self.message
         return ds
 
 
@@ -151,7 +167,7 @@ def simulation_result(system: CoupledSystem, speed: float, alpha0_deg: float, gu
     sensors = {k: (run.q @ shape, run.v @ shape) for k, shape in system.sensor_shapes.items()}
     w_tip, v_tip = sensors["tip"]
     if transient_s is not None:
-        start, settled = min(int(round(transient_s / dt)), w_tip.size - 4), True
+        start, settled = max(0, min(int(round(transient_s / dt)), w_tip.size - 4)), True
     else:
         start, settled = steady_start(w_tip, dt, gust_window_s(gust, speed))
     settings = {"speed_m_s": float(speed), "alpha0_deg": float(alpha0_deg),
@@ -166,7 +182,7 @@ def simulation_result(system: CoupledSystem, speed: float, alpha0_deg: float, gu
 
 def simulate(system: CoupledSystem, speed: float, alpha0_deg: float,
              gust: Gust | None = None, duration: float = 4.0, state: MarchState | None = None,
-             transient_s: float | None = None) -> SimulationResult:
+             transient_s: float | None = None, keep_partial: bool = False) -> SimulationResult:
     """Gust response of a CoupledSystem at (U, alpha0) from the static equilibrium (or ``state``).
 
     Parameters
@@ -175,9 +191,29 @@ def simulate(system: CoupledSystem, speed: float, alpha0_deg: float,
     gust : a gust of :mod:`aeroplate.gusts` (None: no gust)
     duration : simulated time, s
     transient_s : discard this much from the start instead of the window-RMS rule
+    keep_partial : when the march stops early (Newton fails, the state runs away), return
+        what it computed (``completed`` False, with the reason in ``message``) instead of
+        raising its ConvergenceError or DivergenceError
+
+    Raises
+    ------
+    ConvergenceError, DivergenceError
+        When the march stops early and ``keep_partial`` is False; the partial march is
+        the error's ``last_iterate`` / ``partial``.
     """
+    from ..errors import ConvergenceError, DivergenceError
+
     gust, t, wg = gust_input(system, speed, gust, duration)
-    run = system.march(speed, alpha0_deg, duration, state=state, gust_normalwash=wg)
+    try:
+        run = system.march(speed, alpha0_deg, duration, state=state, gust_normalwash=wg)
+    except (ConvergenceError, DivergenceError) as exc:
+        run = getattr(exc, "partial", None) or getattr(exc, "last_iterate", None)
+        if not keep_partial or not isinstance(run, MarchResult) or run.q.shape[0] < 2:
+            raise
+        k = run.q.shape[0]
+        result = simulation_result(system, speed, alpha0_deg, gust, duration, t[:k], run,
+                                   transient_s)
+        return dataclasses.replace(result, completed=False, message=str(exc))
     return simulation_result(system, speed, alpha0_deg, gust, duration, t, run, transient_s)
 
 
