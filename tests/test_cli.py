@@ -215,6 +215,35 @@ def test_frequency_response_json(default_model, capsys):
     assert data["method"] == "march" and data["phase"] == "continuous"
     assert len(data["rms_deflection_over_thickness"]) == 3
     assert data["peak_frequency_hz"] in data["frequency_hz"]
+    assert data["completed"] is True and data["computed_hz"] == [6.0, 10.0]
+
+
+def test_a_stepping_that_stops_says_its_peak_is_of_what_was_computed(default_model, capsys,
+                                                                     monkeypatch):
+    # The third run of 6, 8, 10, 12 Hz fails: the largest response of 6-8 Hz is not the
+    # peak of 6-12 Hz, and the output says so.
+    from aeroplate.aeroelastic.system import CoupledSystem
+    from aeroplate.errors import DivergenceError
+
+    real, calls = CoupledSystem.march, []
+
+    def stop_at_third(self, *args, **kw):
+        calls.append(1)
+        if len(calls) == 3:
+            raise DivergenceError("ran away (injected)")
+        return real(self, *args, **kw)
+
+    monkeypatch.setattr(CoupledSystem, "march", stop_at_third)
+    argv = ["frequency-response", "--speed", "12", "--alpha0-deg", "1", "--frequencies",
+            "6:12:2", "--run-duration", "0.5"]
+    assert main([*argv, "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["completed"] is False and data["computed_hz"] == [6.0, 8.0]
+    assert "stopped at 10 Hz: ran away (injected)" == data["stopped"]
+    assert data["rms_deflection_over_thickness"][2:] == [None, None]
+    calls.clear()
+    assert main(argv) == 0
+    assert "largest tip RMS of the frequencies computed (6 to 8 Hz)" in capsys.readouterr().out
 
 
 def test_reproduce_one_figure(default_model, capsys, tmp_path):

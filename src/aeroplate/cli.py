@@ -738,9 +738,18 @@ def frequency_response_cmd(
         emit(data)
         return
     import numpy as np
-    say(f"peak tip RMS {np.nanmax(fr.rms_deflection_over_thickness):.4f} h at "
-        f"{fr.peak_frequency_hz:.2f} Hz ({direction}; {data['aero']})"
-        + (f"; {fr.stopped}" if fr.stopped else ""))
+    if fr.computed_hz is None:
+        say(f"no frequency computed ({direction}; {data['aero']}); {fr.stopped}")
+        return
+    rms = np.nanmax(fr.rms_deflection_over_thickness)
+    if fr.completed:
+        say(f"peak tip RMS {rms:.4f} h at {fr.peak_frequency_hz:.2f} Hz ({direction}; "
+            f"{data['aero']})")
+    else:  # the largest of what was computed: the peak of the whole range is not known
+        lo, hi = fr.computed_hz
+        say(f"largest tip RMS of the frequencies computed ({lo:g} to {hi:g} Hz) {rms:.4f} h "
+            f"at {fr.peak_frequency_hz:.2f} Hz; the stepping {fr.stopped} ({direction}; "
+            f"{data['aero']})")
 
 
 @app.command()

@@ -47,7 +47,8 @@ class FrequencyResponse:
     frequency : (n,) Hz; rms_deflection_over_thickness : (n,) tip w_rms / h
     rms_velocity : (n,) m/s; mean_deflection : (n,) m; dominant_frequency : (n,) Hz
     settled : (n,) whether each run's steady-window rule held
-    peak_frequency_hz : frequency of the largest RMS
+    peak_frequency_hz : frequency of the largest RMS (of the frequencies computed: when the
+        stepping stopped, the largest of the range it covered, see ``completed``)
     stopped : empty, or where and why the stepping stopped (NaN after that point)
     phase : "continuous" or "restart" (:data:`PHASES`)
     final_state : the state at the end of the last run (to continue the stepping from)
@@ -71,14 +72,31 @@ class FrequencyResponse:
     phase: str = "continuous"
     final_state: object = None
 
+    @property
+    def completed(self) -> bool:
+        """The stepping reached every frequency (else ``peak_frequency_hz`` is the largest
+        response of :attr:`computed_hz` only)."""
+        return not self.stopped
+
+    @property
+    def computed_hz(self) -> tuple[float, float] | None:
+        """The first and the last frequency computed, in stepping order (None: none was)."""
+        done = np.flatnonzero(np.isfinite(self.rms_deflection_over_thickness))
+        if done.size == 0:
+            return None
+        return float(self.frequency[done[0]]), float(self.frequency[done[-1]])
+
     def to_dict(self) -> dict:
         """The JSON form (keys of ``aeroplate frequency-response --json``)."""
+        computed = self.computed_hz
         return {"frequency_hz": _floats(self.frequency),
                 "rms_deflection_over_thickness": _floats(self.rms_deflection_over_thickness),
                 "rms_velocity_m_s": _floats(self.rms_velocity),
                 "settled": [bool(v) for v in self.settled],
                 "peak_frequency_hz": self.peak_frequency_hz, "direction": self.direction,
-                "phase": self.phase, "stopped": self.stopped, **self.labels.to_dict()}
+                "phase": self.phase, "stopped": self.stopped, "completed": self.completed,
+                "computed_hz": None if computed is None else list(computed),
+                **self.labels.to_dict()}
 
     def to_xarray(self):
         import xarray as xr
