@@ -101,6 +101,21 @@ def test_static_start_without_gust_stays_at_equilibrium(linear):
     assert w[-1] == pytest.approx(eq.tip_deflection, rel=1e-9)
 
 
+def test_a_gust_the_time_step_would_alias_is_refused(linear):
+    # Sampled every dt, a frequency at or above 1 / (2 dt) shows as a lower one (a 900 Hz
+    # gust at 20 m/s, dt = 1.27 ms, came out as 112 Hz): refused, naming the limit.
+    from aeroplate.errors import CaseError
+    nyquist = 0.5 / linear.blocks(SPEED).dt
+    for gust in (Harmonic(frequency=nyquist), Harmonic(frequency=2.3 * nyquist),
+                 TwoHarmonic(frequency=0.6 * nyquist, second_amplitude_deg=0.1)):
+        with pytest.raises(CaseError, match=rf"highest frequency, [0-9.]+ Hz, is at or above "
+                                            rf"the Nyquist frequency {nyquist:.4g} Hz"):
+            simulate(linear, SPEED, 1.0, gust, 0.05)
+    for gust in (Harmonic(frequency=0.99 * nyquist),
+                 TwoHarmonic(frequency=0.6 * nyquist, second_amplitude_deg=0.0)):
+        assert simulate(linear, SPEED, 1.0, gust, 0.05).n_steps > 0
+
+
 def test_phase_continuous_stepping_continues_the_excitation(linear):
     # Two steps at the same frequency with a continuous phase are one longer run cut in
     # two: the second continues the gust (already over the whole plate) and the state of

@@ -112,6 +112,11 @@ class Gust:
         """Instantaneous frequency (Hz) at retarded time s."""
         return np.zeros(np.shape(s))
 
+    def highest_frequency_hz(self) -> float:
+        """The highest frequency the gust is made of, Hz (0: none stated, e.g. a pulse or a
+        measured record, whose content is that of its samples)."""
+        return 0.0
+
     def angle_deg(self, s, speed: float = 1.0) -> np.ndarray:
         """Gust angle (deg) at retarded times s."""
         s = np.asarray(s, dtype=float)
@@ -147,6 +152,9 @@ class Harmonic(Gust):
 
     def instantaneous_frequency(self, s):
         return np.full(np.shape(s), float(self.frequency))
+
+    def highest_frequency_hz(self) -> float:
+        return float(self.frequency)
 
     def _angle(self, s, speed):
         env = _envelope(self.amplitude_deg)
@@ -184,6 +192,12 @@ class TwoHarmonic(Gust):
 
     def instantaneous_frequency(self, s):
         return np.full(np.shape(s), float(self.frequency))
+
+    def highest_frequency_hz(self) -> float:
+        """2 f: the second harmonic (present unless its amplitude is the constant 0)."""
+        a2 = self.second_amplitude_deg
+        none = isinstance(a2, (int, float)) and a2 == 0
+        return float(self.frequency) * (1.0 if none else 2.0)
 
     def _angle(self, s, speed):
         f = self.instantaneous_frequency(s)
@@ -225,6 +239,9 @@ class Sweep(Gust):
         tau = s - self.dead_time
         active = (tau >= 0) & (tau <= self.duration - self.dead_time)
         return tau, active
+
+    def highest_frequency_hz(self) -> float:
+        return float(max(self.f_start, self.f_end))
 
     def instantaneous_frequency(self, s):
         tau, active = self._local(s)

@@ -145,6 +145,25 @@ def statistics(w, wd, dt: float, start: int, thickness: float) -> SensorStatisti
                             else 0.0)
 
 
+def check_resolved(gust: Gust, speed: float, dt: float) -> None:
+    """CaseError when the gust holds a frequency at or above the time step's Nyquist
+    frequency 1 / (2 dt): sampled every dt it would alias onto a lower frequency.
+
+    dt = dx / U is the lattice's convection step (docs/model.md section 3), so the limit
+    falls with the airspeed.  Below it the response is computed, but only frequencies
+    with omega dt < 1 count as resolved (docs/limits.md section 5).
+    """
+    f = gust.highest_frequency_hz()
+    nyquist = 0.5 / dt
+    if f >= nyquist:
+        raise CaseError(f"the gust's highest frequency, {f:g} Hz, is at or above the Nyquist "
+                        f"frequency "
+                        f"{nyquist:.4g} Hz of the time step at U = {speed:g} m/s "
+                        f"(dt = {dt * 1e3:.4g} ms = dx / U): sampled every step it would alias "
+                        f"onto a lower frequency; expected below {nyquist:.4g} Hz (a finer "
+                        f"lattice or a higher speed has a shorter step)")
+
+
 def gust_input(system: CoupledSystem, speed: float, gust: Gust | None, duration: float,
                ) -> tuple[Gust, np.ndarray, np.ndarray | None]:
     """The gust, the step times t and the gust normal-wash (n_steps + 1, n_wing) of a run."""
@@ -152,6 +171,7 @@ def gust_input(system: CoupledSystem, speed: float, gust: Gust | None, duration:
     if not isinstance(gust, Gust):
         raise CaseError(f"gust must be a gust object of aeroplate.gusts; got {gust!r}")
     dt = system.blocks(speed).dt
+    check_resolved(gust, speed, dt)
     t = np.arange(count_steps(duration, dt) + 1) * dt
     x = system.lattice.layout.collocation_x
     wg = None if isinstance(gust, NoGust) else gust.normalwash(x, t, speed)
