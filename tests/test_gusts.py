@@ -127,3 +127,15 @@ def test_harmonic_normalwash_equals_the_generic_one(onset):
         assert np.all(fast[before] == 0) and np.all(generic[before] == 0)
         np.testing.assert_allclose(fast, generic, rtol=0, atol=1e-13 * np.abs(generic).max()
                                    if np.any(generic) else 0.0)
+
+
+def test_a_sweep_given_from_high_to_low_runs_down_unless_a_direction_says_otherwise():
+    from aeroplate.gust_options import from_options
+    common = dict(amplitude_deg=0.75, sweep_duration=2.8, onset=0.0)
+    down = from_options("sweep", sweep_from=40.0, sweep_to=0.0, **common)
+    assert (down.f_start, down.f_end) == (40.0, 0.0)
+    up = from_options("sweep", sweep_from=0.0, sweep_to=40.0, **common)
+    assert (up.f_start, up.f_end) == (0.0, 40.0)
+    # a direction given sweeps the range that way (the documented README example)
+    given = from_options("sweep", sweep_from=0.0, sweep_to=40.0, direction="down", **common)
+    assert (given.f_start, given.f_end) == (40.0, 0.0)

@@ -524,7 +524,9 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
              sweep_from: float = typer.Option(0.0, "--sweep-from", help="Hz"),
              sweep_to: float = typer.Option(40.0, "--sweep-to", help="Hz"),
              sweep_duration: float = typer.Option(2.8, "--sweep-duration", help="s"),
-             sweep_direction: str = typer.Option("up", "--sweep-direction", help="up | down"),
+             sweep_direction: Optional[str] = typer.Option(
+                 None, "--sweep-direction", help="up | down (default: from --sweep-from to "
+                 "--sweep-to)"),
              gust_onset: float = typer.Option(0.0, "--gust-onset", help="s"),
              gradient_m: Optional[float] = GradientOption,
              gust_velocity_m_s: Optional[float] = GustVelocityOption,

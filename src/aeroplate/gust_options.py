@@ -26,6 +26,10 @@ def _two_harmonic(amplitude_deg, second_amplitude_deg, frequency, onset, **_):
 
 
 def _sweep(amplitude_deg, sweep_from, sweep_to, sweep_duration, direction, onset, **_):
+    """From ``sweep_from`` to ``sweep_to``; a ``direction`` given sweeps their range that way
+    (``--sweep-from 0 --sweep-to 40 --sweep-direction down`` runs 40 to 0 Hz)."""
+    if direction is None:
+        direction = "down" if sweep_from > sweep_to else "up"
     lo, hi = sorted((sweep_from, sweep_to))
     f1, f2 = (lo, hi) if direction == "up" else (hi, lo)
     return Sweep(amplitude_deg=amplitude_deg, f_start=f1, f_end=f2, duration=sweep_duration,
@@ -57,12 +61,13 @@ GUST_KINDS = {"none": _no_gust, "harmonic": _harmonic, "two-harmonic": _two_harm
 NEEDS_FREQUENCY = ("harmonic", "two-harmonic")
 
 
-def from_options(kind: str, *, frequency: float | None = None, direction: str = "up",
+def from_options(kind: str, *, frequency: float | None = None, direction: str | None = None,
                  **options) -> Gust:
     """A gust from command-line style options (``kind`` one of :data:`GUST_KINDS`).
 
     Options: amplitude_deg, second_amplitude_deg, frequency (Hz), sweep_from,
-    sweep_to (Hz), sweep_duration (s), direction ("up" | "down"), onset (s); for a
+    sweep_to (Hz), sweep_duration (s), direction ("up" | "down"; None: from sweep_from
+    to sweep_to), onset (s); for a
     1-cosine gust gradient_m, gust_velocity_m_s or design / altitude_m / fg, speed; for
     turbulence spectrum, scale_m, sigma_m_s, seed, duration, speed, dt, chord_m.
     """
@@ -70,6 +75,6 @@ def from_options(kind: str, *, frequency: float | None = None, direction: str = 
         raise CaseError(f"--gust must be one of {', '.join(GUST_KINDS)}; got {kind!r}")
     if kind in NEEDS_FREQUENCY and frequency is None:
         raise CaseError(f"--gust {kind} needs --gust-frequency (Hz)")
-    if direction not in ("up", "down"):
+    if direction is not None and direction not in ("up", "down"):
         raise CaseError(f"--sweep-direction must be 'up' or 'down'; got {direction!r}")
     return GUST_KINDS[kind](frequency=frequency, direction=direction, **options)
