@@ -323,7 +323,7 @@ def _run_distributed(tasks, client, write) -> None:
 
 
 EXAMPLE_SPEC = '''\
-# aeroplate sweep example: tip response of the reference case to a harmonic gust over
+# aeroplate sweep example: tip response of the reference plate to a harmonic gust over
 # airspeed and gust frequency, for two in-plane truncations of the von Karman condensation.
 #   aeroplate sweep example.toml --out example.zarr [--workers 2] [--resume]
 # then, in Python:
@@ -337,7 +337,11 @@ U = [10.0, 15.0, 20.0]             # airspeed, m/s (a list)
 "modes.n_inplane" = [5, 10]        # a case field: each value is a case variant, built once
 
 [case]                             # the base case: the reference case with these overrides
-lattice = {load_point = "quarter-chord"}
+# (the study configuration, examples/cases/study-configuration.toml: element-centre loads
+# and the ROM rule that skips the far-wake cluster; the published quarter-chord loads
+# carry an unstable mode-8 artifact from 7.5 m/s, which a longer run would grow into)
+lattice = {load_point = "centre"}
+rom = {selection = "slowest-excluding-wake-relaxation"}
 
 [settings]
 alpha0_deg = 1.0                   # steady angle of attack, deg (not an axis here)
