@@ -79,6 +79,23 @@ def test_no_command_prints_the_help(capsys):
     (["sweep", "--example", "--workers=2.5"],
      ["--workers", "got '2.5'", "(see 'aeroplate sweep --help')"]),
     (["sweep", "--example", "--workers", "2", "--workers", "x"], ["--workers", "got 'x'"]),
+    # checked before the build, naming the option, values shown as typed numbers
+    (["flutter", "--speeds", "5:5:1"], ["--speeds", "at least 2 airspeeds", "'5:5:1'"]),
+    (["flutter", "--speeds", "5:200:1"], ["--speeds", "got 200.0"]),
+    (["lco-map", "--alpha0-deg", "0", "--speeds", "5:200:1"], ["--speeds", "got 200.0"]),
+    (["frequency-response", "--speed", "20", "--alpha0-deg", "1", "--frequencies",
+      "2:2000:1"], ["--frequencies", "got 2000.0"]),
+    (["modes", "--fit", "7.47"], ["--fit", "two or more", "'7.47'"]),
+    (["simulate", "--speed", "20", "--alpha0-deg", "1", "--gust", "turbulence", "--spectrum",
+      "pink", "--scale-m", "25", "--sigma-m-s", "1"], ["--spectrum", "'pink'"]),
+    (["simulate", "--speed", "20", "--alpha0-deg", "1", "--gust", "turbulence", "--seed", "-1",
+      "--scale-m", "25", "--sigma-m-s", "1"], ["--seed", "-1"]),
+    (["simulate", "--speed", "20", "--alpha0-deg", "1", "--gust", "turbulence", "--scale-m",
+      "25"], ["--sigma-m-s"]),
+    (["turbulence-response", "--speed", "10", "--alpha0-deg", "1", "--scale-m", "25",
+      "--sigma-m-s", "0.7", "--spectrum", "pink"], ["--spectrum", "'pink'"]),
+    (["simulate", "--speed", "20", "--alpha0-deg", "1", "--gust", "harmonic",
+      "--gust-frequency", "5", "--gust-onset", "-1"], ["--gust-onset", "[0, 600] s", "-1"]),
 ])
 def test_bad_arguments_are_refused_before_any_model_is_built(no_build, capsys, argv, words):
     assert_clean_error(*run(argv, capsys), *words)

@@ -121,6 +121,29 @@ def _model(case, progress: Progress | None = None):
     return build(case)
 
 
+def _onset(value: float) -> float:
+    """--gust-onset: 0 (the default) or a finite time within (0, MAX_DURATION] s."""
+    from .errors import CaseError
+    from .validation import MAX_DURATION, _real
+    t = _real(value, "--gust-onset", f"a finite time in [0, {MAX_DURATION:g}] s")
+    if not 0 <= t <= MAX_DURATION:
+        raise CaseError(f"--gust-onset must be a finite time in [0, {MAX_DURATION:g}] s; got "
+                        f"{value!r}")
+    return t
+
+
+def _check_turbulence_options(spectrum: str, scale_m, sigma_m_s, seed) -> None:
+    """The options of --gust turbulence that do not need the model, before it is built."""
+    from .errors import CaseError
+    from .turbulence import SPECTRA
+    if spectrum not in SPECTRA:
+        raise CaseError(f"--spectrum must be one of {', '.join(SPECTRA)}; got {spectrum!r}")
+    if scale_m is None or sigma_m_s is None:
+        raise CaseError("--gust turbulence needs --scale-m (m) and --sigma-m-s (m/s)")
+    if seed < 0:
+        raise CaseError(f"--seed must be a non-negative integer; got {seed}")
+
+
 def _out_file(path: Optional[str], name: str) -> Optional[Path]:
     """The checked output file of an option (as typed: "" and a trailing "/" are refused)."""
     from .validation import output_file
@@ -209,6 +232,10 @@ def modes(case: Optional[Path] = CaseOption, json_out: bool = JsonOption,
     from .validation import parse_list
     c = _case(case)
     targets = None if fit is None else parse_list(fit, "--fit")
+    if targets is not None and (len(targets) < 2 or min(targets) <= 0):
+        from .errors import CaseError
+        raise CaseError(f"--fit must give two or more positive frequencies in Hz (E and nu "
+                        f"are fitted together); got {fit!r}")
     plot = _out_file(plot, "--plot")
     from .structure.report import modes_report
     with Progress("modes") as progress:
@@ -348,9 +375,11 @@ def flutter(alpha0_deg: str = typer.Option("0,0.5,1,1.5,2", "--alpha0-deg",
     Each branch is classified as physical or as a discretization artifact (with the
     evidence); first_physical_onset excludes the artifacts."""
     from .validation import alpha0_deg as check_alpha, parse_list, parse_range, speed as check_speed
-    U = parse_range(speeds, "--speeds", positive=True)
-    for u in (U[0], U[-1]):
-        check_speed(u, "--speeds")
+    U = parse_range(speeds, "--speeds", positive=True, each=check_speed)
+    if U.size < 2:
+        from .errors import CaseError
+        raise CaseError(f"--speeds must give at least 2 airspeeds to track the branches "
+                        f"between; got {speeds!r} ({U.size} point)")
     alphas = [check_alpha(v, "--alpha0-deg") for v in parse_list(alpha0_deg, "--alpha0-deg")]
     kind = _aero(aero)
     plot, vg, root_locus = (_out_file(p, n) for p, n in ((plot, "--plot"), (vg, "--vg"),
@@ -451,9 +480,7 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
     from .errors import CaseError
     from .validation import alpha0_deg as check_alpha, parse_range, speed as check_speed
     a = check_alpha(alpha0_deg, "--alpha0-deg")
-    U = parse_range(speeds, "--speeds", positive=True)
-    for u in (U[0], U[-1]):
-        check_speed(u, "--speeds")
+    U = parse_range(speeds, "--speeds", positive=True, each=check_speed)
     if direction not in DIRECTIONS:
         raise CaseError(f"--direction must be one of {', '.join(DIRECTIONS)}; got {direction!r}")
     kind, plot = _aero(aero), _out_file(plot, "--plot")
@@ -556,7 +583,7 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
         sweep_to=v.frequency_hz(sweep_to, "--sweep-to"),
         sweep_duration=v.duration(sweep_duration, "--sweep-duration"),
         direction=sweep_direction,
-        onset=0.0 if gust_onset == 0 else v.duration(gust_onset, "--gust-onset"),
+        onset=_onset(gust_onset),
         gradient_m=_positive_or_none(gradient_m, "--gradient-m"),
         gust_velocity_m_s=gust_velocity_m_s, design=design,
         altitude_m=altitude_m, fg=fg, speed=U, spectrum=spectrum,
@@ -564,6 +591,8 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
         sigma_m_s=_positive_or_none(sigma_m_s, "--sigma-m-s"), seed=int(seed), duration=T)
     if gust != "turbulence":
         g = from_options(gust, **options)  # every gust but turbulence is checked before the build
+    else:  # turbulence needs the time step: its options are checked here, the gust made later
+        _check_turbulence_options(spectrum, scale_m, sigma_m_s, seed)
     out, plot = _out_file(out, "--out"), _out_file(plot, "--plot")
     c = _case(case)
     with Progress("simulate") as progress:
@@ -654,6 +683,7 @@ def turbulence_response_cmd(
                                                                          "--sigma-m-s")
     if not 1 <= realizations <= 10_000:
         raise CaseError(f"--realizations must be within [1, 10000]; got {realizations}")
+    _check_turbulence_options(spectrum, L, sigma, seed)
     plot = _out_file(plot, "--plot")
     c = _case(case)
     with Progress("turbulence-response") as progress:
@@ -698,8 +728,7 @@ def frequency_response_cmd(
     from .errors import CaseError
     from .studies.response import DIRECTIONS, PHASES, frequency_response
     U, a = v.speed(speed, "--speed"), v.alpha0_deg(alpha0_deg, "--alpha0-deg")
-    f = v.parse_range(frequencies, "--frequencies")
-    v.frequency_hz(f[-1], "--frequencies")
+    f = v.parse_range(frequencies, "--frequencies", each=v.frequency_hz)
     if direction not in DIRECTIONS:
         raise CaseError(f"--direction must be 'up' or 'down'; got {direction!r}")
     amp = v.amplitude_deg(gust_amplitude_deg, "--gust-amplitude-deg")

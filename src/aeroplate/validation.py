@@ -65,6 +65,13 @@ MAX_FREQUENCY_HZ = 1000.0
 MAX_RANGE_POINTS = 100_000
 
 
+def _shown(value: Any) -> str:
+    """A value as a message shows it: numpy scalars and 0-d arrays as the Python number."""
+    if isinstance(value, np.generic) or (isinstance(value, np.ndarray) and value.ndim == 0):
+        value = value.item()
+    return repr(value)
+
+
 def _real(value: Any, name: str, expected: str) -> float:
     """``value`` as a finite float, or CaseError '<name> must be <expected>; got <value>'.
 
@@ -73,13 +80,13 @@ def _real(value: Any, name: str, expected: str) -> float:
     :func:`parse_range`.
     """
     if isinstance(value, (bool, str, bytes)):
-        raise CaseError(f"{name} must be {expected}; got {value!r}")
+        raise CaseError(f"{name} must be {expected}; got {_shown(value)}")
     try:
         v = float(value)
     except (TypeError, ValueError, OverflowError):
-        raise CaseError(f"{name} must be {expected}; got {value!r}") from None
+        raise CaseError(f"{name} must be {expected}; got {_shown(value)}") from None
     if not math.isfinite(v):
-        raise CaseError(f"{name} must be {expected}; got {value!r}")
+        raise CaseError(f"{name} must be {expected}; got {_shown(value)}")
     return v
 
 
@@ -89,7 +96,7 @@ def _bounded(value: Any, name: str, low: float, high: float, *, low_open: bool,
     expected = f"{what} in {lb}{low:g}, {high:g}] {unit}".rstrip()
     v = _real(value, name, expected)
     if (v <= low if low_open else v < low) or v > high:
-        raise CaseError(f"{name} must be {expected}; got {value!r}")
+        raise CaseError(f"{name} must be {expected}; got {_shown(value)}")
     return v
 
 

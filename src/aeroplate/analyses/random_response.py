@@ -616,8 +616,9 @@ def _check_transient(tr: float, duration: float, default: bool) -> None:
     if not (math.isfinite(tr) and 0 <= tr < duration):
         if default:
             raise CaseError(f"duration {duration:g} s is shorter than the default transient "
-                            f"5 / (zeta_1 omega_1) = {tr:.3g} s; give a longer duration or "
-                            "transient_s")
+                            f"5 / (zeta_1 omega_1) = {tr:.3g} s that each realization "
+                            f"discards; give a duration longer than {tr:.3g} s (--duration), "
+                            "or, from Python, a shorter transient_s")
         raise CaseError(f"transient_s must be in [0, duration = {duration:g}) s; got {tr!r}")
 
 
