@@ -873,7 +873,7 @@ def measured_synthesize(out: str = typer.Option(..., "--out", help="Folder for t
                         quick: bool = typer.Option(False, "--quick", help="15 runs and one "
                                                    "short sweep instead of 43 runs."),
                         case: Optional[Path] = CaseOption, json_out: bool = JsonOption) -> None:
-    """Write a clearly labelled SYNTHETIC campaign (manifest + series; truth under [truth])."""
+    """Write a clearly labelled SYNTHETIC campaign (manifest + series; truth in the table \\[truth])."""
     from .measured import synthesize_campaign
     from .validation import output_dir
     folder = output_dir(out, "--out")
