@@ -26,3 +26,28 @@ def default_model(_isolated_cache):
     import aeroplate
 
     return aeroplate.build(aeroplate.Case.default())
+
+
+@pytest.fixture
+def fail_march(monkeypatch):
+    """``fail_march(n)``: from now on the n-th call of ``CoupledSystem.march`` raises
+    DivergenceError("ran away (injected)"); the others march as usual.  Returns the list
+    of calls made (clear it to count again)."""
+    from aeroplate.aeroelastic.system import CoupledSystem
+    from aeroplate.errors import DivergenceError
+
+    real = CoupledSystem.march
+
+    def install(n: int) -> list:
+        calls: list = []
+
+        def march(self, *args, **kw):
+            calls.append(1)
+            if len(calls) == n:
+                raise DivergenceError("ran away (injected)")
+            return real(self, *args, **kw)
+
+        monkeypatch.setattr(CoupledSystem, "march", march)
+        return calls
+
+    return install

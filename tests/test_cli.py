@@ -219,21 +219,10 @@ def test_frequency_response_json(default_model, capsys):
 
 
 def test_a_stepping_that_stops_says_its_peak_is_of_what_was_computed(default_model, capsys,
-                                                                     monkeypatch):
+                                                                     fail_march):
     # The third run of 6, 8, 10, 12 Hz fails: the largest response of 6-8 Hz is not the
     # peak of 6-12 Hz, and the output says so.
-    from aeroplate.aeroelastic.system import CoupledSystem
-    from aeroplate.errors import DivergenceError
-
-    real, calls = CoupledSystem.march, []
-
-    def stop_at_third(self, *args, **kw):
-        calls.append(1)
-        if len(calls) == 3:
-            raise DivergenceError("ran away (injected)")
-        return real(self, *args, **kw)
-
-    monkeypatch.setattr(CoupledSystem, "march", stop_at_third)
+    calls = fail_march(3)
     argv = ["frequency-response", "--speed", "12", "--alpha0-deg", "1", "--frequencies",
             "6:12:2", "--run-duration", "0.5"]
     assert main([*argv, "--json"]) == 0

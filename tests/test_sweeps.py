@@ -256,21 +256,9 @@ def test_failing_point_is_recorded_and_the_sweep_goes_on(default_model, tmp_path
     assert seen[0][:2] == (0, 6) and seen[-1][:2] == (6, 6) and "ETA" in seen[-1][2]
 
 
-def test_frequency_response_partial_result_is_kept(default_model, tmp_path, monkeypatch):
+def test_frequency_response_partial_result_is_kept(default_model, tmp_path, fail_march):
     """A frequency stepping that stops keeps what it computed: status 2, values kept."""
-    from aeroplate.aeroelastic.system import CoupledSystem
-
-    real = CoupledSystem.march
-    calls = []
-
-    def stop_at_third(self, *args, **kw):
-        calls.append(1)
-        if len(calls) == 3:
-            from aeroplate.errors import DivergenceError
-            raise DivergenceError("ran away (injected)")
-        return real(self, *args, **kw)
-
-    monkeypatch.setattr(CoupledSystem, "march", stop_at_third)
+    fail_march(3)
     spec = """
 analysis = "frequency-response"
 [axes]
