@@ -38,6 +38,9 @@ def test_modes_plot(default_model, tmp_path, capsys):
     assert main(["modes", "--json", "--plot", str(png)]) == 0
     json.loads(capsys.readouterr().out)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for name, magic in (("modes.pdf", b"%PDF"), ("modes.svg", b"<?xml")):  # by the suffix
+        assert main(["--quiet", "modes", "--plot", str(tmp_path / name)]) == 0
+        assert (tmp_path / name).read_bytes()[:len(magic)] == magic, name
 
 
 def test_case_show_round_trips(capsys, tmp_path):

@@ -119,6 +119,8 @@ def test_output_paths_are_checked_before_the_run(no_build, capsys, tmp_path):
     (["simulate", "--speed", "20", "--alpha0-deg", "1", "--out", ""], ["--out", "got ''"]),
     # a folder-like value is not a file name
     (["modes", "--plot", "figs/"], ["--plot", "got 'figs/'"]),
+    (["modes", "--plot", "f.txt"], ["--plot", ".png, .pdf, .svg", "got 'f.txt'"]),
+    (["flutter", "--vg", "vg"], ["--vg", ".png, .pdf, .svg", "got 'vg'"]),
     (["flutter", "--root-locus", ""], ["--root-locus", "got ''"]),
 ])
 def test_output_paths_are_checked_as_typed(no_build, capsys, tmp_path, monkeypatch, argv,

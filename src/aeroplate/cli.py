@@ -145,9 +145,18 @@ def _check_turbulence_options(spectrum: str, scale_m, sigma_m_s, seed) -> None:
 
 
 def _out_file(path: Optional[str], name: str) -> Optional[Path]:
-    """The checked output file of an option (as typed: "" and a trailing "/" are refused)."""
+    """The checked output file of an option (as typed: "" and a trailing "/" are refused);
+    a figure option (all but --out) must name a .png, .pdf or .svg file."""
+    from .errors import CaseError
+    from .plots.base import PLOT_FORMATS
     from .validation import output_file
-    return None if path is None else output_file(path, name)
+    if path is None:
+        return None
+    out = output_file(path, name)
+    if name != "--out" and out.suffix.lstrip(".").lower() not in PLOT_FORMATS:
+        raise CaseError(f"{name} must name a figure file ending in "
+                        f"{', '.join('.' + f for f in PLOT_FORMATS)}; got {path!r}")
+    return out
 
 
 def _write(path: Optional[Path], writer, data: dict, key: str) -> None:

@@ -21,9 +21,14 @@ def finish(fig, path: str | Path, dpi: int = 100) -> Path:
     return save(fig, path, dpi)
 
 
+#: The figure formats a plot is written in, by the file's suffix (any other suffix: PNG).
+PLOT_FORMATS = ("png", "pdf", "svg")
+
+
 def save(fig, path: str | Path, dpi: int = 100) -> Path:
-    """Write a figure as PNG and close it."""
+    """Write a figure (PNG, or PDF / SVG by the suffix: :data:`PLOT_FORMATS`) and close it."""
     out = Path(path)
-    fig.savefig(out, dpi=dpi, format="png")
+    fmt = out.suffix.lstrip(".").lower()
+    fig.savefig(out, dpi=dpi, format=fmt if fmt in PLOT_FORMATS else "png")
     pyplot().close(fig)
     return out
