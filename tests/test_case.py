@@ -7,6 +7,7 @@ import dataclasses
 import doctest
 import math
 import tomllib
+from pathlib import Path
 
 import pytest
 
@@ -69,6 +70,12 @@ def test_toml_has_no_float_noise_and_honest_comments():
     assert "(15 in, published)" not in text
     air = tomllib.loads(Case.default().to_toml())
     assert "semi_span" not in air["geometry"]  # derived for a delta
+    # the model choices of the study configuration are marked as changed, too
+    study = Case.from_toml(Path(__file__).resolve().parent.parent / "examples" / "cases" /
+                           "study-configuration.toml").to_toml()
+    assert 'load_point = "centre"  # changed from the default "quarter-chord"' in study
+    assert 'selection = "slowest-excluding-wake-relaxation"  # changed from the default' in study
+    assert 'load_point = "quarter-chord"\n' in Case.default().to_toml()
 
 
 def test_editing_root_chord_moves_clamp_and_sensors():

@@ -759,12 +759,21 @@ _REFERENCE_NOTES: dict[str, tuple[Any, str, str]] = {
     "lattice.total_rows": (50, "rows of wing and wake (the reference work's)",
                            "rows of wing and wake"),
     "rom.n_aero_modes": (9, "the reference work's", ""),
+    "modes.condensation": ("inplane-modes", "\"inplane-modes\" = the reference work's model; "
+                           "\"full\" = converged",
+                           "changed from the reference work's \"inplane-modes\"; \"full\" = "
+                           "converged"),
+    "lattice.wall_image": (True, "", "changed from the default true"),
+    "lattice.leading_edge": ("full", "", "changed from the default \"full\""),
+    "lattice.load_point": ("quarter-chord", "",
+                           "changed from the default \"quarter-chord\" (on the bound vortex)"),
+    "rom.selection": ("slowest", "", "changed from the default \"slowest\" (the reference "
+                      "work's rule)"),
 }
 
 _FIXED_NOTES = {
     "geometry.semi_span": "m",
     "geometry.sensors": "name = {x_c = x / c, y_b = y / b}; \"tip\" (1, 1) is implicit",
-    "modes.condensation": "\"inplane-modes\" = the reference work's model; \"full\" = converged",
 }
 
 
