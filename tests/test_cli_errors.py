@@ -101,6 +101,13 @@ def test_bad_arguments_are_refused_before_any_model_is_built(no_build, capsys, a
     assert_clean_error(*run(argv, capsys), *words)
 
 
+@pytest.mark.parametrize("value", ["x", "0", "-1", ""])
+def test_a_bad_blas_thread_count_is_refused(no_build, capsys, monkeypatch, value):
+    monkeypatch.setenv("AEROPLATE_BLAS_THREADS", value)
+    assert_clean_error(*run(["static", "--speed", "20", "--alpha0-deg", "1"], capsys),
+                       "AEROPLATE_BLAS_THREADS", repr(value))
+
+
 def test_output_paths_are_checked_before_the_run(no_build, capsys, tmp_path):
     missing = tmp_path / "no" / "run.nc"
     assert_clean_error(*run(["simulate", "--speed", "20", "--alpha0-deg", "1", "--out",

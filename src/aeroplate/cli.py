@@ -946,8 +946,12 @@ def limit_blas_threads() -> None:
     """
     import os
     threads = os.environ.get("AEROPLATE_BLAS_THREADS", "1")
+    if not (threads.strip().isdigit() and 1 <= int(threads) <= 1024):
+        from .errors import CaseError
+        raise CaseError(f"the environment variable AEROPLATE_BLAS_THREADS must be a whole "
+                        f"number of threads in [1, 1024]; got {threads!r}")
     for name in BLAS_THREAD_VARIABLES:
-        os.environ.setdefault(name, threads)
+        os.environ.setdefault(name, threads.strip())
 
 
 def _on_sigint(signum, frame):
@@ -958,8 +962,12 @@ def _on_sigint(signum, frame):
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI with the given arguments; returns the exit code (for tests and scripts)."""
     import signal
-    limit_blas_threads()
     from .errors import AeroplateError
+    try:
+        limit_blas_threads()
+    except AeroplateError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        return 2
     command = typer.main.get_command(app)
     _STATE.update(quiet=False, debug=False, interrupted=False)
     if not (sys.argv[1:] if argv is None else argv):
