@@ -67,3 +67,14 @@ def test_a_model_built_anew_computes_what_the_cached_model_computes(default_mode
     run_a = a.march(20.0, 1.0, 0.05, initial=eq_a, perturbation=pert)
     run_b = b.march(20.0, 1.0, 0.05, initial=eq_b, perturbation=pert)
     assert np.array_equal(run_a.q, run_b.q)
+
+
+def test_an_entry_built_by_other_code_is_not_read(monkeypatch, tmp_path):
+    # Builds are bit-reproducible for one code; an entry of the same version built by
+    # other code (before a numerical fix, say) must miss, not be read as this code's.
+    from aeroplate import cache
+    monkeypatch.setenv("AEROPLATE_CACHE_DIR", str(tmp_path))
+    cache.store("probe", "key", {"a": np.arange(3.0)})
+    assert cache.load("probe", "key") is not None
+    monkeypatch.setattr(cache, "source_fingerprint", lambda: "other-code")
+    assert cache.load("probe", "key") is None

@@ -114,6 +114,42 @@ def test_a_gust_the_time_step_would_alias_is_refused(linear):
     for gust in (Harmonic(frequency=0.99 * nyquist),
                  TwoHarmonic(frequency=0.6 * nyquist, second_amplitude_deg=0.0)):
         assert simulate(linear, SPEED, 1.0, gust, 0.05).n_steps > 0
+    # a stepping is refused up front, in either direction (stepping down used to stop at
+    # its first frequency and report nothing)
+    for direction in ("up", "down"):
+        with pytest.raises(CaseError, match="Nyquist"):
+            frequency_response(linear, SPEED, 1.0, [0.5 * nyquist, 1.01 * nyquist], direction,
+                               duration=0.05)
+
+
+@pytest.mark.parametrize("rows, kept", [(40, 39), (4, None), (3, None)])
+def test_a_kept_partial_run_ends_at_its_last_finite_state(linear, monkeypatch, rows, kept):
+    # A march that ends on a non-finite state: the kept run stops one state before it, and
+    # one too short for statistics (fewer than 4 finite states) raises as before.
+    import dataclasses
+
+    from aeroplate.errors import DivergenceError
+
+    real = type(linear).march
+
+    def ends_on_nan(self, *args, **kw):
+        r = real(self, *args, **kw)
+        q, v = r.q[:rows].copy(), r.v[:rows].copy()
+        q[-1] = np.nan
+        raise DivergenceError("non-finite state (injected)", partial=dataclasses.replace(
+            r, q=q, v=v, newton_iterations=r.newton_iterations[:rows - 1], completed=False))
+
+    monkeypatch.setattr(type(linear), "march", ends_on_nan)
+    gust = Harmonic(frequency=8.0)
+    if kept is None:
+        with pytest.raises(DivergenceError, match="injected"):
+            simulate(linear, SPEED, 1.0, gust, 0.1, keep_partial=True)
+        return
+    r = simulate(linear, SPEED, 1.0, gust, 0.1, keep_partial=True)
+    assert (r.completed, r.settled) == (False, False) and "injected" in r.message
+    assert r.q.shape[0] == r.time.size == kept and np.isfinite(r.q).all()
+    assert np.isfinite(r.tip.rms_deflection_over_thickness)
+    assert r.simulated_s == pytest.approx((kept - 1) * r.dt)
 
 
 def test_phase_continuous_stepping_continues_the_excitation(linear):

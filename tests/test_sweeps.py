@@ -321,6 +321,10 @@ duration = 0.5
     # an unquoted dotted axis is the same axis as the quoted one: its own checks apply
     ('analysis = "static"\n[axes]\nmodes.n_inplane = [5, -1]\n[settings]\nU = 10.0',
      r"case variant modes.n_inplane = -1: modes.n_inplane must be"),
+    ('analysis = "simulate"\n[axes]\n"gust.frequency_hz" = [1.0, 2.0]\ngust.frequency_hz = '
+     '[3.0]\n[settings]\nU = 10.0', r"axes.gust.frequency_hz is given twice"),
+    ('analysis = "static"\n[axes]\nU = {begin = 5, end = 10}',
+     r"axes.U as a table must have exactly the keys start, stop, step"),
     # the point limit holds for a [studies] file as a whole
     ('[studies.a]\nanalysis = "static"\n[studies.a.axes]\nU = "1:40:0.001"\n'
      'alpha0_deg = "0:10:0.5"\n[studies.b]\nanalysis = "static"\n[studies.b.axes]\n'

@@ -1,14 +1,17 @@
 """Disk cache for expensive derived data (modes, coefficients, influence matrices).
 
 Entries are ``.npz`` files of plain arrays (no pickles) in the user cache
-directory, keyed by a hash of everything they depend on and the package
-version.  The directory is ``$AEROPLATE_CACHE_DIR`` if set, else
+directory, keyed by a hash of everything they depend on, the package version and
+a fingerprint of the package's source (so an entry built by other code, even of
+the same version number, is never read: a model from the cache is the model this
+code builds, bit for bit).  The directory is ``$AEROPLATE_CACHE_DIR`` if set, else
 ``$XDG_CACHE_HOME/aeroplate`` or ``~/.cache/aeroplate``.  Setting
 ``AEROPLATE_CACHE_DIR=off`` disables the cache.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import tempfile
@@ -30,9 +33,22 @@ def cache_dir() -> Path | None:
     return Path(base) / "aeroplate"
 
 
+@functools.lru_cache(maxsize=1)
+def source_fingerprint() -> str:
+    """A hash of the package's Python sources (their paths and bytes), computed once."""
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        h.update(path.relative_to(root).as_posix().encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def entry_key(kind: str, key: str) -> str:
-    """File stem for an entry: its kind and a hash of its key and the package version."""
-    digest = hashlib.sha256(f"{kind}|{key}|{__version__}".encode()).hexdigest()[:24]
+    """File stem for an entry: its kind and a hash of its key, the package version and
+    :func:`source_fingerprint`."""
+    digest = hashlib.sha256(f"{kind}|{key}|{__version__}|{source_fingerprint()}"
+                            .encode()).hexdigest()[:24]
     return f"{kind}-{digest}"
 
 

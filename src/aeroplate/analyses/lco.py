@@ -61,7 +61,8 @@ class LimitCycle:
 
     @property
     def simulated_s(self) -> float:
-        """The simulated time reached, s (``duration`` for a completed run)."""
+        """The time of the last step, s: for a completed run ``duration`` rounded to whole
+        steps, for a stopped one where it stopped."""
         return float(self.march.time[-1])
 
     @property

@@ -23,6 +23,11 @@ from ..results import ModelLabels, model_labels, provenance
 from ..signals import dominant_frequency, rms_about_mean, steady_start
 
 
+#: Fewest states (the start included) a partial run must hold to be kept: the statistics
+#: need four samples of the tip.
+MIN_PARTIAL_STEPS = 4
+
+
 @dataclass(frozen=True)
 class SensorStatistics:
     """Statistics of one sensor over the steady window (m, m/s, Hz)."""
@@ -72,7 +77,8 @@ class SimulationResult:
 
     @property
     def simulated_s(self) -> float:
-        """The simulated time reached, s (the requested duration for a completed run)."""
+        """The time of the last step, s: for a completed run the duration rounded to whole
+        steps (``n_steps`` dt), for a stopped one where it stopped."""
         return float(self.time[-1])
 
     @property
@@ -212,8 +218,10 @@ def simulate(system: CoupledSystem, speed: float, alpha0_deg: float,
     duration : simulated time, s
     transient_s : discard this much from the start instead of the window-RMS rule
     keep_partial : when the march stops early (Newton fails, the state runs away), return
-        what it computed (``completed`` False, with the reason in ``message``) instead of
-        raising its ConvergenceError or DivergenceError
+        what it computed up to its last finite state (``completed`` and ``settled`` False,
+        the reason in ``message``) instead of raising its ConvergenceError or
+        DivergenceError; a run that stops within its first MIN_PARTIAL_STEPS states
+        still raises (there is nothing to take statistics of)
 
     Raises
     ------
@@ -228,12 +236,18 @@ def simulate(system: CoupledSystem, speed: float, alpha0_deg: float,
         run = system.march(speed, alpha0_deg, duration, state=state, gust_normalwash=wg)
     except (ConvergenceError, DivergenceError) as exc:
         run = getattr(exc, "partial", None) or getattr(exc, "last_iterate", None)
-        if not keep_partial or not isinstance(run, MarchResult) or run.q.shape[0] < 2:
+        if not keep_partial or not isinstance(run, MarchResult):
             raise
-        k = run.q.shape[0]
+        # the steps up to the last finite state (a non-finite state ends the march on it)
+        finite = np.isfinite(run.q).all(axis=1) & np.isfinite(run.v).all(axis=1)
+        k = int(np.argmin(finite)) if not finite.all() else finite.size
+        if k < MIN_PARTIAL_STEPS:  # too short to have statistics: the error stands
+            raise
+        run = dataclasses.replace(run, q=run.q[:k], v=run.v[:k],
+                                  newton_iterations=run.newton_iterations[:k - 1])
         result = simulation_result(system, speed, alpha0_deg, gust, duration, t[:k], run,
                                    transient_s)
-        return dataclasses.replace(result, completed=False, message=str(exc))
+        return dataclasses.replace(result, completed=False, message=str(exc), settled=False)
     return simulation_result(system, speed, alpha0_deg, gust, duration, t, run, transient_s)
 
 

@@ -147,7 +147,7 @@ def frequency_responses(system: CoupledSystem, conditions, frequencies,
     what it computed; the others go on.
     """
     from ..aeroelastic.batch import BatchCase, march_batch
-    from ..analyses.simulation import gust_input, simulation_result
+    from ..analyses.simulation import check_resolved, gust_input, simulation_result
 
     if phase not in PHASES:
         raise CaseError(f"phase must be one of {', '.join(PHASES)}; got {phase!r}")
@@ -159,6 +159,10 @@ def frequency_responses(system: CoupledSystem, conditions, frequencies,
     for speed, alpha0_deg, direction in conditions:
         if direction not in DIRECTIONS:
             raise CaseError(f"direction must be 'up' or 'down'; got {direction!r}")
+        # every frequency must be resolvable at this speed: refused up front, rather than
+        # a stepping down that stops at its first (highest) frequency
+        check_resolved(Harmonic(frequency=float(f_sorted[-1])), float(speed),
+                       system.blocks(float(speed)).dt)
         f = f_sorted if direction == "up" else f_sorted[::-1]
         chains.append({"speed": float(speed), "alpha0_deg": float(alpha0_deg),
                        "direction": direction, "f": f, "state": None, "stopped": "",

@@ -242,12 +242,19 @@ def _dotted_axes(table: dict) -> dict:
     ``gust.frequency_hz = [...]`` the table {gust: {frequency_hz: [...]}}, which is the
     axis "gust.frequency_hz" (a {start, stop, step} table stays one axis's grid)."""
     out: dict = {}
+
+    def put(name, value):
+        if name in out:  # "gust.frequency_hz" = [...] and gust.frequency_hz = [...] together
+            raise CaseError(f"axes.{name} is given twice (quoted and unquoted); give it once")
+        out[name] = value
+
     for name, value in table.items():
-        if isinstance(value, dict) and value and not set(value) & GRID_KEYS:
+        if isinstance(value, dict) and value and name not in POINT_PARAMETERS and \
+                not set(value) & GRID_KEYS:
             for key, inner in value.items():
-                out[f"{name}.{key}"] = inner
+                put(f"{name}.{key}", inner)
         else:
-            out[name] = value
+            put(name, value)
     return out
 
 
