@@ -622,3 +622,30 @@ def test_ctrl_c_stops_a_local_cluster_run_without_worker_tracebacks(default_mode
     assert 1 <= done < 6
     resumed = run_sweep(spec, store, scheduler="synchronous", resume=True)
     assert resumed.done == 6 and resumed.skipped_done == done
+
+
+def test_the_dask_sync_cancel_noise_of_a_ctrl_c_is_dropped_and_nothing_else():
+    # The record tornado logs when a Ctrl-C lands in distributed.utils.sync before its
+    # future exists (seen once in the Ctrl-C test above): dropped; any other is kept.
+    import logging
+
+    from aeroplate.sweeps.runner import _sync_cancel_noise
+
+    def record(msg, exc):
+        try:
+            raise exc
+        except Exception:
+            import sys
+            info = sys.exc_info()
+        return logging.LogRecord("tornado.application", logging.ERROR, __file__, 1, msg, (),
+                                 info)
+
+    noise = record("Exception in callback functools.partial(<function sync.<locals>.cancel "
+                   "at 0x7f8b503adbc0>)", NameError("cannot access free variable 'future' "
+                                                    "where it is not associated with a value"))
+    assert _sync_cancel_noise(noise) is False
+    assert _sync_cancel_noise(record("Exception in callback functools.partial(<function "
+                                     "sync.<locals>.cancel>)", ValueError("x"))) is True
+    assert _sync_cancel_noise(record("Exception in callback other", NameError("future"))) is True
+    assert _sync_cancel_noise(logging.LogRecord("tornado.application", logging.ERROR, "", 1,
+                                                "plain", (), None)) is True

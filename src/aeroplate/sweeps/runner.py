@@ -181,6 +181,8 @@ def run_sweep(spec, store, scheduler: str = "local", workers: int | None = None,
         # created: a refused run or an unreachable scheduler leaves no store behind
         parts = _open_parts(store, sweep, multi) if exists else None
         session = None if scheduler == "synchronous" else _connect(scheduler, workers)
+        tornado_log = logging.getLogger("tornado.application")
+        tornado_log.addFilter(_sync_cancel_noise)
         try:
             if parts is None:
                 (_store.create_set if multi else _store.create)(store, sweep)
@@ -189,6 +191,18 @@ def run_sweep(spec, store, scheduler: str = "local", workers: int | None = None,
         finally:
             if session is not None:
                 session.close()
+            tornado_log.removeFilter(_sync_cancel_noise)
+
+
+def _sync_cancel_noise(record: logging.LogRecord) -> bool:
+    """False for the one log record of dask's that a Ctrl-C can set off: when the interrupt
+    lands in ``distributed.utils.sync`` before its future exists, the cancel callback that
+    sync schedules raises NameError ('future' unbound), and tornado logs it with its
+    traceback.  The interrupt itself is handled (the command prints 'interrupted'); any
+    other record passes."""
+    exc = record.exc_info[1] if record.exc_info else None
+    return not (isinstance(exc, NameError) and "future" in str(exc)
+                and "sync.<locals>.cancel" in record.getMessage())
 
 
 def _open_parts(store, sweep, multi: bool) -> list:
