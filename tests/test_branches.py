@@ -294,3 +294,25 @@ def test_branch_plots_are_written(published_scans, tmp_path):
     assert art and art[0]["alpha0_deg"] == [0.0, 2.0]  # the mode-8 artifact at both angles
     with pytest.raises(CaseError, match="plane"):
         plot_root_locus(scans[0], plane="w")
+
+
+def test_the_flutter_study_boundaries_are_the_tracked_crossings(published):
+    # Two eigenvalues go unstable 1.4 m/s apart near 93-97 Hz (modes 8 and 7 of the
+    # published case at alpha0 = 0): the scan that matches unstable eigenvalues by
+    # frequency sees one onset, the tracked branches (and so the study's boundaries) two,
+    # each located as the tracking locates it (checked against the scan above and the
+    # constructed overlapping branches).
+    from aeroplate.analyses.flutter import flutter_study
+    from aeroplate.model import variant_model
+    grid = np.arange(6.0, 10.01, 0.5)
+    study = flutter_study(published, [0.0], grid, build=variant_model)
+    tracked = [c for b in study.branches[0].branches for c in b.crossings]
+    got = [(b.kind, b.speed, b.frequency_hz, b.dominant_modes) for b in study.scans[0].boundaries]
+    assert got == sorted([(c.kind, c.speed, c.frequency_hz, tuple(c.dominant_modes))
+                          for c in tracked], key=lambda r: r[1])
+    onsets = [(round(u, 2), modes[0]) for k, u, _, modes in got if k == "onset"]
+    assert onsets == [(7.47, 8), (8.87, 7)]
+    assert [b.kind for b in flutter_scan(published, 0.0, grid).boundaries] == ["onset"]
+    d = study.to_dict()["points"][0]["boundaries"]
+    assert [round(b["speed_m_s"], 2) for b in d] == [7.47, 8.87]
+    assert [b["time_step_resolves_dominant_modes"] for b in d] == [False, False]

@@ -425,9 +425,8 @@ def flutter(alpha0_deg: str = typer.Option("0,0.5,1,1.5,2", "--alpha0-deg",
             rows.append(row)
         if not pt["boundaries"]:
             rows.append([f"{pt['alpha0_deg']:g}", "none"] + [""] * (len(columns) - 2))
-    _table(f"Flutter boundaries of the unstable-eigenvalue scan ({data['aero']}; eigenvalues "
-           "matched by frequency: the tracked branches below list every crossing)", columns,
-           rows)
+    _table(f"Flutter boundaries: every |z| = 1 crossing of a tracked branch ({data['aero']})",
+           columns, rows)
     rows = []
     for pt in data["points"]:
         for b in pt["branches"]:

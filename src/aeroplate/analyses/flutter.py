@@ -18,6 +18,7 @@ with the grid and are discretization artifacts until a km study says otherwise.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -404,10 +405,28 @@ class FlutterResult:
                          "artifacts")}
 
 
+def boundaries_of_branches(scan: BranchScan) -> tuple[Boundary, ...]:
+    """Every |z| = 1 crossing of the tracked branches as a Boundary, in order of speed.
+
+    The branches follow each eigenvalue by its mode shape, so a second eigenvalue going
+    unstable near the frequency of one that already is (modes 7 and 8 near 90 Hz) has an
+    onset of its own, which :func:`flutter_scan`'s matching by frequency misses.
+    """
+    out = [Boundary(alpha0_deg=float(scan.alpha0_deg), speed=float(c.speed),
+                    frequency_hz=float(c.frequency_hz), kind=c.kind,
+                    dominant_modes=tuple(c.dominant_modes),
+                    participation=np.asarray(c.participation), branch=_branch(c.dominant_modes),
+                    dominant_modes_resolved=bool(all(w < 1.0 for w in c.omega_dt)))
+           for b in scan.branches for c in b.crossings]
+    return tuple(sorted(out, key=lambda bd: bd.speed))
+
+
 def flutter_study(system: CoupledSystem, alpha0_deg, speeds, fine_system=None, build=None,
                   track: bool = True, progress=None) -> FlutterResult:
     """Scans at every alpha0 (deg) over ``speeds`` (m/s).
 
+    With ``track`` (the default) the scans' boundaries are the crossings of the tracked
+    branches (:func:`boundaries_of_branches`); without, those of :func:`flutter_scan`.
     With ``fine_system`` (the same model on
     :func:`aeroplate.analyses.branches.refined_case`) each boundary is
     matched on the finer lattice.  With ``track`` every eigenvalue branch is followed
@@ -421,13 +440,21 @@ def flutter_study(system: CoupledSystem, alpha0_deg, speeds, fine_system=None, b
     for i, a in enumerate(alphas):
         if progress is not None:
             progress(i, alphas.size, f"alpha0 = {a:g} deg")
-        scans.append(flutter_scan(system, a, U))
+        sc = flutter_scan(system, a, U)
         if track:
             tracked.append(track_branches(system, a, U, build=build))
+            sc = dataclasses.replace(sc, boundaries=boundaries_of_branches(tracked[-1]))
+        scans.append(sc)
     checks = None
     if fine_system is not None:
-        checks = tuple(grid_check(sc, flutter_scan(fine_system, sc.alpha0_deg, U))
-                       for sc in scans)
+        fine = []
+        for sc in scans:
+            f = flutter_scan(fine_system, sc.alpha0_deg, U)
+            if track:  # the same kind of boundaries on both lattices
+                f = dataclasses.replace(f, boundaries=boundaries_of_branches(
+                    track_branches(fine_system, sc.alpha0_deg, U, classify=False)))
+            fine.append(f)
+        checks = tuple(grid_check(sc, f) for sc, f in zip(scans, fine))
     return FlutterResult(tuple(scans), U, model_labels(system), checks,
                          system.case.lattice.chordwise_elements,
                          tuple(tracked) if track else None, system.case)
