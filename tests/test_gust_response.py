@@ -90,6 +90,12 @@ def test_result_file_records_the_settings(linear, tmp_path):
     assert ds.attrs["speed_m_s"] == SPEED and "package_version" in ds.attrs
     assert Case.from_toml_string(ds.attrs["case_toml"]).lattice.load_point == "centre"
     np.testing.assert_allclose(ds["tip_deflection"].values, r.sensors["tip"][0])
+    # every variable says its unit (docs/model.md: q in m kg^1/2, mass-normalized modes)
+    assert {k: ds[k].attrs.get("units") for k in ("q", "q_dot", "gust_angle_deg")} == \
+        {"q": "m kg^1/2", "q_dot": "m kg^1/2 / s", "gust_angle_deg": "deg"}
+    # and the tip history is W_tip . q, in metres
+    np.testing.assert_allclose(ds["q"].values @ linear.tip_shape, r.sensors["tip"][0],
+                               rtol=1e-12, atol=1e-15)
     ds.close()
 
 

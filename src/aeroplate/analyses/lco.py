@@ -77,7 +77,7 @@ class LimitCycle:
         return xr.Dataset(
             {"tip_deflection": ("time", r.tip_deflection, {"units": "m"}),
              "tip_velocity": ("time", r.tip_velocity, {"units": "m/s"}),
-             "q": (("time", "mode"), r.q)},
+             "q": (("time", "mode"), r.q, {"units": "m kg^1/2"})},
             coords={"time": ("time", r.time, {"units": "s"}),
                     "mode": np.arange(1, r.q.shape[1] + 1)},
             attrs=provenance(self.case, self.labels, **{

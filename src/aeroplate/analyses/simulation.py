@@ -111,8 +111,11 @@ class SimulationResult:
         """An xarray Dataset with the histories and the settings in its attributes."""
         import xarray as xr
 
-        data = {"q": (("time", "mode"), self.q), "q_dot": (("time", "mode"), self.v),
-                "gust_angle_deg": ("time", self.gust_angle_deg)}
+        data = {"q": (("time", "mode"), self.q, {"units": "m kg^1/2",
+                                                   "long_name": "mass-normalized modal "
+                                                                "coordinates"}),
+                "q_dot": (("time", "mode"), self.v, {"units": "m kg^1/2 / s"}),
+                "gust_angle_deg": ("time", self.gust_angle_deg, {"units": "deg"})}
         for name, (w, wd) in self.sensors.items():
             data[f"{name}_deflection"] = ("time", w, {"units": "m"})
             data[f"{name}_velocity"] = ("time", wd, {"units": "m/s"})
