@@ -371,8 +371,16 @@ def test_a_store_resumes_only_with_the_version_that_wrote_it(default_model, tmp_
 
 
 def test_a_scheduler_that_cannot_be_reached_leaves_no_store(tmp_path, monkeypatch):
+    import distributed
+
     from aeroplate.sweeps import runner
     monkeypatch.setattr(runner, "CONNECT_TIMEOUT_S", 2)
+    # a refused port is reported by the plain TCP probe, before dask's Client retries it
+    # for the whole timeout
+    def no_client(*args, **kwargs):
+        raise AssertionError("dask's Client was tried on a refused address")
+
+    monkeypatch.setattr(distributed, "Client", no_client)
     with pytest.raises(CaseError, match=r"--scheduler tcp://127.0.0.1:1: cannot connect"):
         run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler="tcp://127.0.0.1:1")
     assert not (tmp_path / "x.zarr").exists()  # so the same command can be run again

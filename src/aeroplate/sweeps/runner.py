@@ -296,11 +296,29 @@ def _connect(scheduler: str, workers: int | None) -> _Session:
         except BaseException:
             cluster.close()
             raise
+    _probe(scheduler)
     try:
         client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
     except OSError as exc:
         raise CaseError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
     return _Session(client, None, len(client.scheduler_info().get("workers", {})))
+
+
+def _probe(scheduler: str) -> None:
+    """For a tcp:// address, one plain TCP connection first: a refused or unresolvable
+    address is reported at once (dask's Client retries it for CONNECT_TIMEOUT_S)."""
+    import socket
+
+    from distributed.comm.addressing import parse_address, parse_host_port
+    scheme, location = parse_address(scheduler, strict=True)
+    if scheme != "tcp":
+        return
+    host, port = parse_host_port(location, default_port=8786)
+    try:
+        socket.create_connection((host, port), timeout=CONNECT_TIMEOUT_S).close()
+    except OSError as exc:
+        raise CaseError(f"--scheduler {scheduler}: cannot connect: "
+                        f"{exc.strerror or exc}") from None
 
 
 def _run_distributed(tasks, client, write) -> None:
