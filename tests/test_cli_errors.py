@@ -96,6 +96,11 @@ def test_no_command_prints_the_help(capsys):
       "--sigma-m-s", "0.7", "--spectrum", "pink"], ["--spectrum", "'pink'"]),
     (["simulate", "--speed", "20", "--alpha0-deg", "1", "--gust", "harmonic",
       "--gust-frequency", "5", "--gust-onset", "-1"], ["--gust-onset", "[0, 600] s", "-1"]),
+    # options that would be ignored are refused
+    (["simulate", "--speed", "20", "--alpha0-deg", "1", "--gust", "none", "--gust-frequency",
+      "5"], ["--gust-frequency applies to --gust harmonic or two-harmonic", "'none'"]),
+    (["sweep", "--example", "spec.toml"], ["--example", "without SPEC"]),
+    (["flutter", "--alpha0-deg", "0,0"], ["--alpha0-deg", "twice", "'0,0'"]),
 ])
 def test_bad_arguments_are_refused_before_any_model_is_built(no_build, capsys, argv, words):
     assert_clean_error(*run(argv, capsys), *words)

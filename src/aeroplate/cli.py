@@ -390,6 +390,9 @@ def flutter(alpha0_deg: str = typer.Option("0,0.5,1,1.5,2", "--alpha0-deg",
         raise CaseError(f"--speeds must give at least 2 airspeeds to track the branches "
                         f"between; got {speeds!r} ({U.size} point)")
     alphas = [check_alpha(v, "--alpha0-deg") for v in parse_list(alpha0_deg, "--alpha0-deg")]
+    if len(set(alphas)) != len(alphas):
+        from .errors import CaseError
+        raise CaseError(f"--alpha0-deg lists an angle twice; got {alpha0_deg!r}")
     kind = _aero(aero)
     plot, vg, root_locus = (_out_file(p, n) for p, n in ((plot, "--plot"), (vg, "--vg"),
                                                           (root_locus, "--root-locus")))
@@ -847,6 +850,9 @@ def sweep(spec: Optional[Path] = typer.Argument(None, help="Sweep spec (TOML).")
     from .errors import CaseError
     from .sweeps import example_spec, load_spec, run_sweep
     if example:
+        if spec is not None or out is not None or resume:
+            raise CaseError("sweep --example prints the example spec and runs nothing: give "
+                            "it without SPEC, --out or --resume")
         if json_out:  # stdout under --json holds one JSON object, also here
             emit({"spec": example_spec()})
         else:

@@ -73,6 +73,9 @@ def from_options(kind: str, *, frequency: float | None = None, direction: str | 
     """
     if kind not in GUST_KINDS:
         raise CaseError(f"--gust must be one of {', '.join(GUST_KINDS)}; got {kind!r}")
+    if kind not in NEEDS_FREQUENCY and frequency is not None:
+        raise CaseError(f"--gust-frequency applies to --gust {' or '.join(NEEDS_FREQUENCY)}; "
+                        f"--gust is {kind!r}")
     if kind in NEEDS_FREQUENCY and frequency is None:
         raise CaseError(f"--gust {kind} needs --gust-frequency (Hz)")
     if direction is not None and direction not in ("up", "down"):
