@@ -101,6 +101,11 @@ def test_no_command_prints_the_help(capsys):
       "5"], ["--gust-frequency applies to --gust harmonic or two-harmonic", "'none'"]),
     (["sweep", "--example", "spec.toml"], ["--example", "without SPEC"]),
     (["flutter", "--alpha0-deg", "0,0"], ["--alpha0-deg", "twice", "'0,0'"]),
+    (["frequency-response", "--speed", "20", "--alpha0-deg", "1", "--method", "hb",
+      "--phase", "restart"], ["--phase applies to --method march"]),
+    (["frequency-response", "--speed", "20", "--alpha0-deg", "1", "--method", "hb",
+      "--direction", "down", "--run-duration", "2"],
+     ["--direction, --run-duration apply to --method march"]),
 ])
 def test_bad_arguments_are_refused_before_any_model_is_built(no_build, capsys, argv, words):
     assert_clean_error(*run(argv, capsys), *words)

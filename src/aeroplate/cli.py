@@ -722,16 +722,19 @@ def turbulence_response_cmd(
 def frequency_response_cmd(
         speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
         frequencies: str = typer.Option("2:30:0.5", "--frequencies", help="start:stop:step Hz"),
-        direction: str = typer.Option("up", "--direction", help="up | down"),
+        direction: Optional[str] = typer.Option(None, "--direction",
+                                                help="march: up (default) | down"),
         gust_amplitude_deg: float = typer.Option(0.75, "--gust-amplitude-deg"),
-        run_duration: float = typer.Option(3.0, "--run-duration", help="s per frequency"),
+        run_duration: Optional[float] = typer.Option(
+            None, "--run-duration", help="march: s per frequency (default 3)"),
         case: Optional[Path] = CaseOption, aero: str = AeroOption,
         method: str = typer.Option("march", "--method", help="march (step the nonlinear march "
                                    "through the frequencies) | hb (harmonic balance with "
                                    "continuation: the whole curve with its unstable branch)"),
-        phase: str = typer.Option("continuous", "--phase", help="march stepping: continuous "
-                                  "(each run continues the gust phase of the previous one, as a "
-                                  "gust generator does) | restart (each run starts at phase 0)"),
+        phase: Optional[str] = typer.Option(
+            None, "--phase", help="march: continuous (default: each run continues the gust "
+            "phase of the previous one, as a gust generator does) | restart (each run starts "
+            "at phase 0)"),
         out: Optional[str] = typer.Option(None, "--out", help="NetCDF file."),
         plot: Optional[str] = typer.Option(None, "--plot", help="PNG file."),
         json_out: bool = JsonOption) -> None:
@@ -742,6 +745,15 @@ def frequency_response_cmd(
     from .studies.response import DIRECTIONS, PHASES, frequency_response
     U, a = v.speed(speed, "--speed"), v.alpha0_deg(alpha0_deg, "--alpha0-deg")
     f = v.parse_range(frequencies, "--frequencies", each=v.frequency_hz)
+    if method == "hb":  # the march's options mean nothing to the continued curve
+        given = [name for name, value in (("--direction", direction), ("--phase", phase),
+                                          ("--run-duration", run_duration)) if value is not None]
+        if given:
+            raise CaseError(f"{', '.join(given)} appl{'ies' if len(given) == 1 else 'y'} to "
+                            f"--method march; --method hb continues the whole curve")
+    direction = "up" if direction is None else direction
+    phase = "continuous" if phase is None else phase
+    run_duration = 3.0 if run_duration is None else run_duration
     if direction not in DIRECTIONS:
         raise CaseError(f"--direction must be 'up' or 'down'; got {direction!r}")
     amp = v.amplitude_deg(gust_amplitude_deg, "--gust-amplitude-deg")
