@@ -602,6 +602,10 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
         altitude_m=altitude_m, fg=fg, speed=U, spectrum=spectrum,
         scale_m=_positive_or_none(scale_m, "--scale-m"),
         sigma_m_s=_positive_or_none(sigma_m_s, "--sigma-m-s"), seed=int(seed), duration=T)
+    if gust != "none" and options["onset"] >= T:
+        raise CaseError(f"--gust-onset {options['onset']:g} s is at or after the end of the run "
+                        f"(--duration {T:g} s): the gust would never act; expected an onset "
+                        f"before {T:g} s")
     if gust != "turbulence":
         g = from_options(gust, **options)  # every gust but turbulence is checked before the build
     else:  # turbulence needs the time step: its options are checked here, the gust made later
