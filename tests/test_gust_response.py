@@ -107,6 +107,17 @@ def test_static_start_without_gust_stays_at_equilibrium(linear):
     assert w[-1] == pytest.approx(eq.tip_deflection, rel=1e-9)
 
 
+def test_a_design_gust_beyond_the_small_angle_limit_is_refused(linear):
+    # 11.3 m/s at 10 m/s is a 65 deg gust angle (w_g / U): far outside the attached-flow,
+    # small-angle lattice; 1 m/s (5.7 deg) runs
+    from aeroplate.design_gusts import OneMinusCosine
+    from aeroplate.errors import CaseError
+    with pytest.raises(CaseError, match=r"peak angle at U = 10 m/s is 64.7 deg"):
+        simulate(linear, 10.0, 1.0, OneMinusCosine(gradient_m=9.0, velocity_m_s=11.3), 0.05)
+    assert simulate(linear, 10.0, 1.0, OneMinusCosine(gradient_m=9.0, velocity_m_s=1.0),
+                    0.05).n_steps > 0
+
+
 def test_a_gust_the_time_step_would_alias_is_refused(linear):
     # Sampled every dt, a frequency at or above 1 / (2 dt) shows as a lower one (a 900 Hz
     # gust at 20 m/s, dt = 1.27 ms, came out as 112 Hz): refused, naming the limit.

@@ -108,7 +108,26 @@ def test_bad_gusts_are_case_errors():
         Harmonic(1.0, 2.0)  # keyword-only: no positional mix-ups of amplitude and onset
 
 
-@pytest.mark.parametrize("onset", [-np.inf, 0.0, 0.013, 0.05, -0.2, np.inf, np.nan])
+@pytest.mark.parametrize("make, field", [
+    # a NaN had surfaced as "Newton did not converge" in the march, or as no gust at all
+    (lambda: Harmonic(amplitude_deg=float("nan")), "amplitude_deg"),
+    (lambda: Harmonic(phase_deg=float("nan")), "phase_deg"),
+    (lambda: Harmonic(onset=float("nan")), "onset"),
+    (lambda: Harmonic(onset=float("inf")), "onset"),  # never starts
+    (lambda: Harmonic(frequency="10"), "frequency"),
+    (lambda: TwoHarmonic(frequency=-5.0), "frequency"),
+    (lambda: TwoHarmonic(frequency=float("nan")), "frequency"),
+    (lambda: Sweep(f_start=float("nan")), "f_start"),
+    # beyond the small-angle limit of the lattice (10 deg, as for alpha0)
+    (lambda: Harmonic(amplitude_deg=50.0), "amplitude_deg"),
+    (lambda: TwoHarmonic(amplitude_deg=6.0, second_amplitude_deg=6.0), "second_amplitude_deg"),
+])
+def test_gust_parameters_are_checked_when_the_gust_is_made(make, field):
+    with pytest.raises(CaseError, match=field):
+        make()
+
+
+@pytest.mark.parametrize("onset", [-np.inf, 0.0, 0.013, 0.05, -0.2])
 def test_harmonic_normalwash_equals_the_generic_one(onset):
     # Harmonic.normalwash builds sin(w (t - x / U) + phi) by the angle-addition formula;
     # it must equal the generic Gust.normalwash (a sine per point, zero before the onset

@@ -393,7 +393,8 @@ def test_curves_together_equal_each_alone_and_a_failure_stops_only_its_own(rom, 
         hb.frequency_responses_hb(rom, conditions, 11.8, 12.8, harmonics=5)
     # bad inputs of one curve are that curve's error; a malformed condition stops the call
     bad = hb.frequency_responses_hb(rom, [(SPEED, float("nan")), (-1.0, 0.0)], 11.8, 12.8)
-    assert isinstance(bad[0], CaseError) and "alpha0_deg must be a finite number" in str(bad[0])
+    assert isinstance(bad[0], CaseError)
+    assert "alpha0_deg must be a finite angle of attack" in str(bad[0])
     assert isinstance(bad[1], CaseError) and "speed must be a positive number" in str(bad[1])
     with pytest.raises(CaseError, match=r"conditions must be \(speed m/s, alpha0 deg\) pairs"):
         hb.frequency_responses_hb(rom, [SPEED], 11.8, 12.8)
@@ -424,3 +425,10 @@ def test_forcing_harmonics_only_equal_the_whole_blocks(rom):
         Lref = (zk * ops.H - ops.Rq - D * ops.Rv - ops.Ra @ Tk @ (D * b.Ev + b.Eq)) / (
             0.5 * (zk + 1.0))
         np.testing.assert_allclose(Lf[k], Lref, rtol=0, atol=1e-10 * np.abs(Lref).max())
+
+
+def test_a_curve_beyond_the_time_steps_nyquist_frequency_is_refused(rom):
+    # at 5 m/s the step is 5.08 ms (Nyquist 98.4 Hz): a 50-120 Hz curve is refused, as the
+    # march refuses the gust, before any continuation
+    with pytest.raises(CaseError, match=r"Nyquist frequency 98.4\d* Hz"):
+        hb.frequency_response_hb(rom, 5.0, 0.0, 50.0, 120.0)

@@ -30,7 +30,11 @@ def gust_normalwash(angle_deg) -> np.ndarray:
 
 
 def n_steps(duration: float, dt: float, name: str = "duration") -> int:
-    """Number of time steps of a run: round(duration / dt), refused below one step."""
+    """Number of time steps of a run: round(duration / dt), refused below one step (and a
+    duration that is not a finite number of seconds)."""
+    if isinstance(duration, (bool, str, bytes)) or not isinstance(
+            duration, (int, float, np.integer, np.floating)) or not np.isfinite(duration):
+        raise CaseError(f"{name} must be a finite time in s; got {duration!r}")
     steps = int(round(float(duration) / float(dt)))
     if steps < 1:
         raise CaseError(f"{name} must cover at least one time step ({dt:.3g} s); got {duration}")

@@ -89,6 +89,35 @@ class Tabulated:
         return np.interp(arg, self.x, self.amplitude_deg)
 
 
+def _finite(name: str, value, unit: str, *, minimum: float | None = None) -> None:
+    """CaseError unless ``value`` is a finite real number (>= ``minimum`` if given)."""
+    if isinstance(value, (bool, str, bytes)) or not isinstance(
+            value, (int, float, np.integer, np.floating)) or not np.isfinite(value) or \
+            (minimum is not None and value < minimum):
+        bound = "" if minimum is None else f" >= {minimum:g}"
+        raise CaseError(f"gust {name} must be a finite number{bound} ({unit}); got {value!r}")
+
+
+def _amplitude(name: str, value) -> None:
+    """A constant amplitude: finite and within the small-angle limit; an envelope: as is."""
+    if callable(value):
+        return
+    _finite(name, value, "deg")
+    from .validation import MAX_ALPHA0_DEG
+    if abs(value) > MAX_ALPHA0_DEG:
+        raise CaseError(f"gust {name} must be within +-{MAX_ALPHA0_DEG:g} deg (the lattice is "
+                        f"linear in the incidence: small angles); got {value!r}")
+
+
+def _onset(value) -> None:
+    """A finite onset, or -inf (the gust is on from before the run, as a stepping
+    continues it); NaN and +inf (a gust that never starts) are refused."""
+    if isinstance(value, (int, float, np.integer, np.floating)) and \
+            not isinstance(value, bool) and value == -np.inf:
+        return
+    _finite("onset", value, "s")
+
+
 def _envelope(amplitude) -> object:
     if isinstance(amplitude, (int, float)):
         return Constant(float(amplitude))
@@ -147,8 +176,10 @@ class Harmonic(Gust):
     phase_deg: float = 0.0
 
     def __post_init__(self):
-        if not self.frequency >= 0:
-            raise CaseError(f"gust frequency must be >= 0 Hz; got {self.frequency}")
+        _finite("frequency", self.frequency, "Hz", minimum=0.0)
+        _amplitude("amplitude_deg", self.amplitude_deg)
+        _finite("phase_deg", self.phase_deg, "deg")
+        _onset(self.onset)
 
     def instantaneous_frequency(self, s):
         return np.full(np.shape(s), float(self.frequency))
@@ -190,6 +221,18 @@ class TwoHarmonic(Gust):
     frequency: float = 10.0
     phase_deg: float = 0.0
 
+    def __post_init__(self):
+        _finite("frequency", self.frequency, "Hz", minimum=0.0)
+        _amplitude("amplitude_deg", self.amplitude_deg)
+        _amplitude("second_amplitude_deg", self.second_amplitude_deg)
+        if not callable(self.amplitude_deg) and not callable(self.second_amplitude_deg) and \
+                abs(self.amplitude_deg) + abs(self.second_amplitude_deg) > 10.0:
+            raise CaseError("gust amplitude_deg + second_amplitude_deg must be within 10 deg "
+                            "(the lattice is linear in the incidence: small angles); got "
+                            f"{self.amplitude_deg!r} + {self.second_amplitude_deg!r}")
+        _finite("phase_deg", self.phase_deg, "deg")
+        _onset(self.onset)
+
     def instantaneous_frequency(self, s):
         return np.full(np.shape(s), float(self.frequency))
 
@@ -225,6 +268,11 @@ class Sweep(Gust):
     dead_time: float = 0.0
 
     def __post_init__(self):
+        _finite("f_start", self.f_start, "Hz", minimum=0.0)
+        _finite("f_end", self.f_end, "Hz", minimum=0.0)
+        _finite("duration", self.duration, "s")
+        _amplitude("amplitude_deg", self.amplitude_deg)
+        _onset(self.onset)
         if not self.duration > 0:
             raise CaseError(f"sweep duration must be > 0 s; got {self.duration}")
         if not 0 <= self.dead_time < self.duration:
@@ -276,6 +324,10 @@ class Measured(Gust):
                             f"length; got {t.size} and {len(self.angles_deg)}")
         if np.any(np.diff(t) <= 0):
             raise CaseError("measured gust times must be strictly increasing")
+        a = np.asarray(self.angles_deg, dtype=float)
+        if not (np.isfinite(t).all() and np.isfinite(a).all()):
+            raise CaseError("measured gust times and angles must be finite numbers (s, deg)")
+        _onset(self.onset)
 
     @classmethod
     def from_csv(cls, path: str | Path, onset: float = 0.0) -> "Measured":

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..conventions import incidence_normalwash, n_steps as count_steps
+from ..validation import alpha0_deg as checked_alpha0
 from ..errors import CaseError, ConvergenceError, DivergenceError
 from .blocks import speed_blocks
 from .operators import StepOperators, compiled_march, step_operators
@@ -172,6 +173,10 @@ def start_state(system, speed: float, alpha0_deg: float, steps: int, initial=Non
     from ``state`` if given, else from the static equilibrium plus ``perturbation`` with
     v = 0 and the aerodynamic state of the equilibrium's circulation.
     """
+    alpha0_deg = checked_alpha0(alpha0_deg)
+    if state is not None and not isinstance(state, MarchState):
+        raise CaseError(f"state must be a MarchState (a run's final_state); got "
+                        f"{type(state).__name__}")
     eq = initial if initial is not None else system.static(speed, alpha0_deg)
     b = speed_blocks(system, speed)
     a_s = system.aero

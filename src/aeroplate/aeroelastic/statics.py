@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConvergenceError
+from ..validation import alpha0_deg as checked_alpha0
 from ..structure.statics import newton_static
 from .blocks import speed_blocks
 
@@ -62,6 +63,7 @@ def static_equilibrium(system, speed: float, alpha0_deg: float, q0: np.ndarray |
     Raises ConvergenceError (with the last iterate and residual) when a step fails or
     the aeroelastic stiffness is lost (static divergence).
     """
+    alpha0_deg = checked_alpha0(alpha0_deg)
     b = speed_blocks(system, speed)
     s = system.structure
     K = np.diag(s.omega**2) - b.Kaero

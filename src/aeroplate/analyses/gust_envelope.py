@@ -92,7 +92,9 @@ class GustEnvelope:
                                               {"units": "N m"}),
              "peak_root_shear_n": ("gradient_m", self.peak_root_shear_n, {"units": "N"})},
             coords={"gradient_m": H})
-        ds.attrs.update({k: (v if isinstance(v, (int, float, str)) else str(v))
+        # NetCDF attributes: numbers and text (a bool is written as 0 / 1)
+        ds.attrs.update({k: (int(v) if isinstance(v, bool) else
+                             v if isinstance(v, (int, float, str)) else str(v))
                          for k, v in self.settings.items()})
         ds.attrs["tuned_gradient_m"] = float(self.tuned_gradient_m)
         return ds

@@ -946,16 +946,18 @@ class _CurveJob:
             if not (isinstance(v, numbers.Real) and np.isfinite(v) and v > 0):
                 raise CaseError(f"{name} must be a positive number; got {v!r}")
             object.__setattr__(self, name, float(v))
-        try:
-            alpha0 = float(self.alpha0_deg)
-        except (TypeError, ValueError):
-            alpha0 = float("nan")
-        if not np.isfinite(alpha0):
-            raise CaseError(f"alpha0_deg must be a finite number; got {self.alpha0_deg!r}")
-        object.__setattr__(self, "alpha0_deg", alpha0)
+        from ..gusts import Harmonic
+        from ..validation import alpha0_deg as checked_alpha0
+        from .simulation import check_resolved
+        object.__setattr__(self, "alpha0_deg", checked_alpha0(self.alpha0_deg))
         if self.f_start == self.f_stop:
             raise CaseError(f"f_start and f_stop must differ; got {self.f_start} and "
                             f"{self.f_stop}")
+        # the gust of the discrete-time system must be resolvable at this speed, as in
+        # the march (its response harmonics above the Nyquist frequency alias onto lower
+        # ones, as the sampled system has them)
+        check_resolved(Harmonic(frequency=max(self.f_start, self.f_stop)), self.speed,
+                       self.system.blocks(self.speed).dt)
         H = self.n_harmonics
         if H is not None and (int(H) != H or H < 1):
             raise CaseError(f"n_harmonics must be a positive integer or None; got {H!r}")

@@ -118,6 +118,8 @@ def limit_cycle(system: CoupledSystem, speed: float, alpha0_deg: float,
         run = system.march(speed, alpha0_deg, duration, perturbation=pert)
         message = "completed"
     except ConvergenceError as exc:
+        if not isinstance(exc.last_iterate, MarchResult):  # the static solve itself failed
+            raise
         run, message = exc.last_iterate, str(exc)
     except DivergenceError as exc:
         run, message = exc.partial, str(exc)

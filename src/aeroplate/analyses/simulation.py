@@ -154,6 +154,18 @@ def statistics(w, wd, dt: float, start: int, thickness: float) -> SensorStatisti
                             else 0.0)
 
 
+def check_transient(transient_s, duration) -> None:
+    """CaseError unless ``transient_s`` is None or a finite time in [0, duration) s: the
+    statistics are taken after it, so it must leave some of the run."""
+    if transient_s is None:
+        return
+    from ..validation import _real
+    tr = _real(transient_s, "transient_s", f"a finite time in [0, duration = {duration:g}) s")
+    if not 0 <= tr < float(duration):
+        raise CaseError(f"transient_s must be a finite time in [0, duration = {duration:g}) s "
+                        f"(the statistics are taken after it); got {transient_s!r}")
+
+
 def check_resolved(gust: Gust, speed: float, dt: float) -> None:
     """CaseError when the gust holds a frequency at or above the time step's Nyquist
     frequency 1 / (2 dt): sampled every dt it would alias onto a lower frequency.
@@ -181,6 +193,15 @@ def gust_input(system: CoupledSystem, speed: float, gust: Gust | None, duration:
         raise CaseError(f"gust must be a gust object of aeroplate.gusts; got {gust!r}")
     dt = system.blocks(speed).dt
     check_resolved(gust, speed, dt)
+    peak = getattr(gust, "peak_angle_deg", None)  # a gust whose angle depends on the speed
+    if peak is not None:
+        from ..validation import MAX_ALPHA0_DEG
+        angle = float(peak(speed))
+        if angle > MAX_ALPHA0_DEG:
+            raise CaseError(f"the gust's peak angle at U = {speed:g} m/s is {angle:.3g} deg, "
+                            f"beyond the small-angle limit {MAX_ALPHA0_DEG:g} deg of the "
+                            f"lattice (w_g / U); give a smaller gust velocity or a higher "
+                            f"speed")
     t = np.arange(count_steps(duration, dt) + 1) * dt
     x = system.lattice.layout.collocation_x
     wg = None if isinstance(gust, NoGust) else gust.normalwash(x, t, speed)
@@ -234,6 +255,7 @@ def simulate(system: CoupledSystem, speed: float, alpha0_deg: float,
     """
     from ..errors import ConvergenceError, DivergenceError
 
+    check_transient(transient_s, duration)
     gust, t, wg = gust_input(system, speed, gust, duration)
     try:
         run = system.march(speed, alpha0_deg, duration, state=state, gust_normalwash=wg)
@@ -282,6 +304,8 @@ def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None
     from ..errors import AeroplateError
 
     runs = [(float(u), float(a), g, float(T)) for u, a, g, T in runs]
+    for run in runs:
+        check_transient(transient_s, run[3])
     out: list = [None] * len(runs)
     statics: dict = {}
 
