@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from aeroplate import DivergenceError, build
+from aeroplate import CaseError, ConvergenceError, DivergenceError, build
 from aeroplate.aero import steady_circulation
 from aeroplate.aero.rom import select_modes, wake_relaxation_cluster
 from aeroplate.case import Case, Lattice
@@ -203,3 +203,34 @@ def test_compiled_march_equals_the_numpy_loop(default_model, nonlinear):
     np.testing.assert_allclose(a.q, b.q, rtol=1e-9, atol=1e-12 * np.abs(b.q).max())
     # v' = 2 (q' - q) / dt - v amplifies round-off (explicit inverse vs LU solve)
     np.testing.assert_allclose(a.v, b.v, rtol=1e-9, atol=1e-10 * np.abs(b.v).max())
+
+
+@pytest.mark.parametrize("call, words", [
+    # the Python API refuses what the CLI refuses, naming the argument
+    (lambda m: m.static(20.0, 45.0), ["alpha0_deg", "[-10, 10] deg", "45.0"]),
+    (lambda m: m.static(20.0, "1"), ["alpha0_deg", "'1'"]),
+    (lambda m: m.static(20.0, None), ["alpha0_deg", "None"]),
+    (lambda m: m.static(20.0, float("nan")), ["alpha0_deg", "nan"]),
+    (lambda m: m.simulate(10.0, 1.0, None, 0.5, transient_s=2.0),
+     ["transient_s", "[0, duration = 0.5) s", "2.0"]),
+    (lambda m: m.simulate(10.0, 1.0, None, float("nan")), ["duration", "nan"]),
+    (lambda m: m.simulate(10.0, 1.0, None, "1.0"), ["duration", "'1.0'"]),
+    (lambda m: m.simulate(10.0, 1.0, None, 0.2, state=np.zeros(3)), ["state", "MarchState"]),
+    (lambda m: m.flutter([0.0], (5.0, 10.0), step=0), ["step", "got 0"]),
+    (lambda m: m.flutter([0.0], (40.0, 5.0)), ["0 < low < high", "(40.0, 5.0)"]),
+    (lambda m: m.flutter([0.0, 0.0], (5.0, 10.0)), ["distinct angles"]),
+    (lambda m: m.system("rom", nonlinear="no"), ["nonlinear", "'no'"]),
+    (lambda m: m.system("rom", n_aero_modes=2.7), ["n_aero_modes", "2.7"]),
+])
+def test_bad_arguments_of_the_python_api_are_named(default_model, call, words):
+    with pytest.raises(CaseError) as info:
+        call(default_model)
+    for w in words:
+        assert w in str(info.value), (w, str(info.value))
+
+
+def test_a_limit_cycle_beyond_static_divergence_says_so(default_model):
+    # 60 m/s is past the static divergence of the default case: the static solve's own
+    # error, not an AttributeError of reading its iterate as a march
+    with pytest.raises(ConvergenceError, match="statically unstable"):
+        default_model.limit_cycle(60.0, 0.0, 0.2)

@@ -105,6 +105,7 @@ def test_static_start_without_gust_stays_at_equilibrium(linear):
     eq = linear.static(SPEED, 1.0)
     assert rms_about_mean(w) < 1e-9 * abs(eq.tip_deflection)
     assert w[-1] == pytest.approx(eq.tip_deflection, rel=1e-9)
+    assert r.tip.dominant_frequency_hz == 0.0  # no oscillation: not the round-off's frequency
 
 
 def test_a_design_gust_beyond_the_small_angle_limit_is_refused(linear):

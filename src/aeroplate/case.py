@@ -237,8 +237,9 @@ def _integer(path: str, value: Any, *, low: int | None = None, high: int | None 
              why: str | None = None) -> int:
     r = FIELD_RANGES[path]
     if isinstance(value, bool) or not isinstance(value, int):
+        hint = "; pass int(value)" if type(value).__module__ == "numpy" else ""
         raise CaseError(f"{path} must be an integer; got {_show(value)} "
-                        f"({type(value).__name__})")
+                        f"({type(value).__name__}{hint})")
     lo = int(r.low) if low is None else low
     hi = int(r.high) if high is None else high
     if not lo <= value <= hi:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -100,6 +101,12 @@ class Model:
         if aero not in AERO_KINDS:
             raise CaseError(f"aero must be one of {', '.join(map(repr, AERO_KINDS))}; "
                             f"got {aero!r}")
+        if not isinstance(nonlinear, (bool, np.bool_)):
+            raise CaseError(f"nonlinear must be True or False; got {nonlinear!r}")
+        if n_aero_modes is not None and (isinstance(n_aero_modes, bool) or not isinstance(
+                n_aero_modes, (int, np.integer))):
+            raise CaseError(f"n_aero_modes must be a whole number of aerodynamic modes; got "
+                            f"{n_aero_modes!r}")
         R = self.case.rom.n_aero_modes if n_aero_modes is None else int(n_aero_modes)
         rule = self.case.rom.selection if rule is None else rule
         if aero == "full":
@@ -126,9 +133,22 @@ class Model:
         ``grid_check`` repeats every scan on a lattice twice as fine (slow); ``track``
         follows and classifies every eigenvalue branch.
         """
-        grid = np.asarray(speeds, dtype=float)
+        try:
+            grid = np.asarray(speeds, dtype=float)
+        except (TypeError, ValueError):
+            raise CaseError(f"speeds must be (low, high) in m/s or an ascending grid; got "
+                            f"{speeds!r}") from None
         if grid.size == 2:
+            from .validation import positive
+            step = positive(step, "step", "m/s", maximum=100.0)
+            if not 0 < grid[0] < grid[1]:
+                raise CaseError(f"speeds as (low, high) must have 0 < low < high m/s; got "
+                                f"{speeds!r}")
             grid = np.arange(grid[0], grid[1] + 1e-9 * grid[1], step)
+        alphas = np.atleast_1d(alpha0_deg)
+        if alphas.size == 0 or len(set(alphas.tolist())) != alphas.size:
+            raise CaseError(f"alpha0_deg must be one angle or a list of distinct angles (deg); "
+                            f"got {alpha0_deg!r}")
         fine = build(refined_case(self.case)).system(aero) if grid_check else None
         return flutter_study(self.system(aero), alpha0_deg, grid, fine, build=variant_model,
                              track=track, progress=progress)
@@ -204,6 +224,11 @@ def build(case: Case | None = None, use_cache: bool = True) -> Model:
     30.2
     """
     case = Case.default() if case is None else case
+    if isinstance(case, (str, Path)):  # a case file
+        case = Case.from_toml(case)
+    if not isinstance(case, Case):
+        raise CaseError(f"build needs a Case, a case file path or None; got "
+                        f"{type(case).__name__}")
     return Model(case=case, structure=load_or_build(case, use_cache=use_cache),
                  lattice=build_lattice(case.geometry.planform_shape(), case.lattice),
                  use_cache=use_cache)

@@ -145,13 +145,23 @@ def gust_window_s(gust: Gust, speed: float | None = None) -> float:
     return max(1, int(np.ceil(0.25 * f))) / f
 
 
+#: Below this RMS, relative to the larger of the mean deflection and h, the deflection
+#: does not oscillate (round-off of a static state): its dominant frequency is reported 0.
+QUIET_RMS = 1e-9
+
+
 def statistics(w, wd, dt: float, start: int, thickness: float) -> SensorStatistics:
+    """Mean, RMS about the mean and dominant frequency of a sensor from index ``start``;
+    the dominant frequency is 0 for fewer than 4 samples or a deflection that does not
+    oscillate (RMS below :data:`QUIET_RMS` of max(|mean|, h): a run without a gust acting
+    had reported the frequency of its round-off)."""
     ws, vs = w[start:], wd[start:]
-    return SensorStatistics(mean_deflection_m=float(ws.mean()), rms_deflection_m=rms_about_mean(ws),
-                            rms_deflection_over_thickness=rms_about_mean(ws) / thickness,
+    rms, mean = rms_about_mean(ws), float(ws.mean())
+    quiet = ws.size < 4 or rms <= QUIET_RMS * max(abs(mean), thickness)
+    return SensorStatistics(mean_deflection_m=mean, rms_deflection_m=rms,
+                            rms_deflection_over_thickness=rms / thickness,
                             rms_velocity_m_s=rms_about_mean(vs),
-                            dominant_frequency_hz=dominant_frequency(ws, dt) if ws.size >= 4
-                            else 0.0)
+                            dominant_frequency_hz=0.0 if quiet else dominant_frequency(ws, dt))
 
 
 def check_transient(transient_s, duration) -> None:
