@@ -197,7 +197,7 @@ def test_long_gust_peak_is_the_quasi_static_increment(systems):
     assert peaks["root_bending_moment_n_m"] == pytest.approx(m2 - m1, rel=5e-3)
 
 
-def test_gust_envelope(systems):
+def test_gust_envelope(systems, tmp_path):
     nonlinear, _ = systems
     env = gust_envelope(nonlinear, U, 1.0, [0.5, 1.0, 2.0, 4.0], velocity_m_s=0.05)
     d = env.to_dict()
@@ -206,6 +206,7 @@ def test_gust_envelope(systems):
     assert all(p > 0 for p in d["peak_root_bending_moment_n_m"])
     assert d["peak_gust_angle_deg"][0] == pytest.approx(np.degrees(0.05 / U))
     assert env.to_xarray()["peak_deflection_over_thickness"].shape == env.gradients_m.shape
+    _assert_written_with_provenance(env.to_xarray(), nonlinear, tmp_path)
     # a design gust is checked before any march: H outside 9 .. 107 m
     with pytest.raises(CaseError, match="gradient_m"):
         gust_envelope(nonlinear, U, 1.0, [2.0, 20.0], design="cs25", altitude_m=0.0, fg=1.0)
@@ -227,3 +228,16 @@ def test_docstring_examples():
 
     import aeroplate.design_gusts as module
     assert doctest.testmod(module).failed == 0
+
+
+def _assert_written_with_provenance(ds, system, tmp_path):
+    """The dataset writes to NetCDF (h5netcdf: no bool attributes) and reads back with the
+    case that produced it and the package version."""
+    import xarray as xr
+
+    from aeroplate import Case, __version__
+    path = tmp_path / "out.nc"
+    ds.to_netcdf(path, engine="h5netcdf")
+    with xr.open_dataset(path, engine="h5netcdf") as back:
+        assert Case.from_toml_string(back.attrs["case_toml"]) == system.case
+        assert back.attrs["package_version"] == __version__

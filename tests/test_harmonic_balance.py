@@ -432,3 +432,15 @@ def test_a_curve_beyond_the_time_steps_nyquist_frequency_is_refused(rom):
     # march refuses the gust, before any continuation
     with pytest.raises(CaseError, match=r"Nyquist frequency 98.4\d* Hz"):
         hb.frequency_response_hb(rom, 5.0, 0.0, 50.0, 120.0)
+
+
+def test_a_curve_file_carries_its_case_and_version(rom, fold_curve, tmp_path):
+    import xarray as xr
+
+    from aeroplate import Case, __version__
+    path = tmp_path / "curve.nc"
+    fold_curve.to_xarray().to_netcdf(path, engine="h5netcdf")
+    with xr.open_dataset(path, engine="h5netcdf") as back:
+        assert Case.from_toml_string(back.attrs["case_toml"]) == rom.case
+        assert back.attrs["package_version"] == __version__
+        np.testing.assert_array_equal(back["frequency"].values, fold_curve.frequency_hz)

@@ -166,6 +166,9 @@ def test_turbulence_response_contract(systems):
     ds = r.to_xarray()
     assert ds["nonlinear_rms_over_thickness"].shape == (2,)
     assert list(ds["realization"].values) == [3, 4]  # the seeds
+    from aeroplate import Case, __version__
+    assert Case.from_toml_string(ds.attrs["case_toml"]) == nonlinear.case
+    assert ds.attrs["package_version"] == __version__
 
 
 def test_unstable_linearization_is_reported(lin):

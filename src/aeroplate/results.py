@@ -65,9 +65,12 @@ def model_labels(system) -> ModelLabels:
 
 
 def labelled(system, result):
-    """``result`` with the labels of ``system`` in its ``labels`` field (a frozen copy)."""
+    """``result`` with the labels of ``system`` in its ``labels`` field, and its case in a
+    ``case`` field if the result has one (a frozen copy)."""
     import dataclasses
-    return dataclasses.replace(result, labels=model_labels(system))
+    extra = {"case": system.case} if any(f.name == "case" for f in
+                                         dataclasses.fields(result)) else {}
+    return dataclasses.replace(result, labels=model_labels(system), **extra)
 
 
 def attribute(value):

@@ -13,7 +13,7 @@ import numpy as np
 from .._arrays import readonly as _readonly
 from ..design_gusts import OneMinusCosine, _number, _positive, one_minus_cosine
 from ..errors import CaseError
-from ..results import labelled as _labelled
+from ..results import labelled as _labelled, provenance
 from .random_response import march, static_root_loads, time_domain_outputs
 
 
@@ -50,6 +50,7 @@ class GustEnvelope:
     settings: dict = field(default_factory=dict)
 
     labels: object = None  # ModelLabels of the system that produced it
+    case: object = None  # the case of that system
     @property
     def tuned_peak_deflection_over_thickness(self) -> float:
         return float(np.max(self.peak_deflection_over_thickness))
@@ -97,6 +98,8 @@ class GustEnvelope:
                              v if isinstance(v, (int, float, str)) else str(v))
                          for k, v in self.settings.items()})
         ds.attrs["tuned_gradient_m"] = float(self.tuned_gradient_m)
+        if self.case is not None:  # the case TOML and the package version
+            ds.attrs.update(provenance(self.case, self.labels))
         return ds
 
 

@@ -61,7 +61,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..errors import CaseError, ConvergenceError
-from ..results import labelled as _labelled
+from ..results import labelled as _labelled, provenance
 from .fourier import real_basis
 
 __all__ = [
@@ -667,11 +667,13 @@ class PeriodicCurve:
     message: str
     stability_computed: bool = True
     labels: object = None  # ModelLabels of the system that produced it
+    case: object = None  # the case of that system
 
     def to_xarray(self):
-        """The curve as a Dataset over its points in continuation order (NetCDF-ready)."""
+        """The curve as a Dataset over its points in continuation order (NetCDF-ready), with
+        the case TOML and the package version attached (when the case is known)."""
         import xarray as xr
-        return xr.Dataset(
+        ds = xr.Dataset(
             {"frequency": ("point", self.frequency_hz, {"units": "Hz"}),
              "rms_deflection_over_thickness": ("point", self.rms_deflection_over_thickness),
              "mean_deflection": ("point", self.mean_deflection, {"units": "m"}),
@@ -684,6 +686,9 @@ class PeriodicCurve:
                    "peak_frequency_hz": float(self.peak_frequency_hz),
                    "folds_hz": ", ".join(f"{f:.4f}" for f, _ in self.folds),
                    "message": self.message})
+        if self.case is not None:
+            ds.attrs.update(provenance(self.case, self.labels))
+        return ds
 
     def to_dict(self) -> dict:
         """The JSON form, with the labels of the model that produced it."""

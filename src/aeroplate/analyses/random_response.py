@@ -79,7 +79,7 @@ from scipy import stats
 from .._arrays import readonly as _readonly
 from .. import validation
 from ..errors import AeroplateError, CaseError
-from ..results import labelled as _labelled
+from ..results import labelled as _labelled, provenance
 from ..turbulence import SPECTRA, gust_psd, turbulence_gust, variance_below
 
 OUTPUTS = ("tip_deflection_m", "tip_velocity_m_s", "root_shear_n", "root_bending_moment_n_m")
@@ -716,6 +716,7 @@ class TurbulenceResponse:
     sigma_measured_run_m_s: float
     settings: dict
     labels: object = None  # ModelLabels of the system that produced it
+    case: object = None  # the case of that system
 
     def to_xarray(self):
         """Dataset: the linear PSDs against frequency, per-realization statistics, settings."""
@@ -728,6 +729,8 @@ class TurbulenceResponse:
                               + int(self.settings.get("seed", 0)))
         ds.attrs.update({k: (v if isinstance(v, (int, float, str)) else str(v))
                          for k, v in self.settings.items()})
+        if self.case is not None:  # the case TOML and the package version
+            ds.attrs.update(provenance(self.case, self.labels))
         return ds
 
     def to_dict(self) -> dict:
