@@ -288,3 +288,20 @@ def test_turbulence_response_json(default_model, capsys):
     assert set(data["nonlinear"]) >= {"rms_deflection_over_thickness", "ci95"}
     assert set(data["gust_check"]) >= {"sigma_target_m_s", "sigma_measured_m_s"}
     assert data["gust_check"]["sigma_target_m_s"] == pytest.approx(0.5)
+
+
+def test_lco_map_prints_and_writes_points_without_values(default_model, capsys, tmp_path):
+    # beyond static divergence every point is "static lost", with no amplitude: the table
+    # shows "-" (it raised on formatting None) and the NetCDF holds NaN
+    import xarray as xr
+    nc = tmp_path / "map.nc"
+    assert main(["--quiet", "lco-map", "--alpha0-deg", "0", "--speeds", "69:70:1", "--case",
+                 STUDY, "--out", str(nc)]) == 0
+    out = capsys.readouterr().out
+    assert out.count("static lost") == 2 and "│           - │" in out
+    with xr.open_dataset(nc, engine="h5netcdf") as ds:
+        assert list(ds["status"].values) == ["static lost", "static lost"]
+        assert np.isnan(ds["tip_rms_over_thickness"].values).all()
+    assert main(["lco-map", "--alpha0-deg", "0", "--speeds", "36:37:1", "--method", "hb",
+                 "--out", str(nc)]) == 2
+    assert "--out writes the marched map" in capsys.readouterr().err

@@ -81,6 +81,23 @@ def test_points_are_in_marching_order_with_the_contract_keys(both_ways):
     assert "settled" in d["settle_rule"] or "within" in d["settle_rule"]
 
 
+def test_a_map_file_holds_every_point_with_its_case(both_ways, study, tmp_path):
+    import xarray as xr
+
+    from aeroplate import Case, __version__
+    path = tmp_path / "map.nc"
+    both_ways.to_xarray().to_netcdf(path, engine="h5netcdf")
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        assert list(ds["speed"].values) == [p.speed for p in both_ways.points]
+        assert list(ds["direction"].values) == [p.direction for p in both_ways.points]
+        np.testing.assert_array_equal(
+            ds["tip_rms_over_thickness"].values,
+            [np.nan if p.tip_rms_over_thickness is None else p.tip_rms_over_thickness
+             for p in both_ways.points])
+        assert Case.from_toml_string(ds.attrs["case_toml"]) == study.case
+        assert ds.attrs["package_version"] == __version__
+
+
 def test_divergence_and_lost_equilibrium_are_data_not_errors(study_model, study):
     # Without the von Karman stiffening nothing limits the flutter oscillation: the
     # march runs away (DivergenceError) and the map records it.  Beyond static
@@ -90,6 +107,7 @@ def test_divergence_and_lost_equilibrium_are_data_not_errors(study_model, study)
     p = m.points[0]
     assert p.status == "diverged" and "runaway" in p.message and not p.settled
     assert p.tip_rms_over_thickness is None and p.duration_s > 0
+    assert np.isnan(m.to_xarray()["tip_rms_over_thickness"].values[0])  # no value: NaN
     lost = lco_map(study, 0.0, [70.0]).points[0]
     assert lost.status == "static lost" and "static" in lost.message
 

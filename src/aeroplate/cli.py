@@ -486,6 +486,8 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
                                            "stability)"),
                 plot: Optional[str] = typer.Option(None, "--plot", help="Amplitude and "
                                                     "frequency versus speed, PNG."),
+                out: Optional[str] = typer.Option(None, "--out", help="The marched map as "
+                                                  "NetCDF (--method march)."),
                 json_out: bool = JsonOption) -> None:
     """LCO amplitude and frequency versus airspeed: marched from speed to speed, or the
     periodic branch by harmonic balance (--method hb)."""
@@ -499,6 +501,10 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
     kind, plot = _aero(aero), _out_file(plot, "--plot")
     if method not in ("march", "hb"):
         raise CaseError(f"--method must be 'march' or 'hb'; got {method!r}")
+    if method == "hb" and out is not None:
+        raise CaseError("--out writes the marched map (--method march); the harmonic-balance "
+                        "branch is in the --json output")
+    out = _out_file(out, "--out")
     c = _case(case)
     if method == "hb":
         from .analyses.harmonic_balance import lco_branch_hb
@@ -522,16 +528,22 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
         result = model.lco_map(a, U, direction, kind)
     data = result.to_dict()
     from .plots.branches import plot_lco_map
+    _write(out, lambda p: result.to_xarray().to_netcdf(p, engine="h5netcdf"), data, "out")
     _write(plot, lambda p: plot_lco_map([result], p), data, "plot")
     if json_out:
         emit(data)
         return
     _table(f"LCO map at alpha0 = {a:g} deg ({direction})",
            ["U (m/s)", "direction", "tip RMS / h", "peak-to-peak / h", "f (Hz)", "status"],
-           [(f"{p['speed_m_s']:.2f}", p["direction"], f"{p['tip_rms_over_thickness']:.4f}",
-             f"{p['tip_peak_to_peak_over_thickness']:.4f}",
-             "-" if p["frequency_hz"] is None else f"{p['frequency_hz']:.2f}", p["status"])
-            for p in data["points"]])
+           [(f"{p['speed_m_s']:.2f}", p["direction"], _number(p["tip_rms_over_thickness"], 4),
+             _number(p["tip_peak_to_peak_over_thickness"], 4), _number(p["frequency_hz"], 2),
+             p["status"]) for p in data["points"]])
+
+
+def _number(value, digits: int) -> str:
+    """A table cell: the number to ``digits`` decimals, or "-" where a point has none (a
+    diverged point, a lost equilibrium)."""
+    return "-" if value is None else f"{value:.{digits}f}"
 
 
 GradientOption = typer.Option(None, "--gradient-m", help="1-cosine gust gradient H (m).")

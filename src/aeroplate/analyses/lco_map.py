@@ -38,7 +38,7 @@ import numpy as np
 from ..aeroelastic.statics import continued_static
 from .lco import tip_perturbation
 from ..errors import CaseError, ConvergenceError, DivergenceError
-from ..results import ModelLabels, model_labels
+from ..results import ModelLabels, model_labels, provenance
 from ..signals import dominant_frequency, rms_about_mean
 from .branches import DOMINANT_SHARE
 
@@ -101,6 +101,39 @@ class LcoMap:
     settle_rule: str
     aero: str
     labels: ModelLabels | None = None
+    case: object = None  # the case of the system that produced it
+
+    def to_xarray(self):
+        """The points as a Dataset over ``point`` (in marching order), with the case TOML
+        and the package version attached (when the case is known); a value a point does not
+        have (a diverged one) is NaN."""
+        import xarray as xr
+
+        def column(name):
+            return np.array([np.nan if getattr(p, name) is None else getattr(p, name)
+                             for p in self.points], dtype=float)
+
+        ds = xr.Dataset(
+            {"tip_rms_over_thickness": ("point", column("tip_rms_over_thickness")),
+             "tip_peak_to_peak_over_thickness": ("point",
+                                                 column("tip_peak_to_peak_over_thickness")),
+             "frequency": ("point", column("frequency_hz"), {"units": "Hz"}),
+             "growth": ("point", column("growth")),
+             "mean_tip_over_thickness": ("point", column("mean_tip_over_thickness")),
+             "static_tip_over_thickness": ("point", column("static_tip_over_thickness")),
+             "duration": ("point", column("duration_s"), {"units": "s"}),
+             "settled": ("point", np.array([int(p.settled) for p in self.points])),
+             "status": ("point", np.array([p.status for p in self.points], dtype=str)),
+             "direction": ("point", np.array([p.direction for p in self.points], dtype=str)),
+             "dominant_modes": ("point", np.array([",".join(map(str, p.dominant_modes))
+                                                   for p in self.points], dtype=str))},
+            coords={"speed": ("point", np.array([p.speed for p in self.points], dtype=float),
+                              {"units": "m/s"})},
+            attrs={"alpha0_deg": float(self.alpha0_deg), "direction": self.direction,
+                   "settle_rule": self.settle_rule, "aero": self.aero})
+        if self.case is not None:
+            ds.attrs.update(provenance(self.case, self.labels))
+        return ds
 
     def branch(self, direction: str) -> tuple[LcoPoint, ...]:
         """The points of one direction ("up" or "down"), in marching order."""
@@ -180,7 +213,7 @@ def lco_map(system, alpha0_deg: float, speeds, direction: str = "up", *,
                                       probe_s, max_duration, runaway_over_thickness)
             points.append(p)
     return LcoMap(float(alpha0_deg), direction, tuple(points), rule, system.aero.describe(),
-                  model_labels(system))
+                  model_labels(system), system.case)
 
 
 def _point(system, U, alpha0_deg, leg, carry, q_prev, pert, window_periods, settle_tol,
