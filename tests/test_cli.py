@@ -305,3 +305,7 @@ def test_lco_map_prints_and_writes_points_without_values(default_model, capsys, 
     assert main(["lco-map", "--alpha0-deg", "0", "--speeds", "36:37:1", "--method", "hb",
                  "--out", str(nc)]) == 2
     assert "--out writes the marched map" in capsys.readouterr().err
+    # no onset in the speeds: said so (it printed "onset at nan m/s")
+    assert main(["--quiet", "lco-map", "--alpha0-deg", "0", "--speeds", "5:10:1", "--method",
+                 "hb", "--case", STUDY]) == 0
+    assert "no flutter onset" in capsys.readouterr().out

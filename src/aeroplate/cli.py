@@ -519,7 +519,12 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
         if json_out:
             emit(data)
             return
-        say(f"LCO branch from the onset at {data['onset_speed_m_s']:.2f} m/s, "
+        onset = data["onset_speed_m_s"]
+        if onset is None or onset != onset:  # none (or NaN): no onset in the speeds
+            say(f"no flutter onset of the modes the branch follows between {U[0]:g} and "
+                f"{U[-1]:g} m/s: no LCO branch")
+            return
+        say(f"LCO branch from the onset at {onset:.2f} m/s, "
             f"{data['onset_frequency_hz']:.2f} Hz: {len(data['points'])} points")
         return
     with Progress("lco-map") as progress:
