@@ -634,14 +634,10 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
         system = model.system(kind)
         transient = None
         if gust == "turbulence":
-            from .analyses.random_response import default_transient_s
+            from .analyses.random_response import transient_for
             g = from_options(gust, dt=system.blocks(U).dt, chord_m=system.lattice.chord,
                              **options)
-            transient = default_transient_s(system)
-            if not transient < T:
-                raise CaseError(f"--duration {T:g} s is shorter than the transient "
-                                f"5 / (zeta_1 omega_1) = {transient:.3g} s that a turbulence "
-                                f"run discards; give a --duration longer than {transient:.3g} s")
+            transient = transient_for(system, None, T)
         # a march that stops early keeps what it computed: written, reported, flagged
         r = model.simulate(U, a, g, T, aero=kind, transient_s=transient, keep_partial=True)
     data = r.to_dict()

@@ -32,10 +32,8 @@ def gust_normalwash(angle_deg) -> np.ndarray:
 def n_steps(duration: float, dt: float, name: str = "duration") -> int:
     """Number of time steps of a run: round(duration / dt), refused below one step (and a
     duration that is not a finite number of seconds)."""
-    if isinstance(duration, (bool, str, bytes)) or not isinstance(
-            duration, (int, float, np.integer, np.floating)) or not np.isfinite(duration):
-        raise CaseError(f"{name} must be a finite time in s; got {duration!r}")
-    steps = int(round(float(duration) / float(dt)))
+    from .validation import _real
+    steps = int(round(_real(duration, name, "a finite time in s") / float(dt)))
     if steps < 1:
         raise CaseError(f"{name} must cover at least one time step ({dt:.3g} s); got {duration}")
     return steps

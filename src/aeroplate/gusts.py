@@ -91,29 +91,32 @@ class Tabulated:
 
 def _finite(name: str, value, unit: str, *, minimum: float | None = None) -> None:
     """CaseError unless ``value`` is a finite real number (>= ``minimum`` if given)."""
-    if isinstance(value, (bool, str, bytes)) or not isinstance(
-            value, (int, float, np.integer, np.floating)) or not np.isfinite(value) or \
-            (minimum is not None and value < minimum):
-        bound = "" if minimum is None else f" >= {minimum:g}"
-        raise CaseError(f"gust {name} must be a finite number{bound} ({unit}); got {value!r}")
+    from .validation import _real
+    bound = "" if minimum is None else f" >= {minimum:g}"
+    expected = f"a finite number{bound} ({unit})"
+    v = _real(value, f"gust {name}", expected)
+    if minimum is not None and v < minimum:
+        raise CaseError(f"gust {name} must be {expected}; got {value!r}")
 
 
-def _amplitude(name: str, value) -> None:
-    """A constant amplitude: finite and within the small-angle limit; an envelope: as is."""
-    if callable(value):
-        return
-    _finite(name, value, "deg")
+def _amplitudes(**amplitudes) -> None:
+    """Constant amplitudes (deg): finite, and together within the small-angle limit of the
+    lattice (as alpha0); an envelope (a callable) is taken as it is."""
     from .validation import MAX_ALPHA0_DEG
-    if abs(value) > MAX_ALPHA0_DEG:
-        raise CaseError(f"gust {name} must be within +-{MAX_ALPHA0_DEG:g} deg (the lattice is "
-                        f"linear in the incidence: small angles); got {value!r}")
+    constant = {k: v for k, v in amplitudes.items() if not callable(v)}
+    for name, value in constant.items():
+        _finite(name, value, "deg")
+    if sum(abs(v) for v in constant.values()) > MAX_ALPHA0_DEG:
+        names = " + ".join(f"gust {k}" for k in constant)
+        raise CaseError(f"{names} must be within {MAX_ALPHA0_DEG:g} deg (the lattice is "
+                        f"linear in the incidence: small angles); got "
+                        f"{' + '.join(repr(v) for v in constant.values())}")
 
 
 def _onset(value) -> None:
     """A finite onset, or -inf (the gust is on from before the run, as a stepping
     continues it); NaN and +inf (a gust that never starts) are refused."""
-    if isinstance(value, (int, float, np.integer, np.floating)) and \
-            not isinstance(value, bool) and value == -np.inf:
+    if isinstance(value, (float, np.floating)) and value == -np.inf:
         return
     _finite("onset", value, "s")
 
@@ -177,7 +180,7 @@ class Harmonic(Gust):
 
     def __post_init__(self):
         _finite("frequency", self.frequency, "Hz", minimum=0.0)
-        _amplitude("amplitude_deg", self.amplitude_deg)
+        _amplitudes(amplitude_deg=self.amplitude_deg)
         _finite("phase_deg", self.phase_deg, "deg")
         _onset(self.onset)
 
@@ -223,13 +226,8 @@ class TwoHarmonic(Gust):
 
     def __post_init__(self):
         _finite("frequency", self.frequency, "Hz", minimum=0.0)
-        _amplitude("amplitude_deg", self.amplitude_deg)
-        _amplitude("second_amplitude_deg", self.second_amplitude_deg)
-        if not callable(self.amplitude_deg) and not callable(self.second_amplitude_deg) and \
-                abs(self.amplitude_deg) + abs(self.second_amplitude_deg) > 10.0:
-            raise CaseError("gust amplitude_deg + second_amplitude_deg must be within 10 deg "
-                            "(the lattice is linear in the incidence: small angles); got "
-                            f"{self.amplitude_deg!r} + {self.second_amplitude_deg!r}")
+        _amplitudes(amplitude_deg=self.amplitude_deg,
+                    second_amplitude_deg=self.second_amplitude_deg)
         _finite("phase_deg", self.phase_deg, "deg")
         _onset(self.onset)
 
@@ -271,7 +269,7 @@ class Sweep(Gust):
         _finite("f_start", self.f_start, "Hz", minimum=0.0)
         _finite("f_end", self.f_end, "Hz", minimum=0.0)
         _finite("duration", self.duration, "s")
-        _amplitude("amplitude_deg", self.amplitude_deg)
+        _amplitudes(amplitude_deg=self.amplitude_deg)
         _onset(self.onset)
         if not self.duration > 0:
             raise CaseError(f"sweep duration must be > 0 s; got {self.duration}")

@@ -81,6 +81,7 @@ from .. import validation
 from ..errors import AeroplateError, CaseError
 from ..results import labelled as _labelled, provenance
 from ..turbulence import SPECTRA, gust_psd, turbulence_gust, variance_below
+from .simulation import check_transient
 
 OUTPUTS = ("tip_deflection_m", "tip_velocity_m_s", "root_shear_n", "root_bending_moment_n_m")
 """Output names of the PSD analysis: m, m/s, N, N m."""
@@ -612,14 +613,20 @@ def default_transient_s(system) -> float:
     return 5.0 / rate if rate > 0 else 5.0
 
 
-def _check_transient(tr: float, duration: float, default: bool) -> None:
-    if not (math.isfinite(tr) and 0 <= tr < duration):
-        if default:
-            raise CaseError(f"duration {duration:g} s is shorter than the default transient "
-                            f"5 / (zeta_1 omega_1) = {tr:.3g} s that each realization "
-                            f"discards; give a duration longer than {tr:.3g} s (--duration), "
-                            "or, from Python, a shorter transient_s")
-        raise CaseError(f"transient_s must be in [0, duration = {duration:g}) s; got {tr!r}")
+def transient_for(system, transient_s, duration: float) -> float:
+    """The transient (s) a run of ``duration`` s discards: ``transient_s`` as given
+    (checked by :func:`aeroplate.analyses.simulation.check_transient`), or the default
+    :func:`default_transient_s`, which the duration must exceed."""
+    if transient_s is not None:
+        check_transient(transient_s, duration)
+        return float(transient_s)
+    tr = default_transient_s(system)
+    if not tr < duration:
+        raise CaseError(f"duration {duration:g} s is shorter than the default transient "
+                        f"5 / (zeta_1 omega_1) = {tr:.3g} s that each run discards; give a "
+                        f"duration longer than {tr:.3g} s (--duration), or, from Python, a "
+                        "shorter transient_s")
+    return tr
 
 
 def monte_carlo(system, speed: float, alpha0_deg: float, gusts, duration: float,
@@ -630,8 +637,7 @@ def monte_carlo(system, speed: float, alpha0_deg: float, gusts, duration: float,
     gusts = list(gusts)
     if not gusts:
         raise CaseError("monte_carlo needs at least one gust realization; got none")
-    tr = default_transient_s(system) if transient_s is None else float(transient_s)
-    _check_transient(tr, T, transient_s is None)
+    tr = transient_for(system, transient_s, T)
     eq = system.static(U, alpha0_deg) if static is None else static
     dt = system.blocks(U).dt
     n_steps = int(round(T / dt))
@@ -790,8 +796,7 @@ def turbulence_response(system_nonlinear, system_linear, speed: float, alpha0_de
         raise CaseError("system_linear and system_nonlinear must share the aerodynamic model; "
                         f"got {system_linear.aero.describe()} and "
                         f"{system_nonlinear.aero.describe()}")
-    tr = default_transient_s(system_nonlinear) if transient_s is None else float(transient_s)
-    _check_transient(tr, T, transient_s is None)
+    tr = transient_for(system_nonlinear, transient_s, T)
     dt = system_nonlinear.blocks(U).dt
     chord = float(system_nonlinear.lattice.chord)
     linear = psd_response(system_linear, U, a0, spectrum, L, sig)

@@ -93,7 +93,7 @@ def _check_scheduler(scheduler, workers):
         raise CaseError(f"--scheduler must be one of {', '.join(SCHEDULERS)} or a scheduler "
                         f"address such as tcp://127.0.0.1:8786; got {scheduler!r}")
     if "://" in scheduler:
-        _check_address(scheduler)
+        _endpoint(scheduler)
     if workers is not None:
         if isinstance(workers, bool) or not isinstance(workers, int) or \
                 not 1 <= workers <= MAX_WORKERS:
@@ -107,22 +107,23 @@ def _check_scheduler(scheduler, workers):
                             "runs every point in this process")
 
 
-def _check_address(scheduler: str) -> None:
-    """A scheduler address dask can dial (scheme known, host and port well formed), checked
-    without connecting."""
+def _endpoint(scheduler: str) -> tuple[str, str | None, int | None]:
+    """(scheme, host, port) of a scheduler address dask can dial (host and port for tcp://
+    and tls://, else None), checked without connecting: CaseError if malformed."""
     from distributed.comm import registry
     from distributed.comm.addressing import parse_address, parse_host_port
-    expected = "expected an address such as tcp://127.0.0.1:8786"
     try:
         scheme, location = parse_address(scheduler, strict=True)
         registry.get_backend(scheme)
-        if scheme in ("tcp", "tls"):
-            host, port = parse_host_port(location, default_port=8786)
-            if not host or not 0 < int(port) < 65536:
-                raise ValueError(f"host {host!r}, port {port!r}")
+        if scheme not in ("tcp", "tls"):
+            return scheme, None, None
+        host, port = parse_host_port(location, default_port=8786)
+        if not host or not 0 < int(port) < 65536:
+            raise ValueError(f"host {host!r}, port {port!r}")
+        return scheme, host, int(port)
     except (ValueError, TypeError) as exc:
         raise CaseError(f"--scheduler {scheduler!r} is not a scheduler address ({exc}); "
-                        f"{expected}") from None
+                        "expected an address such as tcp://127.0.0.1:8786") from None
 
 
 def _label(values: dict) -> str:
@@ -309,11 +310,9 @@ def _probe(scheduler: str) -> None:
     address is reported at once (dask's Client retries it for CONNECT_TIMEOUT_S)."""
     import socket
 
-    from distributed.comm.addressing import parse_address, parse_host_port
-    scheme, location = parse_address(scheduler, strict=True)
+    scheme, host, port = _endpoint(scheduler)
     if scheme != "tcp":
         return
-    host, port = parse_host_port(location, default_port=8786)
     try:
         socket.create_connection((host, port), timeout=CONNECT_TIMEOUT_S).close()
     except OSError as exc:
