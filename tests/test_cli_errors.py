@@ -153,6 +153,20 @@ def test_output_paths_are_checked_as_typed(no_build, capsys, tmp_path, monkeypat
     assert list(tmp_path.iterdir()) == ([tmp_path / "spec.toml"] if argv[0] == "sweep" else [])
 
 
+@pytest.mark.parametrize("argv, words", [
+    (["static", "--speed", "20", "--alpha0-deg", "1", "--case", ""], ["case file", "got ''"]),
+    (["case", "validate", ""], ["case file", "got ''"]),
+    (["sweep", "", "--out", "s.zarr"], ["SPEC", "got ''"]),
+    (["correlate", "", "--out", "r"], ["campaign folder", "got ''"]),
+])
+def test_empty_input_paths_are_refused_not_read_as_the_current_folder(
+        no_build, capsys, tmp_path, monkeypatch, argv, words):
+    # Path('') is '.': the message named '.' as the file it could not read
+    monkeypatch.chdir(tmp_path)
+    assert_clean_error(*run(argv, capsys), *words)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_bad_case_files_name_the_file(no_build, capsys, tmp_path):
     binary = tmp_path / "binary.toml"
     binary.write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe")

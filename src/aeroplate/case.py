@@ -999,6 +999,9 @@ class Case:
     @classmethod
     def from_toml(cls, path: str | Path) -> "Case":
         """Read a case file (UTF-8 TOML); every problem is a CaseError naming the file."""
+        if isinstance(path, str) and not path.strip():
+            raise CaseError(f"a case file path must not be empty; got {path!r} (an unset "
+                            "shell variable?)")
         p = Path(path)
         try:
             with p.open("rb") as f:

@@ -109,7 +109,8 @@ class Progress:
         return False
 
 
-def _case(path: Optional[Path]):
+def _case(path: Optional[str]):
+    """The case of --case (taken as typed: an empty path is refused, not read as '.')."""
     from .case import Case
     return Case.default() if path is None else Case.from_toml(path)
 
@@ -207,13 +208,13 @@ def _root(ctx: typer.Context,
 # ----------------------------------------------------------------------------- case
 
 @case_app.command("show")
-def case_show(case: Optional[Path] = CaseOption) -> None:
+def case_show(case: Optional[str] = CaseOption) -> None:
     """Print a case (the default one unless --case) as TOML."""
     sys.stdout.write(_case(case).to_toml())
 
 
 @case_app.command("validate")
-def case_validate(path: Path = typer.Argument(..., help="Case file (TOML)."),
+def case_validate(path: str = typer.Argument(..., help="Case file (TOML)."),
                   json_out: bool = JsonOption) -> None:
     """Check a case file: every key known, every value in its plausible range."""
     from .case import Case
@@ -228,7 +229,7 @@ def case_validate(path: Path = typer.Argument(..., help="Case file (TOML)."),
 # ----------------------------------------------------------------------------- structure
 
 @app.command()
-def modes(case: Optional[Path] = CaseOption, json_out: bool = JsonOption,
+def modes(case: Optional[str] = CaseOption, json_out: bool = JsonOption,
           plot: Optional[str] = typer.Option(None, "--plot", help="Draw the first six mode "
                                               "shapes to this PNG file."),
           convergence: bool = typer.Option(False, "--convergence", help="Also report the first "
@@ -289,7 +290,7 @@ def modes(case: Optional[Path] = CaseOption, json_out: bool = JsonOption,
 # ----------------------------------------------------------------------------- aerodynamics
 
 @app.command()
-def aero(alpha0_deg: float = AlphaOption, case: Optional[Path] = CaseOption,
+def aero(alpha0_deg: float = AlphaOption, case: Optional[str] = CaseOption,
          json_out: bool = JsonOption) -> None:
     """Steady aerodynamics of the rigid flat plate on the case's lattice, and its grid limit."""
     from .aero.report import steady_report
@@ -319,7 +320,7 @@ def aero(alpha0_deg: float = AlphaOption, case: Optional[Path] = CaseOption,
 
 @app.command()
 def static(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
-           case: Optional[Path] = CaseOption, linear: bool = typer.Option(
+           case: Optional[str] = CaseOption, linear: bool = typer.Option(
                False, "--linear", help="Switch the von Karman terms off."),
            json_out: bool = JsonOption) -> None:
     """Static aeroelastic equilibrium: tip deflection at (U, alpha0)."""
@@ -342,7 +343,7 @@ def static(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
 
 @app.command()
 def stability(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
-              case: Optional[Path] = CaseOption, aero: str = AeroOption,
+              case: Optional[str] = CaseOption, aero: str = AeroOption,
               json_out: bool = JsonOption) -> None:
     """Linear stability about the static equilibrium at (U, alpha0)."""
     from .validation import alpha0_deg as check_alpha, speed as check_speed
@@ -365,7 +366,7 @@ def stability(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
 def flutter(alpha0_deg: str = typer.Option("0,0.5,1,1.5,2", "--alpha0-deg",
                                            help="Comma-separated angles of attack (deg)."),
             speeds: str = typer.Option("5:45:0.5", "--speeds", help="start:stop:step (m/s)."),
-            case: Optional[Path] = CaseOption, aero: str = AeroOption,
+            case: Optional[str] = CaseOption, aero: str = AeroOption,
             json_out: bool = JsonOption,
             plot: Optional[str] = typer.Option(None, "--plot", help="Draw the boundaries "
                                                 "(speed and frequency vs alpha0) to a PNG."),
@@ -454,7 +455,7 @@ def flutter(alpha0_deg: str = typer.Option("0,0.5,1,1.5,2", "--alpha0-deg",
 @app.command()
 def lco(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
         duration: float = typer.Option(4.0, "--duration", help="Simulated time (s)."),
-        case: Optional[Path] = CaseOption, aero: str = AeroOption,
+        case: Optional[str] = CaseOption, aero: str = AeroOption,
         json_out: bool = JsonOption) -> None:
     """Free response from the perturbed static state: limit-cycle amplitude and frequency."""
     from .validation import alpha0_deg as check_alpha, duration as check_duration, \
@@ -479,7 +480,7 @@ def lco(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
 def lco_map_cmd(alpha0_deg: float = AlphaOption,
                 speeds: str = typer.Option(..., "--speeds", help="start:stop:step (m/s)."),
                 direction: str = typer.Option("up", "--direction", help="up | down | both"),
-                case: Optional[Path] = CaseOption, aero: str = AeroOption,
+                case: Optional[str] = CaseOption, aero: str = AeroOption,
                 method: str = typer.Option("march", "--method", help="march (each speed from "
                                            "the previous end state) | hb (the LCO branch by "
                                            "harmonic balance from the flutter onset, with its "
@@ -592,7 +593,7 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
              scale_m: Optional[float] = ScaleOption, sigma_m_s: Optional[float] = SigmaOption,
              seed: int = SeedOption,
              duration: float = typer.Option(4.0, "--duration", help="Simulated time (s)."),
-             case: Optional[Path] = CaseOption, aero: str = AeroOption,
+             case: Optional[str] = CaseOption, aero: str = AeroOption,
              out: Optional[str] = typer.Option(None, "--out", help="Write the run as NetCDF."),
              plot: Optional[str] = typer.Option(None, "--plot", help="Tip history PNG."),
              json_out: bool = JsonOption) -> None:
@@ -663,7 +664,7 @@ def gust_envelope_cmd(speed: float = SpeedOption, alpha0_deg: float = AlphaOptio
                       gust_velocity_m_s: Optional[float] = GustVelocityOption,
                       design: Optional[str] = DesignOption,
                       altitude_m: Optional[float] = AltitudeOption,
-                      fg: Optional[float] = FgOption, case: Optional[Path] = CaseOption,
+                      fg: Optional[float] = FgOption, case: Optional[str] = CaseOption,
                       aero: str = AeroOption,
                       plot: Optional[str] = typer.Option(None, "--plot", help="Peaks versus "
                                                           "H, PNG."),
@@ -703,7 +704,7 @@ def turbulence_response_cmd(
         sigma_m_s: float = typer.Option(..., "--sigma-m-s", help="Intensity sigma_w (m/s)."),
         realizations: int = typer.Option(16, "--realizations", help="Monte Carlo samples."),
         duration: float = typer.Option(30.0, "--duration", help="s per realization."),
-        seed: int = SeedOption, case: Optional[Path] = CaseOption,
+        seed: int = SeedOption, case: Optional[str] = CaseOption,
         plot: Optional[str] = typer.Option(None, "--plot", help="PSD of the tip response, "
                                             "PNG."),
         json_out: bool = JsonOption) -> None:
@@ -748,7 +749,7 @@ def frequency_response_cmd(
         gust_amplitude_deg: float = typer.Option(0.75, "--gust-amplitude-deg"),
         run_duration: Optional[float] = typer.Option(
             None, "--run-duration", help="march: s per frequency (default 3)"),
-        case: Optional[Path] = CaseOption, aero: str = AeroOption,
+        case: Optional[str] = CaseOption, aero: str = AeroOption,
         method: str = typer.Option("march", "--method", help="march (step the nonlinear march "
                                    "through the frequencies) | hb (harmonic balance with "
                                    "continuation: the whole curve with its unstable branch)"),
@@ -841,7 +842,7 @@ def reproduce(figures: list[str] = typer.Argument(None, help="F2, F2L, F3 ... F1
               workers: Optional[int] = typer.Option(
                   None, "--workers", help="Processes computing figures, 1-64 (default: 2, or "
                   "1 on one CPU); the files do not depend on it."),
-              case: Optional[Path] = CaseOption, json_out: bool = JsonOption) -> None:
+              case: Optional[str] = CaseOption, json_out: bool = JsonOption) -> None:
     """The reference studies F2-F10 (and F2L, the LCO map): figures, NetCDF data, summary.md."""
     from .cpus import usable_cpus
     from .studies.reproduce import check_workers, figure_names, reproduce as run
@@ -867,7 +868,7 @@ def reproduce(figures: list[str] = typer.Argument(None, help="F2, F2L, F3 ... F1
 # ----------------------------------------------------------------------------- sweeps
 
 @app.command()
-def sweep(spec: Optional[Path] = typer.Argument(None, help="Sweep spec (TOML)."),
+def sweep(spec: Optional[str] = typer.Argument(None, help="Sweep spec (TOML)."),
           out: Optional[str] = typer.Option(None, "--out", help="The zarr store (a folder)."),
           scheduler: str = typer.Option("local", "--scheduler", help="local | processes | "
                                         "synchronous | a dask scheduler address tcp://host:port"),
@@ -893,6 +894,10 @@ def sweep(spec: Optional[Path] = typer.Argument(None, help="Sweep spec (TOML).")
         return
     if spec is None or out is None:
         raise CaseError("sweep needs SPEC.toml and --out STORE (or --example)")
+    if not spec.strip():
+        raise CaseError(f"SPEC must be the path of a sweep spec (TOML); got {spec!r} (an unset "
+                        "shell variable?)")
+    spec = Path(spec)  # always a file here, never TOML text
     load_spec(spec)  # a bad spec is refused before anything runs
     from .validation import output_dir
     out = output_dir(out, "--out")
@@ -919,7 +924,7 @@ AsPublishedOption = typer.Option(
 def measured_synthesize(out: str = typer.Option(..., "--out", help="Folder for the campaign."),
                         quick: bool = typer.Option(False, "--quick", help="15 runs and one "
                                                    "short sweep instead of 43 runs."),
-                        case: Optional[Path] = CaseOption, json_out: bool = JsonOption) -> None:
+                        case: Optional[str] = CaseOption, json_out: bool = JsonOption) -> None:
     """Write a clearly labelled SYNTHETIC campaign (manifest + series; truth in the table \\[truth])."""
     from .measured import synthesize_campaign
     from .validation import output_dir
@@ -936,10 +941,10 @@ def measured_synthesize(out: str = typer.Option(..., "--out", help="Folder for t
 
 
 @app.command()
-def correlate(campaign: Path = typer.Argument(..., help="Campaign folder (campaign.toml)."),
+def correlate(campaign: str = typer.Argument(..., help="Campaign folder (campaign.toml)."),
               out: str = typer.Option(..., "--out", help="Folder for the figures and "
                                        "report.md."),
-              case: Optional[Path] = CaseOption, as_published: bool = AsPublishedOption,
+              case: Optional[str] = CaseOption, as_published: bool = AsPublishedOption,
               json_out: bool = JsonOption) -> None:
     """Identify the measured gusts, run the theory for every run, compare, and report."""
     from .measured import correlate_campaign
