@@ -349,6 +349,14 @@ def test_bad_scheduler_store_and_resume_mismatch(default_model, tmp_path):
         with pytest.raises(CaseError, match=r"is not a scheduler address .*expected an "
                                             r"address such as tcp://127\.0\.0\.1:8786"):
             run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler=bad)
+    # schemes that cannot reach a scheduler of another process
+    with pytest.raises(CaseError, match=r"inproc:// address is a scheduler inside one Python "
+                                        r"process.*tcp://127\.0\.0\.1:8786"):
+        run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler="inproc://127.0.0.1/1/1")
+    import importlib.util
+    if importlib.util.find_spec("ucp") is None:
+        with pytest.raises(CaseError, match="ucx:// needs the ucx-py package"):
+            run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler="ucx://127.0.0.1:8786")
     with pytest.raises(CaseError, match="--scheduler synchronous runs every point in this"):
         run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler="synchronous", workers=2)
     assert list(tmp_path.iterdir()) == []
@@ -461,8 +469,25 @@ def test_resume_after_sigkill_of_a_local_cluster(default_model, tmp_path):
     assert 4 <= done_at_kill < 12
     resumed = run_sweep(spec, store, scheduler="local", workers=2, resume=True)
     assert resumed.skipped_done == done_at_kill and resumed.done == 12
+    assert resumed.workers == 2
     run_sweep(spec, tmp_path / "whole.zarr", scheduler="synchronous")
     assert _open(store).identical(_open(tmp_path / "whole.zarr"))
+    # a finished store: nothing to compute, so no cluster starts and no worker is reported
+    # (it reported the 2 workers of a cluster started for nothing)
+    import distributed
+
+    from aeroplate.sweeps import runner
+
+    def no_cluster(*args, **kwargs):
+        raise AssertionError("a cluster was started with nothing to compute")
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(distributed, "LocalCluster", no_cluster)
+    try:
+        again = runner.run_sweep(spec, store, scheduler="local", resume=True)
+    finally:
+        mp.undo()
+    assert (again.computed, again.workers, again.done) == (0, 0, 12)
 
 
 STUDIES_SPEC = """

@@ -61,7 +61,8 @@ class SweepResult:
     computed : points computed by this run
     variables : the output variables in the store (``study/name`` for [studies])
     elapsed_s : wall time of the run, s
-    scheduler, workers : how it ran
+    scheduler, workers : how it ran (workers: worker processes of the cluster, None for
+        the synchronous scheduler, 0 when nothing was left to compute)
     studies : the study names of a [studies] spec (empty otherwise)
     """
 
@@ -107,15 +108,28 @@ def _check_scheduler(scheduler, workers):
                             "runs every point in this process")
 
 
+_TCP_SCHEMES = ("tcp", "tls", "ws", "wss")  # dask's comms over a TCP host:port
+
+
 def _endpoint(scheduler: str) -> tuple[str, str | None, int | None]:
-    """(scheme, host, port) of a scheduler address dask can dial (host and port for tcp://
-    and tls://, else None), checked without connecting: CaseError if malformed."""
+    """(scheme, host, port) of a scheduler address dask can dial from this process (host
+    and port for the TCP-based schemes, else None), checked without connecting: CaseError
+    if malformed, or if its scheme cannot reach a scheduler of another process."""
+    import importlib.util
+
     from distributed.comm import registry
     from distributed.comm.addressing import parse_address, parse_host_port
     try:
         scheme, location = parse_address(scheduler, strict=True)
         registry.get_backend(scheme)
-        if scheme not in ("tcp", "tls"):
+        if scheme == "inproc":
+            raise CaseError(f"--scheduler {scheduler!r}: an inproc:// address is a scheduler "
+                            "inside one Python process, which a sweep cannot reach; expected "
+                            "an address such as tcp://127.0.0.1:8786")
+        if scheme == "ucx" and importlib.util.find_spec("ucp") is None:
+            raise CaseError(f"--scheduler {scheduler!r}: ucx:// needs the ucx-py package, "
+                            "which is not installed; use the scheduler's tcp:// address")
+        if scheme not in _TCP_SCHEMES:
             return scheme, None, None
         host, port = parse_host_port(location, default_port=8786)
         if not host or not 0 < int(port) < 65536:
@@ -181,7 +195,10 @@ def run_sweep(spec, store, scheduler: str = "local", workers: int | None = None,
         # a resumed store is checked, and the scheduler reached, before anything is
         # created: a refused run or an unreachable scheduler leaves no store behind
         parts = _open_parts(store, sweep, multi) if exists else None
-        session = None if scheduler == "synchronous" else _connect(scheduler, workers)
+        # no cluster is started for a resumed store with nothing left to compute
+        idle = parts is not None and not any(
+            np.any(_store.read_status(group) != STATUS_DONE) for _, _, group in parts)
+        session = None if scheduler == "synchronous" or idle else _connect(scheduler, workers)
         tornado_log = logging.getLogger("tornado.application")
         tornado_log.addFilter(_sync_cancel_noise)
         try:
@@ -236,7 +253,9 @@ def _run(sweep, store, multi: bool, parts, session, scheduler: str, progress, t0
         _store.write_point(group, task.index, result, outputs)
         prog.step(task.values if not multi else {"study": task.study, **task.values})
 
-    if session is None:
+    if not tasks:
+        n_workers = 0  # nothing left to compute: no worker ran
+    elif session is None:
         for t in tasks:
             write(t, evaluate(t.analysis, t.case_toml, t.parameters, t.settings))
         n_workers = None
@@ -306,12 +325,13 @@ def _connect(scheduler: str, workers: int | None) -> _Session:
 
 
 def _probe(scheduler: str) -> None:
-    """For a tcp:// address, one plain TCP connection first: a refused or unresolvable
-    address is reported at once (dask's Client retries it for CONNECT_TIMEOUT_S)."""
+    """For a TCP-based address (tcp, tls, ws, wss), one plain TCP connection first: a
+    refused or unresolvable address is reported at once (dask's Client retries it for
+    CONNECT_TIMEOUT_S)."""
     import socket
 
     scheme, host, port = _endpoint(scheduler)
-    if scheme != "tcp":
+    if host is None:
         return
     try:
         socket.create_connection((host, port), timeout=CONNECT_TIMEOUT_S).close()
