@@ -302,10 +302,11 @@ def test_lco_map_prints_and_writes_points_without_values(default_model, capsys, 
     with xr.open_dataset(nc, engine="h5netcdf") as ds:
         assert list(ds["status"].values) == ["static lost", "static lost"]
         assert np.isnan(ds["tip_rms_over_thickness"].values).all()
-    assert main(["lco-map", "--alpha0-deg", "0", "--speeds", "36:37:1", "--method", "hb",
-                 "--out", str(nc)]) == 2
-    assert "--out writes the marched map" in capsys.readouterr().err
-    # no onset in the speeds: said so (it printed "onset at nan m/s")
+    # no onset in the speeds: said so (it printed "onset at nan m/s"); --out writes the
+    # empty branch with its message (it was refused with --method hb)
     assert main(["--quiet", "lco-map", "--alpha0-deg", "0", "--speeds", "5:10:1", "--method",
-                 "hb", "--case", STUDY]) == 0
+                 "hb", "--case", STUDY, "--out", str(nc)]) == 0
     assert "no flutter onset" in capsys.readouterr().out
+    with xr.open_dataset(nc, engine="h5netcdf") as ds:
+        assert ds.sizes["point"] == 0 and "no flutter onset" in ds.attrs["message"]
+        assert ds.attrs["method"] == "hb" and "case_toml" in ds.attrs

@@ -232,7 +232,7 @@ def test_curve_without_stability_says_unknown(rom):
     assert all(p["stable"] is None for p in c.to_dict()["points"])
 
 
-def test_lco_amplitude_grows_as_the_square_root_of_the_speed_excess(rom):
+def test_lco_amplitude_grows_as_the_square_root_of_the_speed_excess(rom, tmp_path):
     # Normal form of a supercritical Hopf (Neimark-Sacker) bifurcation: amplitude^2 is
     # proportional to U - U_c near the onset, with an O(U - U_c) relative correction
     # (about 1 m/s above a 38.7-m/s onset: a few per cent), and the frequency tends to the
@@ -248,6 +248,16 @@ def test_lco_amplitude_grows_as_the_square_root_of_the_speed_excess(rom):
     json.dumps(d)
     assert set(d["points"][0]) == {"speed_m_s", "rms_deflection_over_thickness", "frequency_hz",
                                    "stable"}
+    # the branch as NetCDF, reopened: its points, units and provenance (the case TOML)
+    import xarray as xr
+
+    from aeroplate import Case
+    b.to_xarray().to_netcdf(tmp_path / "branch.nc", engine="h5netcdf")
+    with xr.open_dataset(tmp_path / "branch.nc", engine="h5netcdf") as ds:
+        np.testing.assert_array_equal(ds["speed"].values, b.speed)
+        np.testing.assert_array_equal(ds["stable"].values, b.stable.astype(int))
+        assert ds["speed"].attrs["units"] == "m/s" and ds.attrs["onset_speed_m_s"] == b.onset_speed
+        assert Case.from_toml_string(ds.attrs["case_toml"]) == rom.case
 
 
 @pytest.mark.slow

@@ -115,7 +115,8 @@ def test_results_become_netcdf_with_their_provenance(default_model, tmp_path):
         res.to_xarray().to_netcdf(path, engine="h5netcdf")
         with xr.open_dataset(path, engine="h5netcdf") as ds:
             assert ds.attrs["package_version"] == __version__, name
-            if name != "stability":
-                assert "[geometry]" in ds.attrs["case_toml"], name
+            assert "[geometry]" in ds.attrs["case_toml"], name
+    with xr.open_dataset(tmp_path / "flutter.nc", engine="h5netcdf") as ds:
+        assert ds["alpha0_deg"].attrs["units"] == "deg"
     with xr.open_dataset(tmp_path / "static.nc", engine="h5netcdf") as ds:
         np.testing.assert_allclose(ds["q"].values, results["static"].equilibrium.q)

@@ -502,9 +502,6 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
     kind, plot = _aero(aero), _out_file(plot, "--plot")
     if method not in ("march", "hb"):
         raise CaseError(f"--method must be 'march' or 'hb'; got {method!r}")
-    if method == "hb" and out is not None:
-        raise CaseError("--out writes the marched map (--method march); the harmonic-balance "
-                        "branch is in the --json output")
     out = _out_file(out, "--out")
     c = _case(case)
     if method == "hb":
@@ -516,6 +513,7 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
             branch = lco_branch_hb(system, a, float(U[-1]), speed_start=float(U[0]),
                                    stability=kind == "rom")
         data = branch.to_dict()
+        _write(out, lambda p: branch.to_xarray().to_netcdf(p, engine="h5netcdf"), data, "out")
         _write(plot, lambda p: plot_lco_branch(branch, p), data, "plot")
         if json_out:
             emit(data)

@@ -198,7 +198,7 @@ class BatchMarch:
             {"tip_deflection": (("case", "step"), self.tip_deflection, {"units": "m"}),
              "tip_velocity": (("case", "step"), self.tip_velocity, {"units": "m/s"}),
              "status": ("case", self.status), "steps_done": ("case", self.steps_done),
-             "final_q": (("case", "mode"), self.final_q)},
+             "final_q": (("case", "mode"), self.final_q, {"units": "m kg^1/2"})},
             coords={"case": np.arange(self.n_cases),
                     "step": np.arange(self.tip_deflection.shape[1]),
                     "mode": np.arange(1, self.final_q.shape[1] + 1),

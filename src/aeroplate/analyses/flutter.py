@@ -27,7 +27,7 @@ from ..aeroelastic import CoupledSystem, StaticEquilibrium
 from ..aeroelastic.statics import continued_static
 from ..conventions import richardson_two_grids
 from ..errors import ConvergenceError
-from ..results import ModelLabels, model_labels, provenance
+from ..results import ModelLabels, labelled as _labelled, model_labels, provenance
 from .branches import BranchScan, track_branches
 
 
@@ -62,18 +62,24 @@ class StabilityPoint:
     static: StaticEquilibrium
     dt: float
     labels: ModelLabels | None = None
+    case: object = None
 
     def to_xarray(self):
         """Every eigenvalue of the linearized step with its frequency, damping and modal
-        energy shares (the model labels and the version attached)."""
+        energy shares (the model labels, the case TOML and the version attached when the
+        point was computed with its labels, as ``Model.stability`` does)."""
         import xarray as xr
         z = self.eigenvalues
         lnr, ang = np.log(np.abs(z)), np.abs(np.angle(z))
         with np.errstate(invalid="ignore", divide="ignore"):
             zeta = -lnr / np.hypot(lnr, ang)
-        attrs = {} if self.labels is None else {"aero": self.labels.aero,
-                                                "condensation": self.labels.condensation,
-                                                "package_version": self.labels.package_version}
+        if self.case is not None:
+            attrs = provenance(self.case, self.labels)
+        elif self.labels is not None:
+            attrs = {"aero": self.labels.aero, "condensation": self.labels.condensation,
+                     "package_version": self.labels.package_version}
+        else:
+            attrs = {}
         return xr.Dataset(
             {"eigenvalue_real": ("eigenvalue", z.real), "eigenvalue_imag": ("eigenvalue", z.imag),
              "frequency": ("eigenvalue", self.frequencies_hz(), {"units": "Hz"}),
@@ -145,13 +151,14 @@ def stability(system: CoupledSystem, speed: float, alpha0_deg: float,
     dominant = _dominant(part)
     f_res = speed / (np.pi * system.lattice.layout.dx)
     resolved = _resolved(system, dominant, f_res)
-    return StabilityPoint(
+    point = StabilityPoint(
         speed=float(speed), alpha0_deg=float(alpha0_deg), stable=bool(abs(zk) < 1.0),
         max_abs_eigenvalue=float(abs(zk)), critical_frequency_hz=float(ang / (2 * np.pi * dt)),
         critical_damping_ratio=float(-lnr / np.hypot(lnr, ang)) if abs(zk) > 0 else 1.0,
         participation=part, dominant_modes=dominant, resolved_frequency_hz=float(f_res),
         dominant_modes_resolved=resolved, eigenvalues=z, all_participation=parts, static=eq,
-        dt=dt, labels=model_labels(system) if labelled else None)
+        dt=dt)
+    return _labelled(system, point) if labelled else point
 
 
 def _resolved(system: CoupledSystem, dominant: tuple[int, ...], f_res: float) -> bool:
@@ -365,7 +372,7 @@ class FlutterResult:
         for i, sc in enumerate(self.scans):
             rho[i, :sc.max_abs_eigenvalue.size] = sc.max_abs_eigenvalue
         return xr.Dataset(
-            {"boundary_alpha0_deg": ("boundary", [r[0] for r in rows]),
+            {"boundary_alpha0_deg": ("boundary", [r[0] for r in rows], {"units": "deg"}),
              "boundary_speed": ("boundary", [r[1].speed for r in rows], {"units": "m/s"}),
              "boundary_frequency": ("boundary", [r[1].frequency_hz for r in rows],
                                     {"units": "Hz"}),
@@ -374,7 +381,8 @@ class FlutterResult:
              "boundary_dominant_modes": ("boundary", [",".join(map(str, r[1].dominant_modes))
                                                       for r in rows]),
              "max_abs_eigenvalue": (("alpha0_deg", "speed"), rho)},
-            coords={"alpha0_deg": [sc.alpha0_deg for sc in self.scans],
+            coords={"alpha0_deg": ("alpha0_deg", [sc.alpha0_deg for sc in self.scans],
+                                   {"units": "deg"}),
                     "speed": ("speed", self.speeds, {"units": "m/s"})},
             attrs=provenance(self.case, self.labels, km=self.km))
 

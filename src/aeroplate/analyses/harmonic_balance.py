@@ -738,6 +738,30 @@ class LcoBranch:
     message: str
     stability_computed: bool = True
     labels: object = None  # ModelLabels of the system that produced it
+    case: object = None  # the case of that system
+
+    def to_xarray(self):
+        """The branch as a Dataset over its points in continuation order (NetCDF-ready),
+        with the case TOML and the package version attached (when the case is known).
+        ``stable`` is 1 / 0, or -1 everywhere when Hill's method did not run."""
+        import xarray as xr
+        ds = xr.Dataset(
+            {"speed": ("point", self.speed, {"units": "m/s"}),
+             "frequency_hz": ("point", self.frequency_hz, {"units": "Hz"}),
+             "rms_deflection_over_thickness": ("point", self.rms_deflection_over_thickness),
+             "mean_deflection": ("point", self.mean_deflection, {"units": "m"}),
+             "stable": ("point", self.stable.astype(int) if self.stability_computed
+                        else np.full(self.speed.shape, -1)),
+             "max_multiplier": ("point", self.max_multiplier)},
+            attrs={"method": self.method, "harmonics": int(self.harmonics),
+                   "alpha0_deg": float(self.alpha0_deg),
+                   "onset_speed_m_s": float(self.onset_speed),
+                   "onset_frequency_hz": float(self.onset_frequency_hz),
+                   "folds_m_s": ", ".join(f"{u:.4f}" for u, _ in self.folds),
+                   "message": self.message})
+        if self.case is not None:
+            ds.attrs.update(provenance(self.case, self.labels))
+        return ds
 
     def to_dict(self) -> dict:
         """The JSON form, with the labels of the model that produced it."""
