@@ -310,3 +310,11 @@ def test_lco_map_prints_and_writes_points_without_values(default_model, capsys, 
     with xr.open_dataset(nc, engine="h5netcdf") as ds:
         assert ds.sizes["point"] == 0 and "no flutter onset" in ds.attrs["message"]
         assert ds.attrs["method"] == "hb" and "case_toml" in ds.attrs
+
+
+def test_intervals_print_to_the_digits_of_their_estimate():
+    # the turbulence response printed its 95 % intervals as the floats' repr
+    # ("(0.0123456789012, 0.0134567890123)") beside estimates to 4 decimals
+    from aeroplate.cli import _interval
+    assert _interval((0.0123456789012, 0.0134567890123)) == "(95 % CI 0.0123-0.0135)"
+    assert _interval(None) == _interval([None, None]) == "(no interval)"

@@ -544,6 +544,15 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
              p["status"]) for p in data["points"]])
 
 
+def _interval(ci, digits: int = 4) -> str:
+    """A 95 % interval [low, high] to ``digits`` decimals, as the estimate beside it (it
+    printed the floats' full repr)."""
+    if ci is None or any(c is None for c in ci):  # one realization: no interval
+        return "(no interval)"
+    low, high = ci
+    return f"(95 % CI {low:.{digits}f}-{high:.{digits}f})"
+
+
 def _number(value, digits: int) -> str:
     """A table cell: the number to ``digits`` decimals, or "-" where a point has none (a
     diverged point, a lost equilibrium)."""
@@ -733,8 +742,8 @@ def turbulence_response_cmd(
     lin, nl, lmc = data["linear"], data["nonlinear"], data["linear_monte_carlo"]
     say(f"tip RMS / h: linear PSD {lin['rms_deflection_over_thickness']:.4f} (N0 "
         f"{lin['n0_hz']:.2f} Hz), linear Monte Carlo {lmc['rms_deflection_over_thickness']:.4f} "
-        f"{lmc['ci95']}, nonlinear Monte Carlo {nl['rms_deflection_over_thickness']:.4f} "
-        f"{nl['ci95']}; gust sigma {data['gust_check']['sigma_measured_m_s']:.4f} m/s "
+        f"{_interval(lmc['ci95'])}, nonlinear Monte Carlo "
+        f"{nl['rms_deflection_over_thickness']:.4f} {_interval(nl['ci95'])}; gust sigma {data['gust_check']['sigma_measured_m_s']:.4f} m/s "
         f"(target {data['gust_check']['sigma_target_m_s']:.4f})")
 
 
