@@ -318,3 +318,20 @@ def test_intervals_print_to_the_digits_of_their_estimate():
     from aeroplate.cli import _interval
     assert _interval((0.0123456789012, 0.0134567890123)) == "(95 % CI 0.0123-0.0135)"
     assert _interval(None) == _interval([None, None]) == "(no interval)"
+
+
+def test_table_cells_are_folded_not_cut_in_a_narrow_terminal():
+    # correlate's table cut run ids with an ellipsis in an 80-column pipe
+    import io
+
+    from rich.console import Console
+
+    from aeroplate.cli import _table
+    buf = io.StringIO()
+    rid = "sweep-U20-alpha1-amplitude0p5-repeat3"
+    _table("t", ["run", "kind", "U (m/s)", "peak f test (Hz)", "peak f theory (Hz)",
+                 "RMS test (m/s)", "RMS theory (m/s)"],
+           [(rid, "sweep", "20.0", "12.34", "12.56", "0.01234", "0.01256")],
+           console=Console(file=buf, width=60))
+    text = buf.getvalue()
+    assert rid in text and "…" not in text  # the other cells fold over several lines

@@ -176,15 +176,22 @@ def _aero(value: str) -> str:
     return value
 
 
-def _table(title: str, columns, rows) -> None:
+def _table(title: str, columns, rows, console=None) -> None:
+    """A table on stdout.  In a narrow terminal (or a pipe, 80 columns) a cell that does not
+    fit is folded onto more lines, never cut short with an ellipsis: a run id or a status
+    is printed whole.  The first column (what the row is) keeps the width of its widest
+    cell."""
     from rich.console import Console
     from rich.table import Table
+    rows = [tuple(row) for row in rows]
     table = Table(title=title)
-    for col in columns:
-        table.add_column(col, justify="right")
+    for i, col in enumerate(columns):
+        widest = max((len(str(r[i])) for r in rows), default=0)
+        table.add_column(col, justify="right", overflow="fold",
+                         min_width=min(widest, 40) if i == 0 else None)
     for row in rows:
         table.add_row(*row)
-    Console().print(table)
+    (console or Console()).print(table)
 
 
 @app.callback(invoke_without_command=True)
