@@ -283,7 +283,18 @@ def test_branch_plots_are_written(published_scans, tmp_path):
                                                  plot_root_locus, plot_vg)
 
     scans = list(published_scans.values())
-    plot_vg(scans, tmp_path / "vg.png")
+    fig = plot_vg(scans, tmp_path / "vg.png", only_near=None)  # every branch
+    from matplotlib.colors import to_rgba
+
+    from aeroplate.plots.branches import distinct_colours
+    for ag, scan in zip(fig.axes[:len(scans)], scans):
+        colours = [to_rgba(line.get_color()) for line in ag.get_lines()
+                   if not line.get_label().startswith("_")]
+        assert len(colours) == len(scan.branches) and len(set(colours)) == len(colours)
+    # a case with more modes has more branches than matplotlib's 10-colour cycle, which
+    # repeated from the 11th
+    for n in (11, 20, 35):
+        assert len({to_rgba(c) for c in distinct_colours(n)}) == n
     plot_root_locus(scans, tmp_path / "rl-z.png")
     plot_root_locus(scans[0], tmp_path / "rl-s.png", plane="s")
     plot_boundaries(scans, tmp_path / "f2.png")

@@ -52,6 +52,21 @@ def _shown(scan, only_near: float | None):
     return tuple(b for b in scan.branches if b.abs_eigenvalue.max() >= only_near)
 
 
+def distinct_colours(n: int) -> list:
+    """n colours, all different: matplotlib's 10-colour cycle repeats from the 11th line
+    (two branches of one V-g plot looked the same); up to 20 from 'tab20', beyond that
+    evenly spaced along 'turbo'."""
+    import matplotlib
+
+    if n <= 10:
+        return [f"C{i}" for i in range(n)]
+    if n <= 20:
+        cmap = matplotlib.colormaps["tab20"]
+        return [cmap(i) for i in range(n)]
+    cmap = matplotlib.colormaps["turbo"]
+    return [cmap(x) for x in np.linspace(0.0, 1.0, n)]
+
+
 def plot_vg(scans, path=None, only_near: float | None = 0.98):
     """V-g and V-f diagrams: damping ratio and frequency versus airspeed per branch.
 
@@ -69,9 +84,11 @@ def plot_vg(scans, path=None, only_near: float | None = 0.98):
     axes = fig.subplots(2, len(scans), sharex="col", squeeze=False)
     for c, scan in enumerate(scans):
         ag, af = axes[0, c], axes[1, c]
-        for b in _shown(scan, only_near):
+        shown = list(_shown(scan, only_near))
+        colours = distinct_colours(len(shown))
+        for b, colour in zip(shown, colours):
             st = _style(b)
-            line, = ag.plot(b.speeds, b.damping_ratio, label=_label(b), **st)
+            line, = ag.plot(b.speeds, b.damping_ratio, label=_label(b), color=colour, **st)
             af.plot(b.speeds, b.frequency_hz, color=line.get_color(), **st)
             for cr in b.crossings:
                 face = line.get_color() if cr.kind == "onset" else "none"
