@@ -410,3 +410,24 @@ def test_quick_synthetic_campaign_recovers_the_truth(tmp_path, study_model):
             assert max(abs(p) for p in r["gust_phase_errors_deg"]) < 2.0
         bound = 0.15 if r["kind"] == "harmonic" else 1.0     # as in the fast test above
         assert abs(r["residual_rms_m_s"] / VIBROMETER_NOISE_M_S - 1) < bound
+
+
+def test_a_response_sensor_off_the_plate_is_refused_before_any_run_is_marched(
+        default_model, tmp_path, monkeypatch):
+    # The manifest alone cannot know the planform (it is the case's); correlate checks every
+    # run's sensor against the model's plate first.  It had marched the run and then failed.
+    from aeroplate.measured import correlate
+
+    root = _write_campaign(tmp_path / "c")
+    text = (root / "campaign.toml").read_text().replace("position_m = [0.381, 0.381]",
+                                                        "position_m = [1.0, 0.1]")
+    (root / "campaign.toml").write_text(text)
+
+    def no_march(*args, **kwargs):
+        raise AssertionError("a run was marched")
+
+    monkeypatch.setattr(correlate, "theory_response", no_march)
+    with pytest.raises(CaseError, match=r"run 'run-1': channels\.velocity\.position_m = "
+                                        r"\[1, 0\.1\] m lies off the plate"):
+        correlate.correlate_campaign(root, tmp_path / "report", case=default_model)
+    assert not (tmp_path / "report" / "report.md").exists()

@@ -95,6 +95,23 @@ def _sensor_series(model, result, position, quantity: str) -> np.ndarray:
     return np.asarray(modal, dtype=float) @ shape
 
 
+def _check_positions(model, campaign) -> None:
+    """Every run's response sensor lies on the model's plate: CaseError naming the run, its
+    channel and the position otherwise (the manifest cannot check it alone, since the
+    planform is the case's).  It was found only after that run's march."""
+    for run in campaign.runs:
+        x, y = run.response_position_m
+        try:
+            model.structure.shapes(np.array([[x], [y]]))
+        except CaseError:
+            raise CaseError(
+                f"run {run.id!r}: channels.{run.response_name}.position_m = [{x:g}, {y:g}] m "
+                f"lies off the plate of the theory model (root chord "
+                f"{model.case.geometry.root_chord:g} m, semi-span "
+                f"{model.case.geometry.semi_span:g} m, from the apex); expected a point on "
+                "the planform") from None
+
+
 def theory_response(model, run: Run, gust, warmup_s: float) -> np.ndarray:
     """The model's response at the run's vibrometer position on the run's sample times.
 
@@ -457,6 +474,7 @@ def correlate_campaign(campaign_dir, out_dir, case=None, *, method: str = "lsq",
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     model = model_of(case)
+    _check_positions(model, campaign)  # before any run is marched
     gusts = [identify_run(r, method) for r in campaign.runs]
     envelopes = campaign_envelopes(list(zip(campaign.runs, gusts)))
     results = []
