@@ -335,3 +335,29 @@ def test_table_cells_are_folded_not_cut_in_a_narrow_terminal():
            console=Console(file=buf, width=60))
     text = buf.getvalue()
     assert rid in text and "…" not in text  # the other cells fold over several lines
+
+
+def test_flags_show_no_value_placeholder_in_help(capsys, monkeypatch):
+    # typer printed '<bool>' after every on/off flag, as if it took a value
+    import click
+    import typer
+
+    from aeroplate.cli import app
+    monkeypatch.setenv("COLUMNS", "160")
+    root = typer.main.get_command(app)
+
+    def commands(group, prefix=()):
+        for name, cmd in group.commands.items():
+            if isinstance(cmd, click.Group):
+                yield from commands(cmd, prefix + (name,))
+            else:
+                yield prefix + (name,)
+
+    seen = 0
+    for path in [()] + list(commands(root)):
+        assert main([*path, "--help"]) == 0
+        for line in capsys.readouterr().out.splitlines():
+            if "<bool>" in line:
+                assert "--help" in line, (path, line)
+            seen += "--json" in line
+    assert seen >= 10

@@ -24,8 +24,14 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
 case_app = typer.Typer(no_args_is_help=True, help="Case descriptions.")
 app.add_typer(case_app, name="case")
 
+def Flag(default: bool, *names: str, **kwargs):
+    """An on/off option: no value placeholder in --help (typer showed '<bool>' after a flag
+    that takes no value)."""
+    return typer.Option(default, *names, metavar="", **kwargs)
+
+
 CaseOption = typer.Option(None, "--case", help="Case file (TOML); the default case if omitted.")
-JsonOption = typer.Option(False, "--json", help="Print exactly one JSON object on stdout.")
+JsonOption = Flag(False, "--json", help="Print exactly one JSON object on stdout.")
 AeroOption = typer.Option("rom", "--aero", help="Aerodynamics: 'rom' (the case's R_a and "
                           "selection rule) or 'full' (the full-order lattice).")
 SpeedOption = typer.Option(..., "--speed", help="Airspeed U (m/s).")
@@ -196,10 +202,10 @@ def _table(title: str, columns, rows, console=None) -> None:
 
 @app.callback(invoke_without_command=True)
 def _root(ctx: typer.Context,
-          version: bool = typer.Option(False, "--version", help="Print the version and exit.",
+          version: bool = Flag(False, "--version", help="Print the version and exit.",
                                        is_eager=True),
-          quiet: bool = typer.Option(False, "--quiet", help="No progress messages on stderr."),
-          debug: bool = typer.Option(False, "--debug", help="Show the traceback of an "
+          quiet: bool = Flag(False, "--quiet", help="No progress messages on stderr."),
+          debug: bool = Flag(False, "--debug", help="Show the traceback of an "
                                      "unexpected error.")):
     """Nonlinear aeroelastic gust response of a cantilevered plate wing."""
     if version:
@@ -239,7 +245,7 @@ def case_validate(path: str = typer.Argument(..., help="Case file (TOML)."),
 def modes(case: Optional[str] = CaseOption, json_out: bool = JsonOption,
           plot: Optional[str] = typer.Option(None, "--plot", help="Draw the first six mode "
                                               "shapes to this PNG file."),
-          convergence: bool = typer.Option(False, "--convergence", help="Also report the first "
+          convergence: bool = Flag(False, "--convergence", help="Also report the first "
                                            "six frequencies at mesh levels L-2, L-1, L and their "
                                            "extrapolated limit."),
           fit: Optional[str] = typer.Option(None, "--fit", help="Comma-separated target "
@@ -327,7 +333,7 @@ def aero(alpha0_deg: float = AlphaOption, case: Optional[str] = CaseOption,
 
 @app.command()
 def static(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
-           case: Optional[str] = CaseOption, linear: bool = typer.Option(
+           case: Optional[str] = CaseOption, linear: bool = Flag(
                False, "--linear", help="Switch the von Karman terms off."),
            json_out: bool = JsonOption) -> None:
     """Static aeroelastic equilibrium: tip deflection at (U, alpha0)."""
@@ -377,7 +383,7 @@ def flutter(alpha0_deg: str = typer.Option("0,0.5,1,1.5,2", "--alpha0-deg",
             json_out: bool = JsonOption,
             plot: Optional[str] = typer.Option(None, "--plot", help="Draw the boundaries "
                                                 "(speed and frequency vs alpha0) to a PNG."),
-            check_grid: bool = typer.Option(False, "--grid-check", help="Repeat on a lattice "
+            check_grid: bool = Flag(False, "--grid-check", help="Repeat on a lattice "
                                             "twice as fine (km, kn, kmm doubled) and report how "
                                             "far each boundary moves (slow)."),
             vg: Optional[str] = typer.Option(None, "--vg", help="Draw damping and frequency "
@@ -847,11 +853,11 @@ def frequency_response_cmd(
 @app.command()
 def reproduce(figures: list[str] = typer.Argument(None, help="F2, F2L, F3 ... F10 or all"),
               out: str = typer.Option(..., "--out", help="Output folder."),
-              quick: bool = typer.Option(False, "--quick", help="Coarser steps, shorter runs."),
-              as_published: bool = typer.Option(
+              quick: bool = Flag(False, "--quick", help="Coarser steps, shorter runs."),
+              as_published: bool = Flag(
                   False, "--as-published", help="Run the case exactly as given (the published "
                   "quarter-chord lattice and ROM rule), artifacts included."),
-              force: bool = typer.Option(False, "--force", help="Recompute figures whose files "
+              force: bool = Flag(False, "--force", help="Recompute figures whose files "
                                          "are already complete for the same inputs."),
               workers: Optional[int] = typer.Option(
                   None, "--workers", help="Processes computing figures, 1-64 (default: 2, or "
@@ -888,9 +894,9 @@ def sweep(spec: Optional[str] = typer.Argument(None, help="Sweep spec (TOML)."),
                                         "synchronous | a dask scheduler address tcp://host:port"),
           workers: Optional[int] = typer.Option(None, "--workers", help="Local worker "
                                                 "processes (default 2)."),
-          resume: bool = typer.Option(False, "--resume", help="Complete an existing store of "
+          resume: bool = Flag(False, "--resume", help="Complete an existing store of "
                                       "this spec: compute only the points not marked done."),
-          example: bool = typer.Option(False, "--example", help="Print a small runnable spec "
+          example: bool = Flag(False, "--example", help="Print a small runnable spec "
                                        "and exit."),
           json_out: bool = JsonOption) -> None:
     """A parameter study over any axes (U, alpha0, gust, case fields) into a resumable zarr
@@ -929,14 +935,14 @@ def sweep(spec: Optional[str] = typer.Argument(None, help="Sweep spec (TOML)."),
 
 measured_app = typer.Typer(no_args_is_help=True, help="Measurement campaigns.")
 app.add_typer(measured_app, name="measured")
-AsPublishedOption = typer.Option(
+AsPublishedOption = Flag(
     False, "--as-published", help="Run the case exactly as given (the published quarter-chord "
     "lattice and ROM rule, artifacts included) instead of the study configuration.")
 
 
 @measured_app.command("synthesize")
 def measured_synthesize(out: str = typer.Option(..., "--out", help="Folder for the campaign."),
-                        quick: bool = typer.Option(False, "--quick", help="15 runs and one "
+                        quick: bool = Flag(False, "--quick", help="15 runs and one "
                                                    "short sweep instead of 43 runs."),
                         case: Optional[str] = CaseOption, json_out: bool = JsonOption) -> None:
     """Write a clearly labelled SYNTHETIC campaign (manifest + series; truth in the table \\[truth])."""
