@@ -747,7 +747,7 @@ class LcoBranch:
         import xarray as xr
         ds = xr.Dataset(
             {"speed": ("point", self.speed, {"units": "m/s"}),
-             "frequency_hz": ("point", self.frequency_hz, {"units": "Hz"}),
+             "frequency": ("point", self.frequency_hz, {"units": "Hz"}),
              "rms_deflection_over_thickness": ("point", self.rms_deflection_over_thickness),
              "mean_deflection": ("point", self.mean_deflection, {"units": "m"}),
              "stable": ("point", self.stable.astype(int) if self.stability_computed
