@@ -451,8 +451,11 @@ def test_resume_after_sigkill_of_a_local_cluster(default_model, tmp_path):
     spec = tmp_path / "SPEC.toml"
     spec.write_text(SIMULATE_SPEC.replace("duration = 1.5", "duration = 4.0"))
     store = tmp_path / "killed.zarr"
-    code = ("from aeroplate.sweeps import run_sweep; "
-            f"run_sweep({str(spec)!r}, {str(store)!r}, scheduler='local', workers=2)")
+    # paced as _sweep_subprocess is (0.25 s after each point is written): unpaced, the
+    # twelve points were all written between two polls of a loaded machine (slow run)
+    code = ("import time; from aeroplate.sweeps import run_sweep; "
+            f"run_sweep({str(spec)!r}, {str(store)!r}, scheduler='local', workers=2, "
+            "progress=lambda i, n, label: time.sleep(0.25))")
     proc = subprocess.Popen([sys.executable, "-c", code], start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
