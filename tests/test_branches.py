@@ -278,6 +278,27 @@ def test_refined_lattice_evidence(published):
     assert scan.first_physical_onset["speed_m_s"] == pytest.approx(20.2, abs=0.1)
 
 
+@pytest.mark.slow
+def test_a_grid_check_classifies_with_the_finer_lattice(default_model):
+    # With --grid-check the flutter study has the lattice twice as fine at hand; the branch
+    # classification must weigh it (check (c)).  It did not: on the study configuration at
+    # 0.5 deg the mode-7 branch was "gone" on 2 km in the grid check yet "physical" in the
+    # branch table (a newcomer's report).  Here, on the published case at 0 deg, the
+    # verdicts agree with the refined-lattice evidence of the test above.
+    res = default_model.flutter([0.0], (5.0, 25.0), step=1.0, grid_check=True)
+    scan = res.branches[0]
+    onsets = [(c, ev) for b in scan.branches for c, ev in zip(b.onsets, b.onset_evidence)]
+    assert onsets
+    for c, ev in onsets:
+        fine = [x for x in ev["checks"] if x["label"].startswith("(c)")]
+        assert len(fine) == 1
+        assert ev["artifact"] == (min(c.dominant_modes) >= 7)
+    # and the grid check of the boundaries says the same of the artifact onsets: gone
+    for b, g in zip(res.scans[0].boundaries, res.grid_checks[0]):
+        if b.kind == "onset" and min(b.dominant_modes) >= 7:
+            assert g.fine_speed is None
+
+
 def test_branch_plots_are_written(published_scans, tmp_path):
     from aeroplate.plots.branches import (boundary_curves, plot_boundaries,
                                                  plot_root_locus, plot_vg)

@@ -192,9 +192,12 @@ def _table(title: str, columns, rows, console=None) -> None:
     rows = [tuple(row) for row in rows]
     table = Table(title=title)
     for i, col in enumerate(columns):
-        widest = max((len(str(r[i])) for r in rows), default=0)
-        table.add_column(col, justify="right", overflow="fold",
-                         min_width=min(widest, 40) if i == 0 else None)
+        # a column is never narrower than its longest word (so 'recovery' is not split)
+        # nor, for the first, than its widest cell
+        cells = [str(r[i]) for r in rows]
+        words = [len(w) for text in [col, *cells] for w in text.split()]
+        widest = max((len(c) for c in cells), default=0) if i == 0 else max(words, default=0)
+        table.add_column(col, justify="right", overflow="fold", min_width=min(widest, 40))
     for row in rows:
         table.add_row(*row)
     (console or Console()).print(table)

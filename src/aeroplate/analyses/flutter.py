@@ -439,7 +439,8 @@ def flutter_study(system: CoupledSystem, alpha0_deg, speeds, fine_system=None, b
     :func:`aeroplate.analyses.branches.refined_case`) each boundary is
     matched on the finer lattice.  With ``track`` every eigenvalue branch is followed
     and classified (:func:`aeroplate.analyses.branches.track_branches`, which builds its
-    variant lattices with ``build(case) -> Model``).  ``progress(i, n, label)`` is called
+    variant lattices with ``build(case) -> Model``); with ``fine_system`` the
+    classification includes the refined-lattice check (c).  ``progress(i, n, label)`` is called
     per angle.
     """
     U = np.asarray(speeds, dtype=float)
@@ -452,7 +453,10 @@ def flutter_study(system: CoupledSystem, alpha0_deg, speeds, fine_system=None, b
             progress(i, alphas.size, f"alpha0 = {a:g} deg")
         sc = flutter_scan(system, a, U)
         if track:
-            tracked.append(track_branches(system, a, U, build=build))
+            # with a grid check the classification also weighs the onsets on the finer
+            # lattice (check (c)); it had ignored the lattice the grid check computed
+            tracked.append(track_branches(system, a, U, build=build,
+                                          refine=fine_system is not None))
             sc = dataclasses.replace(sc, boundaries=boundaries_of_branches(tracked[-1]))
         scans.append(sc)
     checks = None
