@@ -13,7 +13,7 @@ shared), per case-step.  Thread settings: numba threads = 2, BLAS threads = 1
 CPU / wall ratio of the batched call (about 2 when both cores ran it) are printed.
 
 The full-order coupled step (645 vortices) is timed with the dense propagator
-(today's march) and the structured lattice step, next to the lattice step
+and the structured lattice step (what ``system.march`` takes), next to the lattice step
 alone (:meth:`aeroplate.aero.vlm.Propagator.step`).
 """
 
