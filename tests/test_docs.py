@@ -1,5 +1,5 @@
-"""The documentation site: it builds strictly, covers every CLI command, and every document
-the code cites exists.
+"""The documentation site: it builds strictly, covers every CLI command, every document
+the code cites exists, and docs/verification.md names every test function (and no other).
 
 The site is built offline with MkDocs and mkdocstrings (the ``docs`` extra, also in the
 ``test`` extra).  ``--strict`` turns every warning into a failure: broken links and
@@ -9,6 +9,7 @@ cannot parse as numpydoc.
 
 from __future__ import annotations
 
+import ast
 import importlib.util
 import os
 import re
@@ -115,19 +116,50 @@ def test_cited_model_sections_exist():
     assert not wrong, "citations of sections that docs/model.md lacks:\n" + "\n".join(wrong)
 
 
+TEST_NAME = re.compile(r"`(test_\w+\.py)::(test_\w+)`")
+
+
+def _named_tests() -> set[tuple[str, str]]:
+    """(file, test) for every `file.py::test_name` that docs/verification.md names."""
+    return set(TEST_NAME.findall((DOCS / "verification.md").read_text()))
+
+
+def _test_functions() -> set[tuple[str, str]]:
+    """(file, test) for every test function of tests/test_*.py, read from the syntax tree:
+    module-level ``def test_*`` and the ``test_*`` methods of ``Test*`` classes.  A
+    parametrized test is one function, so it counts once."""
+    found = set()
+    for path in sorted((ROOT / "tests").glob("test_*.py")):
+        for node in ast.parse(path.read_text(), filename=str(path)).body:
+            body = node.body if (isinstance(node, ast.ClassDef)
+                                 and node.name.startswith("Test")) else [node]
+            found |= {(path.name, f.name) for f in body
+                      if isinstance(f, (ast.FunctionDef, ast.AsyncFunctionDef))
+                      and f.name.startswith("test_")}
+    return found
+
+
 def test_tests_named_in_the_verification_table_exist():
     # docs/verification.md names each check's test as `file.py::test_name`; a renamed or
     # removed test must not leave the table pointing at nothing.
-    text = (DOCS / "verification.md").read_text()
-    named = re.findall(r"`(test_\w+\.py)::(test_\w+)`", text)
+    named = _named_tests()
     assert len(named) > 50  # the table is parsed
-    missing = []
-    for filename, test in sorted(set(named)):
-        path = ROOT / "tests" / filename
-        if not path.is_file() or not re.search(rf"^def {test}\(", path.read_text(), re.M):
-            missing.append(f"{filename}::{test}")
+    missing = sorted(f"{f}::{t}" for f, t in named - _test_functions())
     assert not missing, ("docs/verification.md names tests that do not exist:\n"
                          + "\n".join(missing))
+
+
+def test_every_test_is_named_on_the_verification_page():
+    # docs/verification.md opens with "Every check the test suite makes": a test added
+    # without its row there (what it checks, against what, how tight, and why) makes the
+    # page's first sentence false.
+    found = _test_functions()
+    assert len({f for f, _ in found}) > 20 and len(found) > 200  # the tests are parsed
+    missing = sorted(f"{f}::{t}" for f, t in found - _named_tests())
+    assert not missing, (
+        f"docs/verification.md does not name {len(missing)} test function(s) of tests/; "
+        "give each a row (check | reference | tolerance | why | test), naming it as "
+        "`file.py::test_name`:\n" + "\n".join(missing))
 
 
 # -- the Python examples of the pages, run as written ----------------------------------------
