@@ -196,7 +196,8 @@ def test_single_case_entry_equals_the_original_march_kernel(rom):
     # reorganized (the von Karman force and Jacobian gather their monomials and apply the
     # coefficients by one BLAS product each), which changes the last bits of every step:
     # measured on these cases 0.6-4e-14 of the largest coordinate after 61-142 steps of
-    # a gust case beyond the flutter onset, with the same Newton iteration counts.  1e-12
+    # a gust case past the mode-8 onset (12.76 m/s with this rule; below the 34 m/s
+    # modes 1-3 onset), with the same Newton iteration counts.  1e-12
     # bounds that with margin; a wrong term or sign of the algorithm would be 1e-3 or more.
     from aeroplate.aeroelastic.kernel import march_kernel
     from aeroplate.aeroelastic.operators import step_operators
@@ -220,7 +221,13 @@ def test_single_case_entry_equals_the_original_march_kernel(rom):
     assert np.array_equal(iters, run.newton_iterations)
 
 
-def test_bad_input_is_refused_before_any_work(default_model, rom):
+def test_bad_input_is_refused_before_any_work(default_model, rom, monkeypatch):
+    from aeroplate.aeroelastic import kernel
+
+    def no_march(*args, **kwargs):
+        raise AssertionError("the kernel ran before the input was checked")
+
+    monkeypatch.setattr(kernel, "march_batch_kernel", no_march)
     with pytest.raises(CaseError, match="unknown batch case field"):
         march_batch(rom, [{"speed": 20.0, "alpha0_deg": 1.0, "duraton": 0.1}])
     with pytest.raises(CaseError, match="history must be one of"):
@@ -235,6 +242,7 @@ def test_bad_input_is_refused_before_any_work(default_model, rom):
         march_batch(rom, [BatchCase(20.0, 1.0, 0.1, perturbation=np.zeros(3))])
     with pytest.raises(CaseError, match="speed"):
         march_batch(rom, [BatchCase(-1.0, 1.0, 0.1)])
+    monkeypatch.undo()
     runs = march_batch(rom, [BatchCase(20.0, 1.0, 0.02)], history="tip")
     with pytest.raises(CaseError, match="history='tip'"):
         runs.result(0)
@@ -244,4 +252,5 @@ def test_docstring_examples(default_model):
     import doctest
 
     import aeroplate.aeroelastic.batch
-    assert doctest.testmod(aeroplate.aeroelastic.batch).failed == 0
+    res = doctest.testmod(aeroplate.aeroelastic.batch)
+    assert res.failed == 0 and res.attempted > 0

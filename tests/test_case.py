@@ -20,7 +20,8 @@ def test_docstring_examples():
     import aeroplate.case
     import aeroplate.geometry
     for module in (aeroplate.case, aeroplate.geometry):
-        assert doctest.testmod(module).failed == 0
+        res = doctest.testmod(module)
+        assert res.failed == 0 and res.attempted > 0, module.__name__
 
 
 def test_default_case_is_the_reference_model():

@@ -71,7 +71,9 @@ def test_bad_case_file_gives_a_clear_error(tmp_path, capsys):
 
 
 def test_unknown_option_is_a_usage_error(capsys):
-    assert main(["modes", "--no-such-option"]) != 0
+    assert main(["modes", "--no-such-option"]) == 2
+    out = capsys.readouterr()
+    assert out.out == "" and "--no-such-option" in out.err
 
 
 def test_aero_json(capsys):
@@ -87,8 +89,9 @@ def test_aero_json(capsys):
 
 
 def test_aero_requires_an_angle(capsys):
-    assert main(["aero", "--json"]) != 0
-    assert capsys.readouterr().out == ""
+    assert main(["aero", "--json"]) == 2
+    out = capsys.readouterr()
+    assert out.out == "" and "--alpha0-deg" in out.err
 
 
 def test_static_json(default_model, capsys):
@@ -357,7 +360,7 @@ def test_flags_show_no_value_placeholder_in_help(capsys, monkeypatch):
     for path in [()] + list(commands(root)):
         assert main([*path, "--help"]) == 0
         for line in capsys.readouterr().out.splitlines():
-            if "<bool>" in line:
+            if "<bool>" in line:  # typer's own --help option keeps its placeholder
                 assert "--help" in line, (path, line)
             seen += "--json" in line
     assert seen >= 10

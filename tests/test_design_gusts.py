@@ -227,7 +227,8 @@ def test_docstring_examples():
     import doctest
 
     import aeroplate.design_gusts as module
-    assert doctest.testmod(module).failed == 0
+    res = doctest.testmod(module)
+    assert res.failed == 0 and res.attempted > 0
 
 
 def _assert_written_with_provenance(ds, system, tmp_path):

@@ -238,7 +238,10 @@ def test_lco_amplitude_grows_as_the_square_root_of_the_speed_excess(rom, tmp_pat
     # (about 1 m/s above a 38.7-m/s onset: a few per cent), and the frequency tends to the
     # critical eigenvalue's.  The onset itself comes from the linearized eigenvalues.
     b = hb.lco_branch_hb(rom, 0.0, 40.5)
-    assert 30.0 < b.onset_speed < 40.5
+    # the onset, bisected to 1e-4 m/s on |z| = 1, is the flutter scan's modes 1-3 onset of
+    # this configuration (the regression pin 38.694 m/s, 22.75 Hz; bisected to 0.01 m/s)
+    assert b.onset_speed == pytest.approx(38.694, abs=0.02)
+    assert b.onset_frequency_hz == pytest.approx(22.75, abs=0.2)
     du = b.speed[:3] - b.onset_speed
     ratio = b.rms_deflection_over_thickness[:3] ** 2 / du
     assert np.ptp(ratio) < 0.05 * ratio.mean()

@@ -540,16 +540,14 @@ U = 15.0
 
 
 @pytest.mark.slow
-def test_example_spec_runs_on_two_workers_within_a_minute(default_model, tmp_path):
-    """The shipped example on a LocalCluster: every point done in under a minute, and at
-    U = 10 m/s (well below the first onset) the tip follows the gust: a stable linear
+def test_example_spec_runs_on_two_workers(default_model, tmp_path):
+    """The shipped example on a LocalCluster: every point done (its time, under a minute
+    here, is measured, not asserted: docs/sweeps.md), and at U = 10 m/s (well below the first onset) the tip follows the gust: a stable linear
     time-invariant system forced harmonically settles at the forcing frequency (the
     nonlinearity at 0.75 deg adds harmonics, not a shift of the fundamental); 1 % is
     the FFT peak's resolution over a steady window of several periods."""
-    t0 = time.perf_counter()
     res = run_sweep(ROOT / "examples" / "sweeps" / "example.toml", tmp_path / "ex.zarr",
                     scheduler="local", workers=2)
-    assert time.perf_counter() - t0 < 60.0
     assert res.done == 48 and res.failed == 0
     ds = _open(tmp_path / "ex.zarr").sel(U=10.0)
     ratio = ds.dominant_frequency_hz / ds["gust.frequency_hz"]

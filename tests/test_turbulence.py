@@ -173,4 +173,5 @@ def test_docstring_examples():
     import doctest
 
     import aeroplate.turbulence as module
-    assert doctest.testmod(module).failed == 0
+    res = doctest.testmod(module)
+    assert res.failed == 0 and res.attempted > 0

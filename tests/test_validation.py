@@ -24,7 +24,8 @@ def _refused(call, *words):
 
 
 def test_module_examples():
-    assert doctest.testmod(v).failed == 0
+    res = doctest.testmod(v)
+    assert res.failed == 0 and res.attempted > 0
 
 
 @pytest.mark.parametrize("value, words", [
