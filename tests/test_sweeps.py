@@ -276,6 +276,45 @@ duration = 0.5
     assert np.isfinite(rms[:2]).all() and np.isnan(rms[2])
 
 
+def test_a_simulate_point_that_stops_early_keeps_what_it_computed(default_model, tmp_path,
+                                                                 monkeypatch):
+    """As ``aeroplate simulate`` does (keep_partial): a run that stops early is stored with
+    its statistics up to where it stopped, marked failed with the reason.  The sweep had
+    stored only NaN (a newcomer's report: 45 m/s, 93 Hz, 60 s stops at 19 s)."""
+    import dataclasses
+
+    from aeroplate.aeroelastic.system import CoupledSystem
+    from aeroplate.errors import DivergenceError
+
+    real = CoupledSystem.march
+
+    def stops_at_15(self, speed, *args, **kw):
+        r = real(self, speed, *args, **kw)
+        if speed != 15.0:
+            return r
+        rows = 150  # about 0.25 s of the 0.5 s run (296 rows)
+        raise DivergenceError("ran away (injected)", partial=dataclasses.replace(
+            r, q=r.q[:rows].copy(), v=r.v[:rows].copy(),
+            newton_iterations=r.newton_iterations[:rows - 1], completed=False))
+
+    monkeypatch.setattr(CoupledSystem, "march", stops_at_15)
+    spec = SIMULATE_SPEC.replace("U = [10.0, 15.0, 20.0]", "U = [10.0, 15.0]").replace(
+        '"gust.frequency_hz" = [6.0, 9.0, 12.0, 15.0]', '"gust.frequency_hz" = [9.0]').replace(
+        "duration = 1.5", "duration = 0.5")
+    res = run_sweep(spec, tmp_path / "p.zarr", scheduler="synchronous")
+    assert (res.done, res.failed) == (1, 1)
+    ds = _open(tmp_path / "p.zarr").isel({"gust.frequency_hz": 0})
+    ok, stopped = ds.sel(U=10.0), ds.sel(U=15.0)
+    assert int(ok.status) == 1 and int(stopped.status) == 2
+    assert "stopped at" in str(stopped.error.values) and "injected" in str(stopped.error.values)
+    assert np.isfinite(float(stopped.rms_deflection_over_thickness))
+    dt = default_model.system("rom").blocks(15.0).dt
+    assert float(stopped.simulated_s) == pytest.approx(149 * dt)
+    assert float(ok.simulated_s) == pytest.approx(0.5, abs=default_model.system("rom")
+                                                  .blocks(10.0).dt)
+    assert ds.simulated_s.attrs["units"] == "s"
+
+
 @pytest.mark.parametrize("text, match", [
     ('analysis = "statik"\n[axes]\nU = [10.0]', r"analysis must be one of .*got 'statik'"),
     ('analysis = "static"\n[axes]\nU = [10.0, 200.0]', r"axes.U\[1\] must be a finite airspeed"),

@@ -345,19 +345,23 @@ def _gust(p, st):
 
 
 def _run_simulate(model, p, st):
+    """A run that stops early (Newton fails, the state runs away) keeps what it computed,
+    as ``aeroplate simulate`` does: its statistics up to ``simulated_s``, failed, with
+    the reason."""
     from ..analyses.simulation import simulate
-    from ..errors import DivergenceError
     system = _system(model, st, st["nonlinear"])
-    try:
-        r = simulate(system, p["U"], p["alpha0_deg"], _gust(p, st), st["duration"],
-                     transient_s=st.get("transient_s"))
-    except DivergenceError as exc:
-        return {}, f"DivergenceError: {exc}", True
+    r = simulate(system, p["U"], p["alpha0_deg"], _gust(p, st), st["duration"],
+                 transient_s=st.get("transient_s"), keep_partial=True)
     t = r.tip
-    return {"rms_deflection_over_thickness": t.rms_deflection_over_thickness,
+    vals = {"rms_deflection_over_thickness": t.rms_deflection_over_thickness,
             "rms_velocity_m_s": t.rms_velocity_m_s,
             "dominant_frequency_hz": t.dominant_frequency_hz,
-            "mean_deflection_m": t.mean_deflection_m, "settled": float(r.settled)}, ""
+            "mean_deflection_m": t.mean_deflection_m, "settled": float(r.settled),
+            "simulated_s": r.simulated_s}
+    if not r.completed:
+        return vals, f"stopped at {r.simulated_s:.4g} s of {st['duration']:g} s: {r.message}", \
+            True
+    return vals, ""
 
 
 _SIMULATE_OUT = [
@@ -365,7 +369,9 @@ _SIMULATE_OUT = [
     Output("rms_velocity_m_s", "m/s", "tip RMS velocity"),
     Output("dominant_frequency_hz", "Hz", "dominant frequency of the tip"),
     Output("mean_deflection_m", "m", "tip mean deflection"),
-    Output("settled", "1", "the steady-window rule held (1) or not (0)")]
+    Output("settled", "1", "the steady-window rule held (1) or not (0)"),
+    Output("simulated_s", "s", "time simulated (the duration, or less where the run "
+           "stopped early: a failed point keeps what it computed)")]
 
 
 # -- frequency response -------------------------------------------------------------------
