@@ -119,6 +119,10 @@ def test_bad_input_is_rejected(study):
         lco_map(study, 0.0, [-1.0])
     with pytest.raises(CaseError, match="settle_tol"):
         lco_map(study, 0.0, [40.0], settle_tol=0.0)
+    # a window of a fraction of a period (it failed as an internal 'duration' shorter
+    # than one time step)
+    with pytest.raises(CaseError, match="window_periods must be at least 1"):
+        lco_map(study, 0.0, [40.0], window_periods=0.001)
 
 
 def test_lco_plots_are_written(both_ways, tmp_path):

@@ -369,6 +369,19 @@ def test_a_simulate_point_that_stops_early_keeps_what_it_computed(default_model,
      'alpha0_deg = "0:10:0.5"\n[studies.b]\nanalysis = "static"\n[studies.b.axes]\n'
      'U = "1:40:0.001"\nalpha0_deg = "0:10:0.5"',
      r"the studies have 1638042 points together \(819021 \+ 819021\); at most 1000000"),
+    # settings every point would fail on (a newcomer's report: accepted, then all failed)
+    ('analysis = "flutter"\n[axes]\nalpha0_deg = [0.0]\n[settings]\nspeeds = [20.0]',
+     r"settings.speeds must give at least 2 points; got \[20.0\]"),
+    ('analysis = "simulate"\n[axes]\nU = [10.0, 20.0]\n[settings]\nduration = 0.0001',
+     r"settings.duration must cover at least one time step: dt = dx / U = 0.00254 s at "
+     r"U = 10 m/s; got 0.0001 s"),
+    ('analysis = "frequency-response"\n[axes]\nU = [20.0]\n[settings]\nfrequencies = [5.0, 6.0]'
+     '\nfirst_duration = 0.0005', r"settings.first_duration must cover at least one time step"),
+    ('analysis = "simulate"\n[axes]\n"lattice.chordwise_elements" = [10, 30]\n[settings]\n'
+     'U = 20.0\nduration = 0.0005', r"dt = dx / U = 0.00191 s at U = 20 m/s \(case variant "
+     r"lattice.chordwise_elements = 10\)"),
+    ('analysis = "lco-map"\n[axes]\nalpha0_deg = [0.0]\n[settings]\nspeeds = [40.0]\n'
+     'window_periods = 0.001', r"settings.window_periods must be at least 1"),
 ])
 def test_bad_spec_is_refused_before_anything_runs(tmp_path, text, match):
     with pytest.raises(CaseError, match=match):

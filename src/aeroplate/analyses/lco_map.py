@@ -194,6 +194,9 @@ def lco_map(system, alpha0_deg: float, speeds, direction: str = "up", *,
                       ("max_duration", max_duration)):
         if not (np.isfinite(val) and val > 0):
             raise CaseError(f"{name} must be positive; got {val!r}")
+    if not window_periods >= 1:  # an RMS over a fraction of a period measures the phase
+        raise CaseError(f"window_periods must be at least 1 (a settling window holds whole "
+                        f"periods of the response); got {window_periods!r}")
     up = np.unique(u)
     legs = {"up": [("up", up)], "down": [("down", up[::-1])],
             "both": [("up", up), ("down", up[::-1][1:])]}[direction]

@@ -110,14 +110,24 @@ def _positive(value, name):
     return float(value)
 
 
+def _at_least_one(value, name):
+    """A count of periods: a finite number >= 1."""
+    v = _positive(value, name)
+    if v < 1:
+        raise CaseError(f"{name} must be at least 1 (whole periods of the response); got "
+                        f"{value!r}")
+    return v
+
+
 def _optional(check):
     def run(value, name):
         return None if value is None else check(value, name)
     return run
 
 
-def _values(each, positive: bool, ascending: bool = True):
-    """A grid setting: 'start:stop:step', {start, stop, step} or a list, each value checked."""
+def _values(each, positive: bool, ascending: bool = True, at_least: int = 1):
+    """A grid setting: 'start:stop:step', {start, stop, step} or a list, each value checked,
+    of at least ``at_least`` points."""
     def check(value, name):
         if isinstance(value, str):
             pts = [float(v) for v in validation.parse_range(value, name, positive, each=each)]
@@ -136,6 +146,8 @@ def _values(each, positive: bool, ascending: bool = True):
             raise CaseError(f"{name} lists a value twice; got {value!r}")
         if ascending and pts != sorted(pts):
             raise CaseError(f"{name} must be ascending; got {value!r}")
+        if len(pts) < at_least:
+            raise CaseError(f"{name} must give at least {at_least} points; got {value!r}")
         return pts
     return check
 
@@ -439,6 +451,7 @@ def _none(st):
 
 
 _GRID_SPEEDS = _values(validation.speed, True)
+_SCAN_SPEEDS = _values(validation.speed, True, at_least=2)  # a flutter scan brackets
 _GRID_FREQ = _values(validation.frequency_hz, False)
 
 ANALYSES: dict[str, AnalysisKind] = {
@@ -449,7 +462,7 @@ ANALYSES: dict[str, AnalysisKind] = {
                               lambda st: _STABILITY_OUT, _none, _run_stability),
     "flutter": AnalysisKind(
         "flutter", ("alpha0_deg",),
-        (_AERO, ("speeds", _REQUIRED, _GRID_SPEEDS), ("classify", False, _bool),
+        (_AERO, ("speeds", _REQUIRED, _SCAN_SPEEDS), ("classify", False, _bool),
          ("max_boundaries", 8, _positive_int(100))),
         _flutter_out, lambda st: {"boundary": list(range(st["max_boundaries"]))},
         _run_flutter),
@@ -476,7 +489,7 @@ ANALYSES: dict[str, AnalysisKind] = {
         (_AERO, ("speeds", _REQUIRED, _GRID_SPEEDS),
          ("direction", "up", _choice(("up", "down"))),
          ("max_duration", 8.0, validation.duration),
-         ("window_periods", 10.0, _positive), ("settle_tol", 0.01, _positive)),
+         ("window_periods", 10.0, _at_least_one), ("settle_tol", 0.01, _positive)),
         _lco_out, lambda st: {"lco_speed_m_s": list(st["speeds"])}, _run_lco_map),
 }
 

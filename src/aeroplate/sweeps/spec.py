@@ -527,15 +527,38 @@ def _BARE_NAME(name: str) -> bool:
 
 
 def _check_case_variants(spec: SweepSpec) -> None:
-    """Build every combination of the case axes (and variants) as a Case, up front."""
+    """Build every combination of the case axes (and variants) as a Case, up front, and
+    check the run durations of the settings against each one's time step."""
     case_axes = [a for a in spec.axes if a.kind in ("case", "variant")]
     for combo in itertools.product(*(a.values for a in case_axes)):
         values = {a.name: v for a, v in zip(case_axes, combo)}
+        shown = ", ".join(f"{k} = {v!r}" for k, v in values.items())
         try:
-            _variant_case(spec, values)
+            case = _variant_case(spec, values)
         except CaseError as exc:
-            shown = ", ".join(f"{k} = {v!r}" for k, v in values.items())
             raise CaseError(f"case variant {shown}: {exc}") from None
+        _check_durations(spec, case, f" (case variant {shown})" if shown else "")
+
+
+# the settings of an analysis that are run durations, each of at least one time step
+_RUN_DURATIONS = {"simulate": ("duration",), "frequency-response": ("duration", "first_duration")}
+
+
+def _check_durations(spec: SweepSpec, case: Case, where: str) -> None:
+    """A run duration shorter than one time step dt = dx / U at the sweep's lowest speed
+    (dx = c / km of the case's lattice) would fail every such point: refused up front."""
+    names = [n for n in _RUN_DURATIONS.get(spec.analysis, ()) if spec.settings_dict().get(n)]
+    if not names:
+        return
+    speeds = next((a.values for a in spec.axes if a.name == "U"), None)
+    if speeds is None:
+        speeds = (spec.parameters({})["U"],)
+    dt = case.geometry.root_chord / case.lattice.chordwise_elements / min(speeds)
+    st = spec.settings_dict()
+    for n in names:
+        if round(st[n] / dt) < 1:
+            raise CaseError(f"settings.{n} must cover at least one time step: dt = dx / U = "
+                            f"{dt:.3g} s at U = {min(speeds):g} m/s{where}; got {st[n]:g} s")
 
 
 def load_spec(spec: "SweepSpec | StudySet | str | Path") -> "SweepSpec | StudySet":
