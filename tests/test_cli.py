@@ -364,3 +364,16 @@ def test_flags_show_no_value_placeholder_in_help(capsys, monkeypatch):
                 assert "--help" in line, (path, line)
             seen += "--json" in line
     assert seen >= 10
+
+
+def test_the_sweep_progress_bar_counts_points_on_a_terminal(monkeypatch):
+    # On a terminal the sweep's bar stayed at 0/None: only its label was updated
+    from aeroplate import cli
+    monkeypatch.setattr(cli.sys.stderr, "isatty", lambda: True)
+    monkeypatch.setitem(cli._STATE, "quiet", False)
+    with cli.Progress("sweep") as progress:
+        assert progress.bar is not None
+        progress.advance(3, 12, "3/12 points, ETA 9 s (U=10)")
+        task = progress.bar.tasks[0]
+        assert (task.completed, task.total) == (3, 12)
+        assert task.description == "sweep: 3/12 points, ETA 9 s (U=10)"

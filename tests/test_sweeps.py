@@ -180,6 +180,36 @@ def test_resume_after_sigkill_is_identical(default_model, tmp_path):
     assert again.computed == 0 and again.skipped_done == 12
 
 
+def test_a_corrupt_or_foreign_store_is_refused_clearly(tmp_path):
+    # a corrupt zarr.json was an "internal error: JSONDecodeError" (exit 1)
+    import warnings
+    bad = tmp_path / "corrupt.zarr"
+    bad.mkdir()
+    (bad / "zarr.json").write_text("garbage")
+    with pytest.raises(CaseError, match=r"'.*corrupt.zarr' is not a readable sweep store"):
+        run_sweep(STATIC_SPEC, bad, scheduler="synchronous", resume=True)
+    plain = tmp_path / "plain.zarr"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        xr.Dataset({"a": ("x", np.arange(3.0))}).to_zarr(plain, zarr_format=3)
+    with pytest.raises(CaseError, match=r"not a readable sweep store \(no sweep_format"):
+        run_sweep(STATIC_SPEC, plain, scheduler="synchronous", resume=True)
+
+
+def test_a_run_removes_what_a_run_killed_while_creating_the_store_left(default_model, tmp_path):
+    # SIGKILL between the temporary directory and its rename left .x.zarr.*.tmp for good
+    # (a newcomer's report): the next run, holding the writer lock, removes it
+    stale = tmp_path / ".x.zarr.k3j2l1.tmp"
+    (stale / "status").mkdir(parents=True)
+    other = tmp_path / ".y.zarr.k3j2l1.tmp"  # another store's: left alone
+    other.mkdir()
+    run_sweep(STATIC_SPEC.replace('"10:20:5"', "[10.0]"), tmp_path / "x.zarr",
+              scheduler="synchronous")
+    assert not stale.exists() and other.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".y.zarr.k3j2l1.tmp", "x.zarr",
+                                                           "x.zarr.lock"]
+
+
 def test_second_writer_is_refused_and_a_killed_writer_releases_the_store(
         default_model, tmp_path, monkeypatch):
     """Two runs must not write one store: while a real subprocess runs the sweep, a

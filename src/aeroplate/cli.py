@@ -101,6 +101,17 @@ class Progress:
             sys.stderr.write(f"{self.title}: {i}/{n} {label}\n")
             sys.stderr.flush()
 
+    def advance(self, i: int, n: int, label: str) -> None:
+        """i of n done, with a label that already says so (the sweep's "i/n points, ETA"):
+        the bar moves; a plain line prints the label alone."""
+        if not self.enabled:
+            return
+        if self.bar is not None:
+            self.bar.update(self.task, completed=i, total=n,
+                            description=f"{self.title}: {label}")
+        else:
+            self.note(label)
+
     def note(self, text: str) -> None:
         if self.enabled:
             if self.bar is not None:
@@ -926,7 +937,7 @@ def sweep(spec: Optional[str] = typer.Argument(None, help="Sweep spec (TOML)."),
     out = output_dir(out, "--out")
     with Progress("sweep") as progress:
         result = run_sweep(spec, out, scheduler=scheduler, workers=workers, resume=resume,
-                           progress=lambda i, n, label: progress.note(label))
+                           progress=progress.advance)
     data = result.to_dict()
     if json_out:
         emit(data)

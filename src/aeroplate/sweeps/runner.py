@@ -192,6 +192,7 @@ def run_sweep(spec, store, scheduler: str = "local", workers: int | None = None,
     exists = _store.check_path(store, resume)
     multi = isinstance(sweep, StudySet)
     with _store.writer_lock(store):  # one run writes a store at a time
+        _store.remove_stale_temporaries(store)  # of a run killed while creating it
         # a resumed store is checked, and the scheduler reached, before anything is
         # created: a refused run or an unreachable scheduler leaves no store behind
         parts = _open_parts(store, sweep, multi) if exists else None
@@ -240,9 +241,14 @@ def _run(sweep, store, multi: bool, parts, session, scheduler: str, progress, t0
         skipped += int(np.count_nonzero(status == STATUS_DONE))
         settings = sp.settings_dict()
         groups[name] = (group, sp.kind.outputs(settings))
+        case_axes = [a.name for a in sp.axes if a.kind in ("case", "variant")]
+        tomls = {}  # one case TOML per case variant (it cost 1.5 ms a point)
         for idx, values in sp.points():
             if status[idx] != STATUS_DONE:
-                tasks.append(_Task(sp.case_toml(values), name, idx, values, sp.analysis,
+                key = tuple(values[a] for a in case_axes)
+                if key not in tomls:
+                    tomls[key] = sp.case_toml(values)
+                tasks.append(_Task(tomls[key], name, idx, values, sp.analysis,
                                    sp.parameters(values), settings))
     tasks.sort(key=lambda t: t.case_toml)  # stable: points of one case variant together
     prog = _Progress(progress, sweep.n_points, skipped)

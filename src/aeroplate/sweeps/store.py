@@ -18,13 +18,17 @@ Layout (read with ``xarray.open_zarr(STORE)``):
   ``analysis``, ``settings_json``, ``sweep_key`` (a hash of the parsed spec:
   a store resumes only with the same sweep), ``package_version``.
 
-Every variable is chunked one point per chunk along the sweep axes, so that
-writing a point touches only that point's chunks.  zarr's local store writes
-each chunk to a temporary file and renames it into place, so a chunk is
-either its old or its new content, never a torn write.  A point is written
-outputs first, ``error`` next and ``status`` last: a process killed at any
-moment leaves every point either marked done with all its outputs, or not
-marked done (and recomputed on resume, to the same values).  The store itself
+Every variable is chunked in blocks of neighbouring points (at most
+``CHUNK_VALUES`` values a chunk, whole trailing axes first): one chunk a point
+made a store of 20 000 points take 30 s to create and 3 s a variable to read
+(one file each), and a million-point store would have been unusable.  Writing
+a point rewrites the chunks that hold it (read, modify, write; one run writes a
+store at a time, under the writer lock).  zarr's local store writes each chunk
+to a temporary file and renames it into place, so a chunk is either its old or
+its new content, never a torn write.  A point is written outputs first,
+``error`` next and ``status`` last: a process killed at any moment leaves every
+point either marked done with all its outputs, or not marked done (and
+recomputed on resume, to the same values).  The store itself
 is created in a temporary directory beside its path and renamed into place,
 so a store that exists is complete.
 """
@@ -49,6 +53,26 @@ from .analyses import STATUS_PENDING
 from .spec import StudySet, SweepSpec, axis_coordinate
 
 FORMAT = 1
+CHUNK_VALUES = 4096  # values per chunk of a variable (32 kB of float64)
+
+
+def block_chunks(shape: tuple[int, ...], max_values: int = CHUNK_VALUES) -> tuple[int, ...]:
+    """Chunk shape of a variable: whole trailing axes while they fit in ``max_values``
+    values, then as many rows of the next axis as fit, and 1 along the axes before it.
+
+    >>> block_chunks((199, 101))
+    (40, 101)
+    >>> block_chunks((3, 4, 57))
+    (3, 4, 57)
+    >>> block_chunks((5000,))
+    (4096,)
+    """
+    chunks, room = [], max(1, int(max_values))
+    for n in reversed(shape):
+        take = max(1, min(int(n), room))
+        chunks.append(take)
+        room = max(1, room // take) if take == n else 1
+    return tuple(reversed(chunks))
 
 
 def sweep_key(spec: SweepSpec) -> str:
@@ -76,13 +100,13 @@ def _template(spec: SweepSpec):
         oshape = shape + ((len(extra[out.dim]),) if out.dim else ())
         data[out.name] = (odims, np.full(oshape, np.nan),
                           {"units": out.units, "long_name": out.long_name})
-        encoding[out.name] = {"chunks": (1,) * len(dims) + oshape[len(dims):]}
+        encoding[out.name] = {"chunks": block_chunks(oshape)}
     data["status"] = (dims, np.full(shape, STATUS_PENDING, dtype=np.int8),
                       {"long_name": "0 pending, 1 done, 2 failed"})
     data["error"] = (dims, np.full(shape, "", dtype=object),
                      {"long_name": "error message of a failed point"})
-    encoding["status"] = {"chunks": (1,) * len(dims)}
-    encoding["error"] = {"chunks": (1,) * len(dims)}
+    encoding["status"] = {"chunks": block_chunks(shape)}
+    encoding["error"] = {"chunks": block_chunks(shape)}
     attrs = {"spec_toml": spec.text, "case_toml": spec.case.to_toml(),
              "analysis": spec.analysis, "settings_json": json.dumps(st, sort_keys=True),
              "sweep_key": sweep_key(spec), "package_version": __version__,
@@ -100,6 +124,20 @@ def _rename_into_place(tmp: Path, final: Path) -> None:
             raise CaseError(f"--out {str(final)!r} was created by another run meanwhile; "
                             "resume it with --resume, or choose a new path") from None
         raise CaseError(f"cannot create the store {str(final)!r}: {exc}") from None
+
+
+def remove_stale_temporaries(path: str | Path) -> list[Path]:
+    """Remove the temporary directories a killed run left while creating this store
+    (``.NAME.*.tmp`` beside it).  Call it holding the writer lock: no live run is then
+    creating this store, so every such directory is a dead run's.  Returns those removed."""
+    final = Path(path)
+    gone = []
+    if final.parent.is_dir():
+        for tmp in final.parent.glob(f".{final.name}.*.tmp"):
+            if tmp.is_dir():
+                shutil.rmtree(tmp, ignore_errors=True)
+                gone.append(tmp)
+    return gone
 
 
 def create(path: str | Path, spec: SweepSpec) -> None:
@@ -235,7 +273,19 @@ def check_path(path: str | Path, resume: bool) -> bool:
 def open_group(path: str | Path, spec: SweepSpec | StudySet | None = None):
     """The store's zarr group, for writing; with ``spec``, checks it is that sweep's store."""
     import zarr
-    g = zarr.open_group(str(path), mode="r+")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # zarr's warnings of a foreign store: refused below
+            g = zarr.open_group(str(path), mode="r+")
+            if "sweep_format" not in g.attrs:
+                raise ValueError("no sweep_format attribute")
+            if "studies" not in g.attrs and ("status" not in g or "error" not in g):
+                raise ValueError("no status or error array")  # (a [studies] root has none)
+    except (ValueError, KeyError, TypeError, OSError) as exc:  # corrupt JSON, a foreign store
+        reason = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
+        raise CaseError(f"store {str(path)!r} is not a readable sweep store ({reason}); "
+                        "give the folder of a store aeroplate sweep made, or a new --out") \
+            from None
     if spec is not None:
         key = g.attrs.get("sweep_key")
         want = set_key(spec) if isinstance(spec, StudySet) else sweep_key(spec)
