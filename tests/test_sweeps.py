@@ -432,8 +432,9 @@ def test_bad_scheduler_store_and_resume_mismatch(default_model, tmp_path):
                                             r"address such as tcp://127\.0\.0\.1:8786"):
             run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler=bad)
     # schemes that cannot reach a scheduler of another process
-    with pytest.raises(CaseError, match=r"inproc:// address is a scheduler inside one Python "
-                                        r"process.*tcp://127\.0\.0\.1:8786"):
+    with pytest.raises(CaseError, match=r"^--scheduler 'inproc://127.0.0.1/1/1': an inproc:// "
+                                        r"address is a scheduler inside one Python "
+                                        r"process.*tcp://127\.0\.0\.1:8786$"):
         run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler="inproc://127.0.0.1/1/1")
     import importlib.util
     if importlib.util.find_spec("ucp") is None:
@@ -738,6 +739,27 @@ def test_ctrl_c_stops_a_local_cluster_run_without_worker_tracebacks(default_mode
     assert 1 <= done < 6
     resumed = run_sweep(spec, store, scheduler="synchronous", resume=True)
     assert resumed.done == 6 and resumed.skipped_done == done
+
+
+def test_a_scheduler_without_workers_is_said_to_be_waiting(default_model, tmp_path):
+    """dask waits for workers to join (a batch system may start them later); the run had
+    waited silently after 'starting' (a newcomer's report).  A real scheduler with no
+    workers; the progress callback stops the run once it says so."""
+    from distributed import LocalCluster
+
+    class Seen(Exception):
+        pass
+
+    def progress(i, n, label):
+        if "no workers yet" in label:
+            raise Seen(label)
+
+    with LocalCluster(n_workers=0, processes=False, protocol="tcp://", host="127.0.0.1",
+                      dashboard_address=None, scheduler_port=0) as cluster:
+        with pytest.raises(Seen, match=r"the scheduler tcp://127\.0\.0\.1:\d+ has no workers "
+                                       r"yet: waiting for workers to join"):
+            run_sweep(STATIC_SPEC, tmp_path / "w.zarr", scheduler=cluster.scheduler_address,
+                      progress=progress)
 
 
 def test_the_dask_sync_cancel_noise_of_a_ctrl_c_is_dropped_and_nothing_else():

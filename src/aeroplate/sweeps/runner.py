@@ -135,6 +135,8 @@ def _endpoint(scheduler: str) -> tuple[str, str | None, int | None]:
         if not host or not 0 < int(port) < 65536:
             raise ValueError(f"host {host!r}, port {port!r}")
         return scheme, host, int(port)
+    except CaseError:
+        raise
     except (ValueError, TypeError) as exc:
         raise CaseError(f"--scheduler {scheduler!r} is not a scheduler address ({exc}); "
                         "expected an address such as tcp://127.0.0.1:8786") from None
@@ -155,6 +157,10 @@ class _Progress:
     def start(self):
         if self.callback is not None:
             self.callback(self.done0, self.n, "starting")
+
+    def note(self, label: str):
+        if self.callback is not None:
+            self.callback(self.done0 + self.count, self.n, label)
 
     def step(self, values):
         self.count += 1
@@ -253,6 +259,10 @@ def _run(sweep, store, multi: bool, parts, session, scheduler: str, progress, t0
     tasks.sort(key=lambda t: t.case_toml)  # stable: points of one case variant together
     prog = _Progress(progress, sweep.n_points, skipped)
     prog.start()
+    if session is not None and tasks and session.n_workers == 0:
+        # dask waits for workers to join (a batch system may start them later): say so
+        prog.note(f"the scheduler {scheduler} has no workers yet: waiting for workers to "
+                  "join (Ctrl-C stops)")
 
     def write(task, result):
         group, outputs = groups[task.study]
