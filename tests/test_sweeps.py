@@ -787,3 +787,23 @@ def test_the_dask_sync_cancel_noise_of_a_ctrl_c_is_dropped_and_nothing_else():
     assert _sync_cancel_noise(record("Exception in callback other", NameError("future"))) is True
     assert _sync_cancel_noise(logging.LogRecord("tornado.application", logging.ERROR, "", 1,
                                                 "plain", (), None)) is True
+
+
+def test_axis_coordinates_carry_units_and_a_float_field_is_float():
+    # The extra dimensions and the case-field axes had no units, and [1, 2] of a float field
+    # was an int64 coordinate with another sweep_key than [1.0, 2.0] (a newcomer's report)
+    from aeroplate.sweeps import load_spec
+    from aeroplate.sweeps.store import _template, sweep_key
+    base = ('analysis = "frequency-response"\n[axes]\n"air.density" = {}\n'
+            '"lattice.chordwise_elements" = [10, 15]\n[settings]\nU = 20.0\n'
+            'frequencies = [5.0, 6.0]\n')
+    ints, floats = (load_spec(base.format(v)) for v in ("[1, 2]", "[1.0, 2.0]"))
+    assert sweep_key(ints) == sweep_key(floats)
+    ds, _ = _template(ints)
+    assert ds["air.density"].dtype == np.float64 and ds["air.density"].attrs["units"] == "kg/m^3"
+    assert ds["lattice.chordwise_elements"].dtype == np.int64
+    assert ds["frequency_hz"].attrs["units"] == "Hz"
+    with pytest.raises(CaseError, match=r"a 'start:stop:step' range is for a numeric field; "
+                                        r"this one is 'calibrate' in the base case"):
+        load_spec('analysis = "static"\n[axes]\n"material.youngs_modulus" = "3e9:3.5e9:0.25e9"'
+                  '\n[settings]\nU = 20.0\n')

@@ -285,8 +285,11 @@ def _case_axis(name: str, value: Any, base: Case) -> Axis:
     numeric = isinstance(current, (int, float)) and not isinstance(current, bool)
     values = _grid(name, value, False, None) if numeric or isinstance(value, list) else None
     if values is None:
-        raise CaseError(f"axes.{name} must be a list of {type(current).__name__} values for "
-                        f"{section}.{key}; got {_show(value)}")
+        hint = (" (a 'start:stop:step' range is for a numeric field; this one is "
+                f"{current!r} in the base case: list the values)" if isinstance(value, str)
+                else "")
+        raise CaseError(f"axes.{name} must be a list of values for {section}.{key}{hint}; "
+                        f"got {_show(value)}")
     kinds = {type(v) for v in values}
     if len(kinds) > 1 and not kinds <= {int, float}:
         raise CaseError(f"axes.{name} must hold values of one type; got {_show(value)}")
@@ -297,9 +300,14 @@ def _case_axis(name: str, value: Any, base: Case) -> Axis:
                 v = int(v)
             fixed.append(v)
         values = fixed
+    if isinstance(current, float):  # [1, 2] of a float field is [1.0, 2.0]: one coordinate
+        values = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v  # type
+                  for v in values]                                                  # and key
     if any(isinstance(v, (list, dict)) for v in values):
         raise CaseError(f"axes.{name} must hold scalar values; got {_show(value)}")
-    return Axis(name, tuple(values), "case")
+    from ..case import FIELD_RANGES
+    field = FIELD_RANGES.get(name)
+    return Axis(name, tuple(values), "case", field.unit if field is not None else "")
 
 
 def _unique(axis: Axis) -> None:

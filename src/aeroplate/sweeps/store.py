@@ -53,6 +53,7 @@ from .analyses import STATUS_PENDING
 from .spec import StudySet, SweepSpec, axis_coordinate
 
 FORMAT = 1
+EXTRA_UNITS = {"frequency_hz": "Hz", "lco_speed_m_s": "m/s"}  # of the vector outputs' dims
 CHUNK_VALUES = 4096  # values per chunk of a variable (32 kB of float64)
 
 
@@ -93,7 +94,8 @@ def _template(spec: SweepSpec):
     coords = {a.name: (a.name, axis_coordinate(a), {"units": a.units} if a.units else {})
               for a in spec.axes}
     for d, values in extra.items():
-        coords[d] = (d, np.asarray(values, dtype=float if d != "boundary" else np.int64))
+        coords[d] = (d, np.asarray(values, dtype=float if d != "boundary" else np.int64),
+                     {"units": EXTRA_UNITS[d]} if d in EXTRA_UNITS else {})
     data, encoding = {}, {}
     for out in spec.kind.outputs(st):
         odims = dims + ((out.dim,) if out.dim else ())
