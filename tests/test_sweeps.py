@@ -399,6 +399,9 @@ def test_a_simulate_point_that_stops_early_keeps_what_it_computed(default_model,
      'alpha0_deg = "0:10:0.5"\n[studies.b]\nanalysis = "static"\n[studies.b.axes]\n'
      'U = "1:40:0.001"\nalpha0_deg = "0:10:0.5"',
      r"the studies have 1638042 points together \(819021 \+ 819021\); at most 1000000"),
+    ('description = 5\nanalysis = "static"\n[axes]\nU = [10.0]', r"description must be a text"),
+    ('analysis = "static"\n[axes]\nU = [10.0]\n[variants]\n"" = {}',
+     r"a variant name must be letters, digits, _ or -; got ''"),
     # settings every point would fail on (a newcomer's report: accepted, then all failed)
     ('analysis = "flutter"\n[axes]\nalpha0_deg = [0.0]\n[settings]\nspeeds = [20.0]',
      r"settings.speeds must give at least 2 points; got \[20.0\]"),

@@ -344,12 +344,20 @@ def _base_case(table: Any, base_dir: Path | None) -> Case:
         raise CaseError(f"[case]: {exc}") from None
 
 
+def _check_description(table: dict, where: str) -> None:
+    if "description" in table and not isinstance(table["description"], str):
+        raise CaseError(f"{where} must be a text; got {_show(table['description'])}")
+
+
 def _variants(table: Any, base: Case) -> tuple[tuple[str, str], ...]:
     if not isinstance(table, dict) or not table:
         raise CaseError(f"[variants] must be a non-empty table of name = {{overrides}}; got "
                         f"{_show(table)}")
     out = []
     for name, over in table.items():
+        if not _BARE_NAME(name):  # a coordinate value: "" or "a b" would be unselectable
+            raise CaseError(f"variants: a variant name must be letters, digits, _ or -; got "
+                            f"{name!r}")
         if not isinstance(over, dict):
             raise CaseError(f"variants.{name} must be a table of case overrides, e.g. "
                             f"{{modes = {{n_inplane = 5}}}}; got {_show(over)}")
@@ -394,6 +402,7 @@ def _from_dict(data: dict, text: str, source: str, base_dir: Path | None,
     for key in data:
         if key not in TOP_KEYS:
             raise CaseError(f"unknown key {key!r} in the sweep spec{_suggest(key, TOP_KEYS)}")
+    _check_description(data, "description")
     if "studies" in data:
         return _studies(data, text, source, base_dir)
     if "analysis" not in data:
@@ -515,6 +524,7 @@ def _studies(data: dict, text: str, source: str, base_dir: Path | None) -> Study
         if not _BARE_NAME(name):
             raise CaseError(f"studies.{name}: a study name must be letters, digits, _ or -; "
                             f"got {name!r}")
+        _check_description(body, f"studies.{name}.description")
         for key in body:
             if key not in STUDY_KEYS:
                 raise CaseError(f"unknown key studies.{name}.{key}{_suggest(key, STUDY_KEYS)}")
