@@ -450,8 +450,15 @@ def test_bad_scheduler_store_and_resume_mismatch(default_model, tmp_path):
               scheduler="synchronous")
     with pytest.raises(CaseError, match="exists; pass --resume"):
         run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler="synchronous")
-    with pytest.raises(CaseError, match="was made by another sweep"):
+    with pytest.raises(CaseError, match=r"was made by another sweep .*: the spec text differs, "
+                                        r"line \d+: 'U = \[10.0\]' in the store, "
+                                        r"'U = \"10:20:5\"' now"):
         run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler="synchronous", resume=True)
+    # a case edited since: the message says the base case differs, and where
+    edited = STATIC_SPEC.replace('"10:20:5"', "[10.0]") + "\n[case]\nair = {density = 1.0}\n"
+    with pytest.raises(CaseError, match=r"the base case differs, line \d+: 'density = 1.225 .*' "
+                                        r"in the store, 'density = 1.0 .*' now"):
+        run_sweep(edited, tmp_path / "x.zarr", scheduler="synchronous", resume=True)
 
 
 def test_a_store_resumes_only_with_the_version_that_wrote_it(default_model, tmp_path,

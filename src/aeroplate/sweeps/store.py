@@ -293,14 +293,32 @@ def open_group(path: str | Path, spec: SweepSpec | StudySet | None = None):
         want = set_key(spec) if isinstance(spec, StudySet) else sweep_key(spec)
         if key != want:
             raise CaseError(f"store {str(path)!r} was made by another sweep (sweep_key "
-                            f"{key!r}, this spec {want!r}); resume it with the "
-                            f"spec that made it, or choose a new --out")
+                            f"{key!r}, this spec {want!r}{_what_differs(g.attrs, spec)}); "
+                            "resume it with the spec that made it, or choose a new --out")
         made_by = g.attrs.get("package_version")
         if made_by != __version__:  # a resumed store holds the results of one version
             raise CaseError(f"store {str(path)!r} was written by aeroplate {made_by}; this is "
                             f"aeroplate {__version__}, whose points could differ: complete it "
                             f"with aeroplate {made_by}, or run the spec to a new --out")
     return g
+
+
+def _what_differs(attrs, spec) -> str:
+    """Where a store's sweep and this spec part: the spec text, or the base case (a case
+    file edited since), with the first line that differs."""
+    if isinstance(spec, StudySet):
+        pairs = [("the spec text", attrs.get("spec_toml", ""), spec.text)]
+    else:
+        pairs = [("the base case", attrs.get("case_toml", ""), spec.case.to_toml()),
+                 ("the spec text", attrs.get("spec_toml", ""), spec.text)]
+    for what, old, new in pairs:
+        if old != new:
+            a, b = old.splitlines(), new.splitlines()
+            k = next((i for i, (x, y) in enumerate(zip(a, b)) if x != y), min(len(a), len(b)))
+            was = a[k].strip() if k < len(a) else "(nothing)"
+            now = b[k].strip() if k < len(b) else "(nothing)"
+            return f": {what} differs, line {k + 1}: {was!r} in the store, {now!r} now"
+    return ""
 
 
 def read_status(group) -> np.ndarray:
