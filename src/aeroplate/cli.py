@@ -92,25 +92,18 @@ class Progress:
         return self
 
     def __call__(self, i: int, n: int, label: str = "") -> None:
-        if not self.enabled:
-            return
-        if self.bar is not None:
-            self.bar.update(self.task, completed=i, total=n,
-                            description=f"{self.title}: {label}")
-        else:
-            sys.stderr.write(f"{self.title}: {i}/{n} {label}\n")
-            sys.stderr.flush()
+        self.advance(i, n, label, counted=False)
 
-    def advance(self, i: int, n: int, label: str) -> None:
-        """i of n done, with a label that already says so (the sweep's "i/n points, ETA"):
-        the bar moves; a plain line prints the label alone."""
+    def advance(self, i: int, n: int, label: str, counted: bool = True) -> None:
+        """Step i of n: the bar moves; a plain line prints ``i/n label``, or the label
+        alone when it already counts (``counted``: the sweep's "i/n points, ETA")."""
         if not self.enabled:
             return
         if self.bar is not None:
             self.bar.update(self.task, completed=i, total=n,
                             description=f"{self.title}: {label}")
         else:
-            self.note(label)
+            self.note(label if counted else f"{i}/{n} {label}")
 
     def note(self, text: str) -> None:
         if self.enabled:
