@@ -216,8 +216,7 @@ def plot_lco_map(maps, path=None):
     maps = _as_list(maps)
     fig = _figure(6.0, 5.5)
     aa, af = fig.subplots(2, 1, sharex=True)
-    for i, m in enumerate(maps):
-        colour = f"C{i}"
+    for m, colour in zip(maps, distinct_colours(len(maps))):
         for leg, marker, ls, face in (("up", "^", "-", colour), ("down", "v", "--", "none")):
             pts = [p for p in m.points if p.direction == leg]
             ok = [p for p in pts if p.tip_rms_over_thickness is not None]
