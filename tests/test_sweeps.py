@@ -817,3 +817,32 @@ def test_axis_coordinates_carry_units_and_a_float_field_is_float():
                                         r"this one is 'calibrate' in the base case"):
         load_spec('analysis = "static"\n[axes]\n"material.youngs_modulus" = "3e9:3.5e9:0.25e9"'
                   '\n[settings]\nU = 20.0\n')
+
+
+def test_pending_points_come_variant_by_variant_and_only_once(monkeypatch, tmp_path):
+    # The points are generated as they are submitted (a million-point sweep held a list of
+    # a million tasks, about 600 MB), grouped by case variant so that a worker reuses its
+    # model, each pending point once and no done point.
+    from aeroplate.sweeps import runner
+    seen = []
+
+    def fake(analysis, case_toml, parameters, settings):
+        seen.append((case_toml, parameters["U"], parameters["alpha0_deg"]))
+        return {"values": {}, "status": 1, "error": ""}
+
+    monkeypatch.setattr(runner, "evaluate", fake)
+    spec = ('analysis = "static"\n[axes]\nU = [10.0, 20.0]\n"modes.n_inplane" = [5, 10, 20]\n'
+            'alpha0_deg = [0.0, 1.0]\n')
+    res = runner.run_sweep(spec, tmp_path / "s.zarr", scheduler="synchronous")
+    assert res.computed == len(seen) == 12 and len(set(seen)) == 12
+    tomls = [t for t, _, _ in seen]
+    changes = sum(a != b for a, b in zip(tomls, tomls[1:]))
+    assert changes == 2  # three variants, each contiguous
+    # a resumed store: only what is not done, still variant by variant
+    import zarr
+    g = zarr.open_group(str(tmp_path / "s.zarr"), mode="r+")
+    g["status"][1, :, 0] = 0  # U = 20, every variant, alpha0 = 0: pending again
+    seen.clear()
+    again = runner.run_sweep(spec, tmp_path / "s.zarr", scheduler="synchronous", resume=True)
+    assert again.computed == 3 and sorted(seen) == sorted(
+        (t, 20.0, 0.0) for t in sorted(set(tomls)))

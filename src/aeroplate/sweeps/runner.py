@@ -21,6 +21,7 @@ A failing point is recorded (status 2 and its message) and the sweep goes on.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import time
 from dataclasses import dataclass
@@ -241,25 +242,17 @@ def _open_parts(store, sweep, multi: bool) -> list:
 
 def _run(sweep, store, multi: bool, parts, session, scheduler: str, progress, t0: float):
     """Compute the points not marked done, writing each as it comes back."""
-    tasks, skipped, groups = [], 0, {}
+    skipped, n_tasks, groups, statuses = 0, 0, {}, []
     for name, sp, group in parts:
         status = _store.read_status(group)
+        statuses.append(status)
         skipped += int(np.count_nonzero(status == STATUS_DONE))
-        settings = sp.settings_dict()
-        groups[name] = (group, sp.kind.outputs(settings))
-        case_axes = [a.name for a in sp.axes if a.kind in ("case", "variant")]
-        tomls = {}  # one case TOML per case variant (it cost 1.5 ms a point)
-        for idx, values in sp.points():
-            if status[idx] != STATUS_DONE:
-                key = tuple(values[a] for a in case_axes)
-                if key not in tomls:
-                    tomls[key] = sp.case_toml(values)
-                tasks.append(_Task(tomls[key], name, idx, values, sp.analysis,
-                                   sp.parameters(values), settings))
-    tasks.sort(key=lambda t: t.case_toml)  # stable: points of one case variant together
+        n_tasks += int(np.count_nonzero(status != STATUS_DONE))
+        groups[name] = (group, sp.kind.outputs(sp.settings_dict()))
+    tasks = _pending_tasks(parts, statuses)
     prog = _Progress(progress, sweep.n_points, skipped)
     prog.start()
-    if session is not None and tasks and session.n_workers == 0:
+    if session is not None and n_tasks and session.n_workers == 0:
         # dask waits for workers to join (a batch system may start them later): say so
         prog.note(f"the scheduler {scheduler} has no workers yet: waiting for workers to "
                   "join (Ctrl-C stops)")
@@ -269,7 +262,7 @@ def _run(sweep, store, multi: bool, parts, session, scheduler: str, progress, t0
         _store.write_point(group, task.index, result, outputs)
         prog.step(task.values if not multi else {"study": task.study, **task.values})
 
-    if not tasks:
+    if not n_tasks:
         n_workers = 0  # nothing left to compute: no worker ran
     elif session is None:
         for t in tasks:
@@ -285,9 +278,35 @@ def _run(sweep, store, multi: bool, parts, session, scheduler: str, progress, t0
         done += int(np.count_nonzero(status == STATUS_DONE))
         failed += int(np.count_nonzero(status == STATUS_FAILED))
         variables += [f"{name}/{o.name}" if name else o.name for o in outputs]
-    return SweepResult(str(store), sweep.n_points, done, failed, skipped, len(tasks),
+    return SweepResult(str(store), sweep.n_points, done, failed, skipped, n_tasks,
                        tuple(variables), time.perf_counter() - t0, scheduler,
                        n_workers, tuple(n for n, _, _ in parts if n))
+
+
+def _pending_tasks(parts, statuses):
+    """The points not marked done, generated as they are submitted (a million-point sweep
+    held a million task objects, 1.4 GB): one case variant after another, ordered by its
+    case TOML across the studies, so that a worker reuses the model it built, and within a
+    variant in C order of the other axes.  One case TOML per variant (building it cost
+    1.5 ms; it had been built per point)."""
+    variants: dict[str, list] = {}
+    for k, (_, sp, _) in enumerate(parts):
+        case_axes = [a for a in sp.axes if a.kind in ("case", "variant")]
+        for combo in itertools.product(*(range(a.size) for a in case_axes)):
+            fixed = {a.name: i for a, i in zip(case_axes, combo)}
+            toml = sp.case_toml({a.name: a.values[i] for a, i in zip(case_axes, combo)})
+            variants.setdefault(toml, []).append((k, fixed))
+    for toml in sorted(variants):
+        for k, fixed in variants[toml]:
+            name, sp, _ = parts[k]
+            status, settings = statuses[k], sp.settings_dict()
+            ranges = [(fixed[a.name],) if a.name in fixed else range(a.size) for a in sp.axes]
+            for idx in itertools.product(*ranges):
+                if status[idx] == STATUS_DONE:
+                    continue
+                values = {a.name: a.values[i] for a, i in zip(sp.axes, idx)}
+                yield _Task(toml, name, idx, values, sp.analysis, sp.parameters(values),
+                            settings)
 
 
 @dataclass(frozen=True)
