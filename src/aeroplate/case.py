@@ -999,10 +999,8 @@ class Case:
     @classmethod
     def from_toml(cls, path: str | Path) -> "Case":
         """Read a case file (UTF-8 TOML); every problem is a CaseError naming the file."""
-        if isinstance(path, str) and not path.strip():
-            raise CaseError(f"a case file path must not be empty; got {path!r} (an unset "
-                            "shell variable?)")
-        p = Path(path)
+        from .validation import input_path
+        p = input_path(path, "a case file path")
         try:
             with p.open("rb") as f:
                 raw = f.read(MAX_CASE_FILE_BYTES + 1)  # bounded: /dev/zero is not a case file

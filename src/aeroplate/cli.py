@@ -921,10 +921,8 @@ def sweep(spec: Optional[str] = typer.Argument(None, help="Sweep spec (TOML)."),
         return
     if spec is None or out is None:
         raise CaseError("sweep needs SPEC.toml and --out STORE (or --example)")
-    if not spec.strip():
-        raise CaseError(f"SPEC must be the path of a sweep spec (TOML); got {spec!r} (an unset "
-                        "shell variable?)")
-    spec = Path(spec)  # always a file here, never TOML text
+    from .validation import input_path
+    spec = input_path(spec, "SPEC, the path of a sweep spec (TOML),")  # a file, never text
     load_spec(spec)  # a bad spec is refused before anything runs
     from .validation import output_dir
     out = output_dir(out, "--out")

@@ -291,6 +291,15 @@ def output_file(path: Any, name: str) -> Path:
     return p
 
 
+def input_path(path: Any, what: str) -> Path:
+    """A path to read, as typed: an empty or blank string is refused (``Path("")`` is
+    ``"."``, so an unset shell variable would name the current folder).  ``what`` names
+    it in the message ("a case file path")."""
+    if isinstance(path, str) and not path.strip():
+        raise CaseError(f"{what} must not be empty; got {path!r} (an unset shell variable?)")
+    return Path(path)
+
+
 def output_dir(path: Any, name: str) -> Path:
     """A directory that exists and is writable, or that can be created.
 

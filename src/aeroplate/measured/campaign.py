@@ -360,10 +360,8 @@ def _run_spec(raw: Any, k: int, channels: Mapping[str, Mapping], source: str) ->
 
 def read_manifest(path: str | Path) -> dict[str, Any]:
     """Parse and validate ``campaign.toml`` (no series are read); returns a plain dict."""
-    if isinstance(path, str) and not path.strip():
-        raise CaseError(f"a campaign folder path must not be empty; got {path!r} (an unset "
-                        "shell variable?)")
-    p = Path(path)
+    from ..validation import input_path
+    p = input_path(path, "a campaign folder path")
     if p.is_dir():
         p = p / MANIFEST
     source = str(p)

@@ -120,27 +120,31 @@ def _endpoint(scheduler: str) -> tuple[str, str | None, int | None]:
 
     from distributed.comm import registry
     from distributed.comm.addressing import parse_address, parse_host_port
+    def malformed(exc):
+        return CaseError(f"--scheduler {scheduler!r} is not a scheduler address ({exc}); "
+                         "expected an address such as tcp://127.0.0.1:8786")
+
     try:
         scheme, location = parse_address(scheduler, strict=True)
         registry.get_backend(scheme)
-        if scheme == "inproc":
-            raise CaseError(f"--scheduler {scheduler!r}: an inproc:// address is a scheduler "
-                            "inside one Python process, which a sweep cannot reach; expected "
-                            "an address such as tcp://127.0.0.1:8786")
-        if scheme == "ucx" and importlib.util.find_spec("ucp") is None:
-            raise CaseError(f"--scheduler {scheduler!r}: ucx:// needs the ucx-py package, "
-                            "which is not installed; use the scheduler's tcp:// address")
-        if scheme not in _TCP_SCHEMES:
-            return scheme, None, None
+    except (ValueError, TypeError) as exc:
+        raise malformed(exc) from None
+    if scheme == "inproc":
+        raise CaseError(f"--scheduler {scheduler!r}: an inproc:// address is a scheduler "
+                        "inside one Python process, which a sweep cannot reach; expected "
+                        "an address such as tcp://127.0.0.1:8786")
+    if scheme == "ucx" and importlib.util.find_spec("ucp") is None:
+        raise CaseError(f"--scheduler {scheduler!r}: ucx:// needs the ucx-py package, "
+                        "which is not installed; use the scheduler's tcp:// address")
+    if scheme not in _TCP_SCHEMES:
+        return scheme, None, None
+    try:
         host, port = parse_host_port(location, default_port=8786)
         if not host or not 0 < int(port) < 65536:
             raise ValueError(f"host {host!r}, port {port!r}")
-        return scheme, host, int(port)
-    except CaseError:
-        raise
     except (ValueError, TypeError) as exc:
-        raise CaseError(f"--scheduler {scheduler!r} is not a scheduler address ({exc}); "
-                        "expected an address such as tcp://127.0.0.1:8786") from None
+        raise malformed(exc) from None
+    return scheme, host, int(port)
 
 
 def _label(values: dict) -> str:

@@ -565,18 +565,20 @@ _RUN_DURATIONS = {"simulate": ("duration",), "frequency-response": ("duration", 
 def _check_durations(spec: SweepSpec, case: Case, where: str) -> None:
     """A run duration shorter than one time step dt = dx / U at the sweep's lowest speed
     (dx = c / km of the case's lattice) would fail every such point: refused up front."""
-    names = [n for n in _RUN_DURATIONS.get(spec.analysis, ()) if spec.settings_dict().get(n)]
+    from ..conventions import n_steps
+    st = dict(spec.settings)
+    names = [n for n in _RUN_DURATIONS.get(spec.analysis, ()) if st.get(n)]
     if not names:
         return
     speeds = next((a.values for a in spec.axes if a.name == "U"), None)
-    if speeds is None:
-        speeds = (spec.parameters({})["U"],)
-    dt = case.geometry.root_chord / case.lattice.chordwise_elements / min(speeds)
-    st = spec.settings_dict()
+    u = min(speeds) if speeds is not None else spec.parameters({})["U"]
+    dt = case.geometry.root_chord / case.lattice.chordwise_elements / u
     for n in names:
-        if round(st[n] / dt) < 1:
+        try:
+            n_steps(st[n], dt)  # the march's own rule
+        except CaseError:
             raise CaseError(f"settings.{n} must cover at least one time step: dt = dx / U = "
-                            f"{dt:.3g} s at U = {min(speeds):g} m/s{where}; got {st[n]:g} s")
+                            f"{dt:.3g} s at U = {u:g} m/s{where}; got {st[n]:g} s") from None
 
 
 def load_spec(spec: "SweepSpec | StudySet | str | Path") -> "SweepSpec | StudySet":
