@@ -846,3 +846,21 @@ def test_pending_points_come_variant_by_variant_and_only_once(monkeypatch, tmp_p
     again = runner.run_sweep(spec, tmp_path / "s.zarr", scheduler="synchronous", resume=True)
     assert again.computed == 3 and sorted(seen) == sorted(
         (t, 20.0, 0.0) for t in sorted(set(tomls)))
+
+
+def test_a_local_workers_heartbeat_into_the_closed_scheduler_is_dropped_and_nothing_else():
+    # After a Ctrl-C a local worker still busy with a point heartbeated once into the
+    # scheduler the sweep had closed, and its traceback broke the Ctrl-C test's "no
+    # traceback" (once, in CI).  The local workers drop exactly that record.
+    import logging
+
+    from aeroplate.sweeps.runner import _lost_scheduler_heartbeat
+
+    def record(msg):
+        return logging.LogRecord("distributed.worker", logging.ERROR, __file__, 1, msg, (), None)
+
+    assert _lost_scheduler_heartbeat(record("Failed to communicate with scheduler during "
+                                            "heartbeat.")) is False
+    for kept in ("Unexpected exception during heartbeat. Closing worker.", "Compute Failed",
+                 "Failed to communicate with scheduler"):
+        assert _lost_scheduler_heartbeat(record(kept)) is True

@@ -235,6 +235,31 @@ def _sync_cancel_noise(record: logging.LogRecord) -> bool:
                 and "sync.<locals>.cancel" in record.getMessage())
 
 
+def _lost_scheduler_heartbeat(record: logging.LogRecord) -> bool:
+    """False for a local worker's "Failed to communicate with scheduler during heartbeat"
+    (with its traceback).  A local cluster's scheduler lives in the sweep's own process and
+    goes only when the sweep closes it: after a Ctrl-C, a worker still busy with a point
+    heartbeats once into the closed scheduler and printed that traceback (seen once in the
+    Ctrl-C test).  Any other record passes."""
+    return not record.getMessage().startswith(
+        "Failed to communicate with scheduler during heartbeat")
+
+
+def _quiet_local_worker_plugin():
+    """A worker plugin that installs :func:`_lost_scheduler_heartbeat` on each local
+    worker's logger (registered for the local cluster only: the scheduler of an address is
+    another process's, whose loss a worker must report)."""
+    from distributed import WorkerPlugin
+
+    class QuietLostScheduler(WorkerPlugin):
+        name = "aeroplate-lost-scheduler-heartbeat"
+
+        def setup(self, worker):
+            logging.getLogger("distributed.worker").addFilter(_lost_scheduler_heartbeat)
+
+    return QuietLostScheduler()
+
+
 def _open_parts(store, sweep, multi: bool) -> list:
     """[(study name, spec, zarr group)] of the store, checked to be this spec's."""
     if multi:
@@ -351,7 +376,9 @@ def _connect(scheduler: str, workers: int | None) -> _Session:
                                    dashboard_address="127.0.0.1:0", env=dict(WORKER_ENV),
                                    silence_logs=logging.ERROR)
         try:
-            return _Session(Client(cluster), cluster, n)
+            client = Client(cluster)
+            client.register_plugin(_quiet_local_worker_plugin())
+            return _Session(client, cluster, n)
         except BaseException:
             cluster.close()
             raise
