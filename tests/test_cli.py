@@ -341,7 +341,7 @@ def test_table_cells_are_folded_not_cut_in_a_narrow_terminal():
 
 
 def test_flags_show_no_value_placeholder_in_help(capsys, monkeypatch):
-    # typer printed '<bool>' after every on/off flag, as if it took a value
+    # typer printed '<bool>' after every on/off flag and --help, as if they took a value
     import click
     import typer
 
@@ -360,8 +360,7 @@ def test_flags_show_no_value_placeholder_in_help(capsys, monkeypatch):
     for path in [()] + list(commands(root)):
         assert main([*path, "--help"]) == 0
         for line in capsys.readouterr().out.splitlines():
-            if "<bool>" in line:  # typer's own --help option keeps its placeholder
-                assert "--help" in line, (path, line)
+            assert "<bool>" not in line, (path, line)  # --help included
             seen += "--json" in line
     assert seen >= 10
 

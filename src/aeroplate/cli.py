@@ -18,10 +18,40 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from typer.core import TyperCommand, TyperGroup
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+
+def _no_help_placeholder(option):
+    """The --help option with no value placeholder (typer showed '<bool>' after it)."""
+    if option is not None:
+        option.metavar = ""
+    return option
+
+
+class _Command(TyperCommand):
+    def get_help_option(self, ctx):
+        return _no_help_placeholder(super().get_help_option(ctx))
+
+
+class _Group(TyperGroup):
+    def get_help_option(self, ctx):
+        return _no_help_placeholder(super().get_help_option(ctx))
+
+
+class _App(typer.Typer):
+    """typer.Typer whose groups and commands show --help as the flag it is."""
+
+    def __init__(self, **kwargs):
+        super().__init__(cls=_Group, **kwargs)
+
+    def command(self, *args, **kwargs):
+        kwargs.setdefault("cls", _Command)
+        return super().command(*args, **kwargs)
+
+
+app = _App(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Nonlinear aeroelastic gust response of a cantilevered plate wing.")
-case_app = typer.Typer(no_args_is_help=True, help="Case descriptions.")
+case_app = _App(no_args_is_help=True, help="Case descriptions.")
 app.add_typer(case_app, name="case")
 
 def Flag(default: bool, *names: str, **kwargs):
@@ -938,7 +968,7 @@ def sweep(spec: Optional[str] = typer.Argument(None, help="Sweep spec (TOML)."),
 
 # ----------------------------------------------------------------------------- measurements
 
-measured_app = typer.Typer(no_args_is_help=True, help="Measurement campaigns.")
+measured_app = _App(no_args_is_help=True, help="Measurement campaigns.")
 app.add_typer(measured_app, name="measured")
 AsPublishedOption = Flag(
     False, "--as-published", help="Run the case exactly as given (the published quarter-chord "
