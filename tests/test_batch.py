@@ -242,10 +242,59 @@ def test_bad_input_is_refused_before_any_work(default_model, rom, monkeypatch):
         march_batch(rom, [BatchCase(20.0, 1.0, 0.1, perturbation=np.zeros(3))])
     with pytest.raises(CaseError, match="speed"):
         march_batch(rom, [BatchCase(-1.0, 1.0, 0.1)])
+    # in a batch of many cases each refusal names the case and field, the value received
+    # and what was expected (validation.py's bounds), before any static solve or march
+    good = BatchCase(20.0, 1.0, 0.05)
+    n, nw = rom.n_modes, rom.lattice.n_wing
+    steps = int(round(0.05 / rom.blocks(20.0).dt))
+    gust = np.zeros((steps + 1, nw))
+    gust[7, 3] = np.nan
+    refused = [
+        (BatchCase(np.nan, 1.0, 0.05), r"cases\[1\]\.speed must be a finite airspeed .*got nan"),
+        (BatchCase(20.0, np.nan, 0.05), r"cases\[1\]\.alpha0_deg must be .*got nan"),
+        (BatchCase(20.0, 1.0, -0.1), r"cases\[1\]\.duration must be a finite positive "
+                                     r"duration in s; got -0\.1"),
+        (BatchCase(20.0, 1.0, np.inf), r"cases\[1\]\.duration .*got inf"),
+        # 7.9e11 steps: 126 TB of padded history, beyond any machine's memory
+        (BatchCase(20.0, 1.0, 1e9), r"need .* GiB, more than this machine's .*cases\[1\] "
+                                    r"\(787401574803 steps\); history='tip'"),
+        (BatchCase(20.0, 1.0, 0.05, perturbation=np.full(n, np.nan)),
+         r"cases\[1\]\.perturbation must be finite; got nan at index 0"),
+        (BatchCase(20.0, 1.0, 0.05, perturbation="small"),
+         r"cases\[1\]\.perturbation must be a finite array of shape \(10,\); got str"),
+        (BatchCase(20.0, 1.0, 0.05, gust_normalwash=gust),
+         r"cases\[1\]\.gust_normalwash must be finite; got nan at step 7, collocation point 3"),
+        (BatchCase(20.0, 1.0, 0.05, initial="eq"), r"cases\[1\]\.initial must be a static"),
+        ({"speed": 20.0}, r"cases\[1\] lacks the field\(s\) 'alpha0_deg', 'duration'"),
+        (None, r"cases\[1\] must be a BatchCase or a mapping .*got NoneType"),
+    ]
+    for bad, message in refused:
+        with pytest.raises(CaseError, match=message):
+            march_batch(rom, [good, bad])
+    for kw, message in (({"tol": np.nan}, r"tol must be .*got nan"),
+                        ({"max_iter": 0}, r"max_iter must be .*>= 1; got 0"),
+                        ({"runaway_over_thickness": -1.0}, r"runaway_over_thickness .*got -1"),
+                        ({"workers": 0}, r"workers must be .*got 0")):
+        with pytest.raises(CaseError, match=message):
+            march_batch(rom, [good], **kw)
+    with pytest.raises(CaseError, match=r"sequence of BatchCase .*got BatchCase \(put a single"):
+        march_batch(rom, good)
+    with pytest.raises(CaseError, match=r"systems must be one CoupledSystem or a sequence .*str"):
+        march_batch("rom", [good])
     monkeypatch.undo()
     runs = march_batch(rom, [BatchCase(20.0, 1.0, 0.02)], history="tip")
     with pytest.raises(CaseError, match="history='tip'"):
         runs.result(0)
+
+
+def test_a_case_without_static_equilibrium_is_named(rom_linear):
+    # 70 m/s is beyond the linear static divergence of the default plate (statics.py refuses
+    # an equilibrium whose aeroelastic stiffness lost definiteness): the batch cannot start
+    # that case, and the error says which of the cases it is
+    cases = [BatchCase(20.0, 1.0, 0.05), BatchCase(25.0, 0.0, 0.05), BatchCase(70.0, 1.0, 0.05)]
+    with pytest.raises(ConvergenceError, match=r"cases\[2\] \(U = 70 m/s, alpha0 = 1 deg\) has "
+                                               r"no static equilibrium.*statically unstable"):
+        march_batch(rom_linear, cases)
 
 
 def test_docstring_examples(default_model):

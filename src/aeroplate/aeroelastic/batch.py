@@ -22,11 +22,13 @@ propagator; that equals the dense march to round-off, not bit for bit.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import os
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .. import validation
 from .._arrays import readonly
 from ..conventions import incidence_normalwash, n_steps as count_steps
 from ..errors import CaseError, ConvergenceError, DivergenceError
@@ -67,18 +69,84 @@ class BatchCase:
 CASE_FIELDS = tuple(f.name for f in fields(BatchCase))
 
 
-def as_case(case) -> BatchCase:
+REQUIRED_FIELDS = ("speed", "alpha0_deg", "duration")
+
+
+def as_case(case, name: str = "a batch case") -> BatchCase:
     """A :class:`BatchCase` from itself or a mapping of its fields (unknown keys are errors)."""
     if isinstance(case, BatchCase):
         return case
     if isinstance(case, Mapping):
         unknown = sorted(set(case) - set(CASE_FIELDS))
         if unknown:
-            raise CaseError(f"unknown batch case field(s) {', '.join(map(repr, unknown))}; "
-                            f"expected some of {', '.join(CASE_FIELDS)}")
+            raise CaseError(f"unknown batch case field(s) {', '.join(map(repr, unknown))} in "
+                            f"{name}; expected some of {', '.join(CASE_FIELDS)}")
+        missing = [f for f in REQUIRED_FIELDS if f not in case]
+        if missing:
+            raise CaseError(f"{name} lacks the field(s) {', '.join(map(repr, missing))}; "
+                            f"{', '.join(REQUIRED_FIELDS)} are required")
         return BatchCase(**case)
-    raise CaseError(f"a batch case must be a BatchCase or a mapping of its fields; "
+    raise CaseError(f"{name} must be a BatchCase or a mapping of its fields; "
                     f"got {type(case).__name__}")
+
+
+def _modal_vector(value, name: str, n: int) -> np.ndarray:
+    """``value`` as a finite (n,) float array, or CaseError naming ``name``."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise CaseError(f"{name} must be a finite array of shape ({n},); got "
+                        f"{type(value).__name__}") from None
+    if arr.shape != (n,):
+        raise CaseError(f"{name} must have shape ({n},); got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        j = int(np.flatnonzero(~np.isfinite(arr))[0])
+        raise CaseError(f"{name} must be finite; got {arr[j]} at index {j}")
+    return arr
+
+
+def _check_case(i: int, c: BatchCase, system) -> tuple[BatchCase, int]:
+    """Case i with its numbers checked, each refusal naming ``cases[i].<field>``, the value
+    received and what was expected; and its number of steps."""
+    name = f"cases[{i}]"
+    speed = validation.speed(c.speed, f"{name}.speed")
+    alpha = validation.alpha0_deg(c.alpha0_deg, f"{name}.alpha0_deg")
+    expected = "a finite positive duration in s"
+    duration = validation._real(c.duration, f"{name}.duration", expected)
+    if duration <= 0:
+        raise CaseError(f"{name}.duration must be {expected}; got {validation._shown(c.duration)}")
+    steps = count_steps(duration, system.lattice.time_step(speed), f"{name}.duration")
+    n = system.n_modes
+    if c.perturbation is not None:
+        _modal_vector(c.perturbation, f"{name}.perturbation", n)
+    if c.state is not None:
+        if not isinstance(c.state, MarchState):
+            raise CaseError(f"{name}.state must be a MarchState (a run's final_state); got "
+                            f"{type(c.state).__name__}")
+        _modal_vector(c.state.q, f"{name}.state.q", n)
+        _modal_vector(c.state.v, f"{name}.state.v", n)
+        _modal_vector(c.state.aero, f"{name}.state.aero", system.aero.n_states)
+    if c.initial is not None:
+        if not hasattr(c.initial, "q"):
+            raise CaseError(f"{name}.initial must be a static equilibrium (system.static(U, "
+                            f"alpha0)); got {type(c.initial).__name__}")
+        _modal_vector(c.initial.q, f"{name}.initial.q", n)
+    return c, steps
+
+
+def _checked_options(tol, max_iter, runaway_over_thickness, workers):
+    tol = validation.positive(tol, "tol", maximum=1.0)
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) \
+            or max_iter < 1:
+        raise CaseError(f"max_iter must be a whole number of Newton iterations >= 1; "
+                        f"got {validation._shown(max_iter)}")
+    runaway = validation.positive(runaway_over_thickness, "runaway_over_thickness",
+                                  maximum=1e12)
+    if workers is not None and (isinstance(workers, bool)
+                                or not isinstance(workers, (int, np.integer)) or workers < 1):
+        raise CaseError(f"workers must be None or a whole number >= 1; "
+                        f"got {validation._shown(workers)}")
+    return tol, int(max_iter), runaway, workers
 
 
 @dataclass(frozen=True, eq=False)
@@ -228,6 +296,10 @@ def _check_systems(system_or_systems, n_cases: int) -> list:
     from .system import CoupledSystem
     if isinstance(system_or_systems, CoupledSystem):
         return [system_or_systems] * n_cases
+    if isinstance(system_or_systems, (str, bytes, Mapping)) or not isinstance(
+            system_or_systems, Iterable):
+        raise CaseError(f"systems must be one CoupledSystem or a sequence of one per case "
+                        f"({n_cases}); got {type(system_or_systems).__name__}")
     systems = list(system_or_systems)
     if len(systems) != n_cases:
         raise CaseError(f"systems must be one CoupledSystem or one per case ({n_cases}); "
@@ -256,6 +328,32 @@ def _assign(cost: np.ndarray, workers: int) -> tuple[np.ndarray, np.ndarray]:
     order = np.array([c for g in groups for c in g], dtype=np.int64)
     bounds = np.cumsum([0] + [len(g) for g in groups]).astype(np.int64)
     return order, bounds
+
+
+def _check_memory(steps: np.ndarray, gust: np.ndarray, n: int, nw: int,
+                  full_history: bool) -> None:
+    """Refuse a batch larger than the machine's memory before building or allocating it.
+
+    The histories are padded to the longest case: (n_cases, max_steps + 1) per stored
+    quantity, q and v of n modes with ``history="full"``, the tip deflection and velocity
+    otherwise, and the Newton iteration counts; a gust case holds its (n_steps + 1, n_wing)
+    normal-wash twice (its array and the batch's concatenation).
+    """
+    rows = int(steps.size) * (int(steps.max()) + 1)
+    need = rows * ((2 * n * 8) if full_history else 16) + rows * 4
+    need += int(np.sum((steps[gust] + 1).astype(float))) * nw * 8 * 2
+    try:
+        have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):
+        return
+    if need > have:
+        i = int(np.argmax(steps))
+        raise CaseError(
+            f"the histories and gusts of this batch need {need / 2**30:.3g} GiB, more than this machine's "
+            f"{have / 2**30:.3g} GiB: {steps.size} case(s) padded to the longest, cases[{i}] "
+            f"({int(steps[i])} steps)" + ("; history='tip' stores 16 bytes per case-step "
+                                          "instead of " + str(16 * n) if full_history else "")
+            + "; march fewer or shorter cases per call")
 
 
 def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
@@ -297,9 +395,16 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
 
     from .kernel import jacobian_pairs, march_batch_kernel
 
-    cases = tuple(as_case(c) for c in cases)
+    if isinstance(cases, (BatchCase, Mapping, str, bytes)) or not isinstance(cases, Iterable):
+        raise CaseError(f"cases must be a sequence of BatchCase (or mappings of their fields); "
+                        f"got {type(cases).__name__}"
+                        + (" (put a single case in a list)" if isinstance(cases, BatchCase)
+                           else ""))
+    cases = tuple(as_case(c, f"cases[{i}]") for i, c in enumerate(cases))
     if not cases:
         raise CaseError("cases must hold at least one case; got none")
+    tol, max_iter, runaway_over_thickness, workers = _checked_options(
+        tol, max_iter, runaway_over_thickness, workers)
     if history not in HISTORIES:
         raise CaseError(f"history must be one of {', '.join(map(repr, HISTORIES))}; "
                         f"got {history!r}")
@@ -317,17 +422,27 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
     n, na, nw = ref.n_modes, ref.aero.n_states, ref.lattice.n_wing
     nc = len(cases)
 
+    checked = [_check_case(i, c, system) for i, (system, c) in enumerate(zip(systems, cases))]
+    _check_memory(np.array([k for _, k in checked], dtype=np.int64),
+                  np.array([c.gust_normalwash is not None for c, _ in checked]), n, nw,
+                  history == "full")
     statics, ops, starts, steps, gusts = [], [], [], [], []
     eq_memo, ops_memo = {}, {}
-    for system, c in zip(systems, cases):
-        b = speed_blocks(system, c.speed)
-        k = count_steps(c.duration, b.dt)
-        wg = None if c.gust_normalwash is None else gust_array(c.gust_normalwash, k, nw)
+    for i, (system, (c, k)) in enumerate(zip(systems, checked)):
+        wg = None if c.gust_normalwash is None else gust_array(
+            c.gust_normalwash, k, nw, f"cases[{i}].gust_normalwash")
         initial = c.initial
         if initial is None:
             key = (bool(system.nonlinear), float(c.speed), float(c.alpha0_deg))
             if key not in eq_memo:
-                eq_memo[key] = system.static(c.speed, c.alpha0_deg)
+                try:
+                    eq_memo[key] = system.static(c.speed, c.alpha0_deg)
+                except ConvergenceError as err:  # name the case: the batch cannot start
+                    raise ConvergenceError(
+                        f"cases[{i}] (U = {float(c.speed):g} m/s, alpha0 = "
+                        f"{float(c.alpha0_deg):g} deg) has no static equilibrium to start "
+                        f"from, so no case was marched: {err}", last_iterate=err.last_iterate,
+                        residual=err.residual) from err
             initial = eq_memo[key]
         eq, q, v, a = start_state(system, c.speed, c.alpha0_deg, k, initial, c.perturbation,
                                   c.state, wg)
@@ -392,7 +507,7 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
         stack("Qn"), stack("Qc"), Gn, Gc, wg_all, wg_start, has_gust, nonlinear,
         np.ascontiguousarray(cubic.cubic_index), np.ascontiguousarray(cubic.coefficients),
         np.ascontiguousarray(cubic.quadratic_index), jacobian_pairs(cubic.jacobian_coefficients),
-        float(tol), int(max_iter), tip, runaway, structured, Ev, Eq, w_alpha, *lat,
+        tol, max_iter, tip, runaway, structured, Ev, Eq, w_alpha, *lat,
         full_history, Q, V, TW, TV, iters, q_end, v_end, a_end, status, last)
     if full_history:  # NaN beyond the last step computed, as Q and V
         TW, TV = Q @ tip, V @ tip
@@ -406,7 +521,7 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
         final_aero=readonly(a_end), newton_iterations=readonly(iters[:, :m]),
         statics=tuple(statics), tip_shape=tip, thickness=float(s.thickness),
         aero=ref.aero.describe(), aero_step="structured" if structured else "dense",
-        tol=float(tol), max_iter=int(max_iter),
+        tol=tol, max_iter=max_iter,
         runaway_over_thickness=float(runaway_over_thickness))
 
 

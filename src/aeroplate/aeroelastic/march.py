@@ -151,15 +151,30 @@ def reference_march(q0, v0, a0, n_steps, ops: StepOperators, wg, has_gust, cubic
     return Q, V, iters, 0, n_steps, a
 
 
-def gust_array(gust_normalwash, n_steps: int, n_wing: int) -> np.ndarray:
-    """The gust normal-wash at the integer steps as an (n_steps + 1, n_wing) array."""
-    if callable(gust_normalwash):
-        arr = np.array([gust_normalwash(k) for k in range(n_steps + 1)], dtype=float)
-    else:
-        arr = np.asarray(gust_normalwash, dtype=float)
+def gust_array(gust_normalwash, n_steps: int, n_wing: int,
+               name: str = "gust normal-wash") -> np.ndarray:
+    """The gust normal-wash at the integer steps as an (n_steps + 1, n_wing) array.
+
+    Refused (CaseError naming ``name``) unless it has that shape and finite values: a NaN
+    in the input would otherwise surface only as a Newton failure or a non-finite state.
+    """
+    try:
+        if callable(gust_normalwash):
+            arr = np.array([gust_normalwash(k) for k in range(n_steps + 1)], dtype=float)
+        else:
+            arr = np.asarray(gust_normalwash, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise CaseError(f"{name} must be an ({n_steps + 1}, {n_wing}) array of numbers or a "
+                        f"callable(step index) -> ({n_wing},); got {type(gust_normalwash).__name__}"
+                        f" ({err})") from None
     if arr.shape != (n_steps + 1, n_wing):
-        raise CaseError(f"gust normal-wash must have shape ({n_steps + 1}, {n_wing}); "
+        raise CaseError(f"{name} must have shape ({n_steps + 1}, {n_wing}); "
                         f"got {arr.shape}")
+    bad = np.argwhere(~np.isfinite(arr))
+    if bad.size:
+        k, j = (int(x) for x in bad[0])
+        raise CaseError(f"{name} must be finite; got {arr[k, j]} at step {k}, collocation "
+                        f"point {j} ({len(bad)} non-finite value(s))")
     return arr
 
 
