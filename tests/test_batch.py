@@ -297,6 +297,38 @@ def test_a_case_without_static_equilibrium_is_named(rom_linear):
         march_batch(rom_linear, cases)
 
 
+def test_ctrl_c_stops_a_long_batch_at_once(rom):
+    # A compiled call returns to the interpreter only at its end, so a Ctrl-C would wait for
+    # the whole batch (here about 2 x 10^6 case-steps, several seconds at the 3-6 us per
+    # case-step of docs/batched-march.md).  The interrupt, sent 0.5 s into the march, must
+    # stop it within 1.5 s (each worker stops before its next step, a few microseconds; the
+    # rest is the margin of a shared machine), and leave no march running.
+    import os
+    import signal
+    import threading
+    import time
+
+    n = rom.n_modes
+    p = np.zeros(n)
+    p[:3] = 2e-5
+    cases = [BatchCase(20.0 + 0.5 * i, 1.0, 300.0, perturbation=p) for i in range(8)]
+    march_batch(rom, [BatchCase(20.0, 1.0, 0.01)])  # compiled
+    for c in cases:
+        rom.static(c.speed, c.alpha0_deg)
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    t0 = time.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        march_batch(rom, cases, history="tip")
+    elapsed = time.perf_counter() - t0
+    timer.join()
+    assert elapsed < 2.0, f"Ctrl-C took {elapsed - 0.5:.1f} s to stop the batch"
+    assert not any(t.name == "aeroplate-march-batch" for t in threading.enumerate())
+    # the next batch is unaffected: bit-identical to the case run alone
+    c = BatchCase(22.0, 1.0, 0.05, perturbation=p)
+    _assert_identical(march_batch(rom, [c]).result(0), _single(rom, c))
+
+
 def test_docstring_examples(default_model):
     import doctest
 

@@ -23,6 +23,7 @@ propagator; that equals the dense march to round-off, not bit for bit.
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
 
@@ -330,6 +331,49 @@ def _assign(cost: np.ndarray, workers: int) -> tuple[np.ndarray, np.ndarray]:
     return order, bounds
 
 
+def _interruptible(abort: np.ndarray, kernel, *args) -> None:
+    """``kernel(*args)`` (a nogil compiled call), stopped promptly by Ctrl-C.
+
+    A compiled call does not return to the interpreter, which therefore cannot raise
+    KeyboardInterrupt until it has finished: minutes, for a large batch.  From the main
+    thread the call runs in a helper thread while this one waits in short joins, which
+    take the signal; on KeyboardInterrupt it sets ``abort[0]``, which every case reads
+    before each step, waits for the call to stop (microseconds), and re-raises.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        kernel(*args)  # only the main thread receives Ctrl-C
+        return
+    failure = []
+    done = threading.Event()
+
+    def run():
+        try:
+            kernel(*args)
+        except BaseException as err:  # re-raised in the caller's thread
+            failure.append(err)
+        finally:
+            done.set()
+
+    worker = threading.Thread(target=run, name="aeroplate-march-batch", daemon=True)
+    worker.start()
+    try:
+        # short waits: the signal may reach another thread than this one, and its Python
+        # handler runs only when this thread next runs Python code.  (An Event, not
+        # Thread.join: a join interrupted by KeyboardInterrupt marks the thread as stopped
+        # while it still runs, bpo-45274, and the next join would not wait.)
+        while not done.wait(0.05):
+            pass
+    except BaseException:
+        abort[0] = 1
+        while not done.wait(0.05):
+            pass
+        worker.join()
+        raise
+    worker.join()
+    if failure:
+        raise failure[0]
+
+
 def _check_memory(steps: np.ndarray, gust: np.ndarray, n: int, nw: int,
                   full_history: bool) -> None:
     """Refuse a batch larger than the machine's memory before building or allocating it.
@@ -498,9 +542,10 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
     cubic = s.cubic
     tip = np.ascontiguousarray(ref.tip_shape)
     runaway = np.full(nc, float(runaway_over_thickness * s.thickness))
-    march_batch_kernel(
-        order, bounds, np.stack([x[0] for x in starts]), np.stack([x[1] for x in starts]),
-        np.stack([x[2] for x in starts]), steps, np.array([o.dt for o in ops]),
+    abort = np.zeros(1, dtype=np.int64)
+    _interruptible(
+        abort, march_batch_kernel, order, bounds, np.stack([x[0] for x in starts]),
+        np.stack([x[1] for x in starts]), np.stack([x[2] for x in starts]), steps, np.array([o.dt for o in ops]),
         stack("H"), stack("Hinv"), stack("Rq"), stack("Rv"), stack("Ra"), Pa,
         stack("A_vn", False), stack("A_qn", False), stack("A_vc", False), stack("A_qc", False),
         stack("a_const") if not structured else np.zeros((nc, na)), stack("f_const"),
@@ -508,7 +553,7 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
         np.ascontiguousarray(cubic.cubic_index), np.ascontiguousarray(cubic.coefficients),
         np.ascontiguousarray(cubic.quadratic_index), jacobian_pairs(cubic.jacobian_coefficients),
         tol, max_iter, tip, runaway, structured, Ev, Eq, w_alpha, *lat,
-        full_history, Q, V, TW, TV, iters, q_end, v_end, a_end, status, last)
+        full_history, Q, V, TW, TV, iters, q_end, v_end, a_end, status, last, abort)
     if full_history:  # NaN beyond the last step computed, as Q and V
         TW, TV = Q @ tip, V @ tip
     return BatchMarch(

@@ -8,7 +8,7 @@ equations are documented in :mod:`aeroplate.aeroelastic.march`, and
 :func:`~aeroplate.aeroelastic.march.reference_march` is the same loop in numpy.
 
 Status codes: 0 completed, 1 Newton did not converge, 2 non-finite state,
-3 runaway tip deflection.  On a non-zero status the arrays are valid up to the
+3 runaway tip deflection (and ABORTED, 4, for a batch stopped by Ctrl-C).  On a non-zero status the arrays are valid up to the
 returned step index.
 """
 
@@ -16,6 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
+
+ABORTED = 4
+"""Status of a batched case stopped by the abort flag (Ctrl-C); never returned to users."""
 
 
 @njit(cache=True)
@@ -276,7 +279,8 @@ def _lattice_step(gamma, w_next, Winv, Kwk, first, strip, ns, nr, beta, bound, r
 def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_vc, A_qc,
                 a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_off, has_gust, nonlinear, idx3, Nc, idx2,
                 JcP, tol, max_iter, tip, runaway, structured, Ev, Eq, w_alpha, Winv, Kwk, first,
-                strip, ns, nr, beta, full_history, Q, V, TW, TV, iters, q_end, v_end, a_end):
+                strip, ns, nr, beta, full_history, Q, V, TW, TV, iters, q_end, v_end, a_end,
+                abort):
     """One case of the batched march: march_kernel's algorithm writing into the given outputs.
 
     The gust rows of this case are wg[wg_off:wg_off + n_steps + 1].  With
@@ -284,7 +288,9 @@ def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_
     deflection and velocity TW, TV (n_steps + 1,).  q_end, v_end, a_end receive the
     last state computed.  ``structured`` (full-order lattice only) replaces the dense
     a' = Pa a + ... by the lattice step of w' = Ev v' + Eq q' + w_alpha + w_gust'.
-    Returns (status, last step index) with march_kernel's codes.
+    Returns (status, last step index) with march_kernel's codes, or status ABORTED when
+    ``abort[0]`` was set (by another thread: Ctrl-C) before a step; reading the flag does
+    not enter the arithmetic.
     """
     n = q0.shape[0]
     na = a0.shape[0]
@@ -347,6 +353,10 @@ def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_
     if nonlinear:
         _force_m(q, idx3, Nc, mono, fq)
     for k in range(n_steps):
+        if abort[0] != 0:
+            status = ABORTED
+            last = k
+            break
         st[:n] = q
         st[n:2 * n] = v
         st[2 * n:] = a
@@ -459,17 +469,20 @@ def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_
     return status, last
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def march_batch_kernel(order, bounds, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn,
                        A_qn, A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start,
                        has_gust, nonlinear, idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway,
                        structured, Ev, Eq, w_alpha, Winv, Kwk, first, strip, ns, nr, beta,
-                       full_history, Q, V, TW, TV, iters, q_end, v_end, a_end, status, last):
+                       full_history, Q, V, TW, TV, iters, q_end, v_end, a_end, status, last,
+                       abort):
     """Many cases of one system, one worker thread per group of cases.
 
     Per-case inputs are stacked along a leading case axis (Pa, Gn, Gc and the lattice
     arrays are shared); worker w runs the cases order[bounds[w]:bounds[w + 1]] one after
     another with :func:`_march_case`.  A case that fails (status != 0) stops alone.
+    Without the GIL (``nogil``), so that the caller's thread can take a Ctrl-C meanwhile
+    and set ``abort[0]``: every case then stops before its next step (status ABORTED).
     """
     for w in prange(bounds.shape[0] - 1):
         for j in range(bounds[w], bounds[w + 1]):
@@ -480,7 +493,7 @@ def march_batch_kernel(order, bounds, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, 
                 Gc, wg, wg_start[c], has_gust[c], nonlinear[c], idx3, Nc, idx2, JcP, tol,
                 max_iter, tip, runaway[c], structured, Ev[c], Eq[c], w_alpha[c], Winv, Kwk,
                 first, strip, ns, nr, beta, full_history, Q[c], V[c], TW[c], TV[c], iters[c],
-                q_end[c], v_end[c], a_end[c])
+                q_end[c], v_end[c], a_end[c], abort)
             status[c] = st
             last[c] = k
 
@@ -507,5 +520,5 @@ def march_case_kernel(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_
                             A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, 0, has_gust, nonlinear,
                             idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway, structured, Ev, Eq,
                             w_alpha, Winv, Kwk, first, strip, ns, nr, beta, True, Q, V, tw, tw,
-                            iters, q_end, v_end, a_end)
+                            iters, q_end, v_end, a_end, np.zeros(1, dtype=np.int64))
     return Q, V, iters, status, k, a_end
