@@ -329,6 +329,21 @@ def test_ctrl_c_stops_a_long_batch_at_once(rom):
     _assert_identical(march_batch(rom, [c]).result(0), _single(rom, c))
 
 
+def test_each_speed_of_a_large_study_builds_its_blocks_once(rom_linear):
+    # The per-speed blocks are memoized for the last 512 speeds (blocks.py).  A study of
+    # more speeds than that must build each speed's blocks once, not again in a second pass
+    # over the cases (which an LRU memo of 512 misses entirely: at 2000 speeds that pass
+    # took 0.8 s of 6.4 s and held 250 MB of blocks).  Linear cases: cheap statics.
+    from aeroplate.aeroelastic.blocks import _blocks
+
+    speeds = 15.0 + 0.0137 * np.arange(520) + 1e-6  # speeds no other test uses
+    before = _blocks.cache_info().misses
+    runs = march_batch(rom_linear, [BatchCase(float(u), 1.0, 0.003) for u in speeds],
+                       history="tip")
+    assert runs.completed.all()
+    assert _blocks.cache_info().misses - before == speeds.size
+
+
 def test_docstring_examples(default_model):
     import doctest
 

@@ -111,7 +111,7 @@ def _check_case(i: int, c: BatchCase, system) -> tuple[BatchCase, int]:
     received and what was expected; and its number of steps."""
     name = f"cases[{i}]"
     speed = validation.speed(c.speed, f"{name}.speed")
-    alpha = validation.alpha0_deg(c.alpha0_deg, f"{name}.alpha0_deg")
+    validation.alpha0_deg(c.alpha0_deg, f"{name}.alpha0_deg")
     expected = "a finite positive duration in s"
     duration = validation._real(c.duration, f"{name}.duration", expected)
     if duration <= 0:
@@ -470,7 +470,7 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
     _check_memory(np.array([k for _, k in checked], dtype=np.int64),
                   np.array([c.gust_normalwash is not None for c, _ in checked]), n, nw,
                   history == "full")
-    statics, ops, starts, steps, gusts = [], [], [], [], []
+    statics, ops, starts, steps, gusts, ev, eq_ = [], [], [], [], [], [], []
     eq_memo, ops_memo = {}, {}
     for i, (system, (c, k)) in enumerate(zip(systems, checked)):
         wg = None if c.gust_normalwash is None else gust_array(
@@ -494,6 +494,9 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
         if okey not in ops_memo:
             ops_memo[okey] = step_operators(system, c.speed, c.alpha0_deg)
         statics.append(eq)
+        b = speed_blocks(system, c.speed)  # memoized: the blocks start_state has just used
+        ev.append(b.Ev)
+        eq_.append(b.Eq)
         ops.append(ops_memo[okey])
         starts.append((q, v, a))
         steps.append(k)
@@ -508,9 +511,8 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
         return np.ascontiguousarray(np.stack([getattr(o, name) for o in ops]))
 
     o0 = ops[0]
-    blocks = [speed_blocks(sy, c.speed) for sy, c in zip(systems, cases)]
-    Ev = np.ascontiguousarray(np.stack([b.Ev for b in blocks]))
-    Eq = np.ascontiguousarray(np.stack([b.Eq for b in blocks]))
+    Ev = np.ascontiguousarray(np.stack(ev))
+    Eq = np.ascontiguousarray(np.stack(eq_))
     w_alpha = np.stack([incidence_normalwash(c.alpha0_deg, nw) for c in cases])
     has_gust = np.array([g is not None for g in gusts])
     wg_start = np.zeros(nc, dtype=np.int64)
