@@ -108,7 +108,8 @@ def test_batch_is_bit_identical_to_single_marches(rom, rom_linear):
     assert np.all(np.abs(tip.tip_deflection - w)[ok] <= (1e-13 * scale * np.ones_like(w))[ok])
 
 
-def test_failed_cases_keep_their_partial_history_and_do_not_stop_the_others(rom, rom_linear):
+def test_failed_cases_keep_their_partial_history_and_do_not_stop_the_others(rom, rom_linear,
+                                                                            tmp_path):
     # A linear case beyond flutter runs away (test_aeroelastic.py::test_runaway_...), a
     # nonlinear case started 300 h away from equilibrium exceeds the Newton iterations at its
     # first step; both stop alone with what they computed, exactly as their single runs do.
@@ -139,9 +140,24 @@ def test_failed_cases_keep_their_partial_history_and_do_not_stop_the_others(rom,
     assert runs.error(0) is None
     d = runs.to_dict()
     assert [x["message"] for x in d["cases"]] == list(runs.messages)
+    # the JSON says what failed and where, as the exception march raises
+    assert [x["error"] for x in d["cases"]] == [
+        None if e is None else str(e) for e in map(runs.error, range(runs.n_cases))]
+    assert "did not converge" in d["cases"][2]["error"]
     ds = runs.to_xarray()
     assert ds.status.values.tolist() == [0, 3, 1, 0, 0]
     assert np.array_equal(ds.tip_deflection.values, runs.tip_deflection, equal_nan=True)
+    # a real NetCDF file (the engine aeroplate's CLI writes), reopened: same values and units
+    import xarray as xr
+    path = tmp_path / "batch.nc"
+    ds.to_netcdf(path, engine="h5netcdf")
+    with xr.open_dataset(path, engine="h5netcdf") as back:
+        assert back.status.values.tolist() == [0, 3, 1, 0, 0]
+        assert back.status.attrs["flag_meanings"].split()[1] == "Newton_failed"
+        assert np.array_equal(back.n_steps.values, runs.n_steps)
+        assert np.array_equal(back.steps_done.values, runs.steps_done)
+        assert np.array_equal(back.tip_deflection.values, runs.tip_deflection, equal_nan=True)
+        assert back.tip_deflection.attrs["units"] == "m" and back.speed.attrs["units"] == "m/s"
 
 
 def test_start_state_mirrors_march(rom):

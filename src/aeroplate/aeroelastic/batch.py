@@ -257,7 +257,8 @@ class BatchMarch:
             partial=part)
 
     def to_xarray(self):
-        """Tip histories over (case, step), with each case's speed, incidence, dt and status.
+        """Tip histories over (case, step), with each case's speed, incidence, dt, status
+        and numbers of steps requested and computed.
 
         Times differ between cases (dt = dx / U): the time of step k of case i is
         k * dt[i]; steps beyond ``steps_done`` are NaN.
@@ -266,7 +267,13 @@ class BatchMarch:
         return xr.Dataset(
             {"tip_deflection": (("case", "step"), self.tip_deflection, {"units": "m"}),
              "tip_velocity": (("case", "step"), self.tip_velocity, {"units": "m/s"}),
-             "status": ("case", self.status), "steps_done": ("case", self.steps_done),
+             "status": ("case", self.status,
+                        {"flag_values": np.arange(len(STATUS_MESSAGES)),
+                         "flag_meanings": " ".join(m.replace(" ", "_")
+                                                   for m in STATUS_MESSAGES)}),
+             "n_steps": ("case", self.n_steps, {"long_name": "steps requested"}),
+             "steps_done": ("case", self.steps_done,
+                            {"long_name": "last step computed"}),
              "final_q": (("case", "mode"), self.final_q, {"units": "m kg^1/2"})},
             coords={"case": np.arange(self.n_cases),
                     "step": np.arange(self.tip_deflection.shape[1]),
@@ -278,7 +285,8 @@ class BatchMarch:
                    "status_codes": "0 completed, 1 Newton failed, 2 non-finite state, 3 runaway"})
 
     def to_dict(self) -> dict:
-        """The JSON form: one summary per case (SI units)."""
+        """The JSON form: one summary per case (SI units); a failed case's ``error`` is the
+        message of the exception ``system.march`` raises for it (None if it completed)."""
         out = []
         for i in range(self.n_cases):
             k = int(self.steps_done[i])
@@ -288,6 +296,8 @@ class BatchMarch:
                         "n_steps": int(self.n_steps[i]), "steps_done": k,
                         "completed": bool(self.status[i] == 0),
                         "message": STATUS_MESSAGES[int(self.status[i])],
+                        # what failed, where: the text of the exception march would raise
+                        "error": None if self.status[i] == 0 else str(self.error(i)),
                         "final_tip_deflection_m": float(w[-1]),
                         "max_abs_tip_deflection_m": float(np.max(np.abs(w)))})
         return {"aero": self.aero, "aero_step": self.aero_step, "cases": out}
