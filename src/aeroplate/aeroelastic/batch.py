@@ -403,8 +403,8 @@ def _check_memory(steps: np.ndarray, gust: np.ndarray, n: int, nw: int,
     if need > have:
         i = int(np.argmax(steps))
         raise CaseError(
-            f"the histories and gusts of this batch need {need / 2**30:.3g} GiB, more than this machine's "
-            f"{have / 2**30:.3g} GiB: {steps.size} case(s) padded to the longest, cases[{i}] "
+            f"the histories and gusts of this batch need {need / 2**30:.3g} GiB, more than "
+            f"this machine's {have / 2**30:.3g} GiB: {steps.size} case(s) padded to the longest, cases[{i}] "
             f"({int(steps[i])} steps)" + ("; history='tip' stores 16 bytes per case-step "
                                           "instead of " + str(16 * n) if full_history else "")
             + "; march fewer or shorter cases per call")
@@ -557,7 +557,8 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
     abort = np.zeros(1, dtype=np.int64)
     _interruptible(
         abort, march_batch_kernel, order, bounds, np.stack([x[0] for x in starts]),
-        np.stack([x[1] for x in starts]), np.stack([x[2] for x in starts]), steps, np.array([o.dt for o in ops]),
+        np.stack([x[1] for x in starts]), np.stack([x[2] for x in starts]), steps,
+        np.array([o.dt for o in ops]),
         stack("H"), stack("Hinv"), stack("Rq"), stack("Rv"), stack("Ra"), Pa,
         stack("A_vn", False), stack("A_qn", False), stack("A_vc", False), stack("A_qc", False),
         stack("a_const") if not structured else np.zeros((nc, na)), stack("f_const"),

@@ -8,8 +8,8 @@ equations are documented in :mod:`aeroplate.aeroelastic.march`, and
 :func:`~aeroplate.aeroelastic.march.reference_march` is the same loop in numpy.
 
 Status codes: 0 completed, 1 Newton did not converge, 2 non-finite state,
-3 runaway tip deflection (and ABORTED, 4, for a batch stopped by Ctrl-C).  On a non-zero status the arrays are valid up to the
-returned step index.
+3 runaway tip deflection (and ABORTED, 4, for a batch stopped by Ctrl-C).  On a
+non-zero status the arrays are valid up to the returned step index.
 """
 
 from __future__ import annotations

@@ -10,7 +10,8 @@ with the matrices of :mod:`aeroplate.aeroelastic.linearization`.  They are
 gathered once per run in :class:`~aeroplate.aeroelastic.operators.StepOperators`,
 and the same tuple feeds the compiled loop
 (:func:`aeroplate.aeroelastic.operators.compiled_march`, numba) and its plain-numpy
-reference (:func:`reference_march`), which the tests hold equal.  A run that leaves the finite numbers or runs away stops with
+reference (:func:`reference_march`), which the tests hold equal.  A run that leaves the
+finite numbers or runs away stops with
 :class:`~aeroplate.errors.DivergenceError`; Newton exceeding its iterations
 raises :class:`~aeroplate.errors.ConvergenceError`; both carry the partial
 :class:`MarchResult`.
@@ -165,8 +166,8 @@ def gust_array(gust_normalwash, n_steps: int, n_wing: int,
             arr = np.asarray(gust_normalwash, dtype=float)
     except (TypeError, ValueError) as err:
         raise CaseError(f"{name} must be an ({n_steps + 1}, {n_wing}) array of numbers or a "
-                        f"callable(step index) -> ({n_wing},); got {type(gust_normalwash).__name__}"
-                        f" ({err})") from None
+                        f"callable(step index) -> ({n_wing},); got "
+                        f"{type(gust_normalwash).__name__} ({err})") from None
     if arr.shape != (n_steps + 1, n_wing):
         raise CaseError(f"{name} must have shape ({n_steps + 1}, {n_wing}); "
                         f"got {arr.shape}")
