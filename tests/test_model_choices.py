@@ -91,9 +91,33 @@ def test_headline_values_are_the_librarys(study, default_model):
     assert not study.classified and study.configuration.startswith("published configuration")
     table = headline_table(study)
     row = next(line for line in table.splitlines() if line.startswith("| reference |"))
-    assert f"| {tip:.3f} |" in row and f"| {onsets[0]:.1f} |" in row
+    assert f"| {tip:.3f} |" in row
     assert "first onset (not classified) at 0 deg" in table
     assert f"on {onsets[0]:.1f} m/s" in boundary_table(study)
+
+
+def test_a_branch_unstable_at_the_lowest_speed_is_reported(study, default_model):
+    # The published reference case at 17-23 m/s: the quarter-chord high-mode branches are
+    # unstable from 7.5 and 8.9 m/s, so at 17 m/s already; no crossing locates them, and the
+    # first onset found in the scan (mode 2, 20.2 m/s) is not the first onset.  The tables
+    # say the scan starts unstable instead of reporting 20.2 m/s as the first onset.
+    from aeroplate.analyses.branches import track_branches
+
+    study, _ = study
+    scan = track_branches(default_model.system("rom"), 0.0, np.arange(17.0, 23.5, 1.0),
+                          classify=False)
+    low = [b for b in scan.branches if b.speeds[0] == 17.0 and b.abs_eigenvalue[0] >= 1.0]
+    assert len(low) >= 1
+    worst = max(low, key=lambda b: b.abs_eigenvalue[0])
+    ref = study.variant("reference")
+    n, f, mode = ref.unstable_at_lowest[0.0]
+    assert n == len(low) and f == pytest.approx(worst.frequency_hz[0], rel=1e-12)
+    assert study.lowest_speed == 17.0
+    row = next(line for line in headline_table(study).splitlines()
+               if line.startswith("| reference |")).split(" | ")
+    assert row[2] == "unstable at 17" and row[3] == f"({f:.1f})"
+    assert f"{len(low):g} branch" in boundary_table(study)
+    assert "unstable at 17 m/s (onset below the scan" in boundary_table(study)
 
 
 def failed_stepping(store):

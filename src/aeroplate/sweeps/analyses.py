@@ -274,7 +274,7 @@ _STABILITY_OUT = [
 # -- flutter (a speed scan per point) -----------------------------------------------------
 
 def _run_flutter(model, p, st):
-    from ..analyses.branches import track_branches
+    from ..analyses.branches import dominant_modes, track_branches
     system = _system(model, st)
     scan = track_branches(system, p["alpha0_deg"], st["speeds"], classify=st["classify"],
                           build=model_for_case)
@@ -299,6 +299,12 @@ def _run_flutter(model, p, st):
     first = onsets[0] if onsets else None
     after = [c for c in recov if first is not None and c.speed > first.speed]
     phys = scan.first_physical_onset if st["classify"] else None
+    # A branch already unstable at the lowest speed has its onset below the scan: no
+    # crossing locates it, so the onsets above say nothing of it; count it, and give the
+    # frequency and leading mode of the most unstable one.
+    low = [b for b in scan.branches
+           if b.speeds.size and b.speeds[0] <= scan.speeds[0] and b.abs_eigenvalue[0] >= 1.0]
+    worst = max(low, key=lambda b: b.abs_eigenvalue[0], default=None)
     vals = {"first_onset_speed_m_s": _nan_if_none(first and first.speed),
             "first_onset_frequency_hz": _nan_if_none(first and first.frequency_hz),
             "first_recovery_speed_m_s": _nan_if_none(after[0].speed if after else None),
@@ -306,6 +312,11 @@ def _run_flutter(model, p, st):
             "first_physical_onset_speed_m_s": _nan_if_none(phys and phys["speed_m_s"]),
             "first_physical_onset_frequency_hz": _nan_if_none(phys and phys["frequency_hz"]),
             "n_onsets": float(len(onsets)), "n_recoveries": float(len(recov)),
+            "n_unstable_at_lowest_speed": float(len(low)),
+            "unstable_at_lowest_speed_frequency_hz":
+                _nan_if_none(worst and float(worst.frequency_hz[0])),
+            "unstable_at_lowest_speed_lead_mode": _nan_if_none(
+                worst and (dominant_modes(worst.participation[0]) or (None,))[0]),
             "static_lost_from_speed_m_s": _nan_if_none(scan.static_lost_from), **out}
     error = ""
     if len(crossings) > n:
@@ -330,6 +341,12 @@ def _flutter_out(st):
         Output("first_physical_onset_frequency_hz", "Hz", "its frequency"),
         Output("n_onsets", "1", "onsets found over the speeds"),
         Output("n_recoveries", "1", "recoveries found over the speeds"),
+        Output("n_unstable_at_lowest_speed", "1",
+               "branches already unstable at the lowest speed (onset below the scan)"),
+        Output("unstable_at_lowest_speed_frequency_hz", "Hz",
+               "frequency of the most unstable of them at the lowest speed"),
+        Output("unstable_at_lowest_speed_lead_mode", "1",
+               "natural mode (1-based) leading it at the lowest speed"),
         Output("static_lost_from_speed_m_s", "m/s", "static equilibrium lost from (NaN: never)")]
     d = "boundary"
     return scalars + [

@@ -73,6 +73,9 @@ class VariantResult:
     flutter_note : {alpha0: "" when the speed scan finished, else why not}
     flutter_remark : {alpha0: the note of a finished scan (e.g. "8 boundaries, only the first
         4 stored"), or ""}
+    unstable_at_lowest : {alpha0: (count, frequency Hz, lead mode or None) of the branches
+        already unstable at the scan's lowest speed (their onsets lie below the scan and are
+        neither located nor classified); count 0 when none, NaN for a store without it}
     """
 
     name: str
@@ -86,6 +89,7 @@ class VariantResult:
     sweep_note: dict
     flutter_note: dict
     flutter_remark: dict
+    unstable_at_lowest: dict
 
 
 @dataclass(frozen=True)
@@ -95,6 +99,7 @@ class ModelChoices:
     Attributes
     ----------
     store : path of the zarr store
+    lowest_speed : the lowest speed of the flutter scans, m/s
     configuration : which configuration the base case is in (published or study)
     package_version : the version that wrote the store
     settings : {study: its settings as stored}
@@ -104,6 +109,7 @@ class ModelChoices:
     """
 
     store: str
+    lowest_speed: float
     configuration: str
     package_version: str
     settings: dict
@@ -168,6 +174,19 @@ def _boundaries(ds, variant: str, alpha: float) -> tuple[Boundary, ...]:
     return tuple(sorted(out, key=lambda b: b.speed_m_s))
 
 
+def _unstable_at_lowest(ds, variant: str, alpha: float) -> tuple:
+    """(count, frequency, lead mode) of the branches unstable at the scan's lowest speed;
+    (NaN, NaN, None) for a point not done or a store written before they were recorded."""
+    if "n_unstable_at_lowest_speed" not in ds or \
+            int(ds.status.sel(variant=variant, alpha0_deg=alpha)) != DONE:
+        return math.nan, math.nan, None
+    at = dict(variant=variant, alpha0_deg=alpha)
+    n = float(ds.n_unstable_at_lowest_speed.sel(**at))
+    f = float(ds.unstable_at_lowest_speed_frequency_hz.sel(**at))
+    m = float(ds.unstable_at_lowest_speed_lead_mode.sel(**at))
+    return n, f, None if math.isnan(m) else int(m)
+
+
 def read_model_choices(store: str | Path) -> ModelChoices:
     """The model-choice study from its zarr store (written by ``aeroplate sweep``)."""
     import xarray as xr
@@ -209,8 +228,12 @@ def read_model_choices(store: str | Path) -> ModelChoices:
             flutter_note={float(a): _value(fl, "n_onsets", name, alpha0_deg=a)[1]
                           for a in fl.alpha0_deg.values},
             flutter_remark={float(a): _remark(fl, name, alpha0_deg=a)
-                            for a in fl.alpha0_deg.values}))
-    return ModelChoices(path, configuration_of(case),
+                            for a in fl.alpha0_deg.values},
+            unstable_at_lowest={float(a): _unstable_at_lowest(fl, name, float(a))
+                                for a in fl.alpha0_deg.values}))
+    speeds = settings["flutter"].get("speeds")
+    lowest = float(speeds[0]) if isinstance(speeds, list) and speeds else math.nan
+    return ModelChoices(path, lowest, configuration_of(case),
                         str(tree.attrs.get("package_version", "")), settings, classified,
                         tuple(variants))
 
@@ -233,10 +256,27 @@ def _cell(value: float, note: str, text) -> str:
     return head if head.startswith("stopped at") else "failed"
 
 
+def _unstable_below(mc: ModelChoices, v: VariantResult, alpha: float) -> bool:
+    n = v.unstable_at_lowest.get(alpha, (math.nan,))[0]
+    return math.isfinite(n) and n > 0
+
+
+def _onset_cell(mc: ModelChoices, v: VariantResult, alpha: float, which: int) -> str:
+    """The first onset's speed (``which`` 0) or frequency (1); "unstable at U" where a branch
+    is unstable already at the scan's lowest speed U: the first onset is then below the scan,
+    whatever the onsets found above it (its frequency: that branch's at U, in brackets)."""
+    if not v.flutter_note[alpha] and _unstable_below(mc, v, alpha):
+        if which == 0:
+            return f"unstable at {_g(mc.lowest_speed)}"
+        return f"({_num(v.unstable_at_lowest[alpha][1])})"
+    return _cell(v.first_onset[alpha][which], v.flutter_note[alpha], _num)
+
+
 def headline_table(mc: ModelChoices) -> str:
     """The headline results per variant, as a Markdown table ("-": none found, "failed":
     the point failed, "stopped at f Hz": the stepping stopped there, "not computed": a
-    point the run has not reached)."""
+    point the run has not reached, "unstable at U": a branch is unstable already at the
+    scan's lowest speed U)."""
     v0 = mc.variants[0]
     fa = sorted(v0.first_onset)
     ra = sorted(v0.rms_peak_hz)
@@ -254,8 +294,8 @@ def headline_table(mc: ModelChoices) -> str:
             f"{' / '.join(f'{a:g}' for a in sa)} deg (Hz) |")
     lines = [head, "|---|---|---|---|---|---|"]
     for v in mc.variants:
-        onsets = " / ".join(_cell(v.first_onset[a][0], v.flutter_note[a], _num) for a in fa)
-        freq = _cell(v.first_onset[f0][1], v.flutter_note[f0], _num)
+        onsets = " / ".join(_onset_cell(mc, v, a, 0) for a in fa)
+        freq = _onset_cell(mc, v, f0, 1)
         peaks = " / ".join(_cell(v.rms_peak_hz[a], v.rms_peak_note[a],
                                  lambda x: "-" if not math.isfinite(x) else f"{x:g}")
                            for a in ra)
@@ -272,6 +312,14 @@ def _boundary_text(b: Boundary) -> str:
     return f"{kind} {b.speed_m_s:.1f} m/s {b.frequency_hz:.1f} Hz{mode}{tag}"
 
 
+def _below_text(mc: ModelChoices, v: VariantResult, alpha: float) -> str:
+    n, f, mode = v.unstable_at_lowest[alpha]
+    what = "1 branch" if n == 1 else f"{n:g} branches"
+    lead = f", mode {mode}" if mode is not None else ""
+    return (f"{what} unstable at {_g(mc.lowest_speed)} m/s (onset below the scan; the most "
+            f"unstable {f:.1f} Hz{lead})")
+
+
 def boundary_table(mc: ModelChoices) -> str:
     """Every stability boundary per variant and angle ('on' onset, 'off' recovery)."""
     alphas = sorted(mc.variants[0].boundaries)
@@ -279,7 +327,8 @@ def boundary_table(mc: ModelChoices) -> str:
              "|---|" + "---|" * len(alphas)]
     for v in mc.variants:
         cells = [_cell(math.nan, v.flutter_note[a], lambda _: "; ".join(
-                     _boundary_text(b) for b in v.boundaries[a]) or "none")
+                     [_below_text(mc, v, a)] * _unstable_below(mc, v, a)
+                     + [_boundary_text(b) for b in v.boundaries[a]]) or "none")
                  + (f" ({v.flutter_remark[a]})" if v.flutter_remark[a] else "")
                  for a in alphas]
         lines.append(f"| {v.name} | " + " | ".join(cells) + " |")
