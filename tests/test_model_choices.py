@@ -41,7 +41,8 @@ analysis = "simulate"
 axes = {alpha0_deg = [0.0]}
 [studies.sweep_dominant.settings]
 U = 20.0
-duration = 0.6
+duration = 0.5
+transient_s = 0.0
 gust = {kind = "sweep", f_start_hz = 0.0, f_end_hz = 40.0, sweep_duration = 0.5}
 """
 
@@ -118,6 +119,23 @@ def test_a_branch_unstable_at_the_lowest_speed_is_reported(study, default_model)
     assert row[2] == "unstable at 17" and row[3] == f"({f:.1f})"
     assert f"{len(low):g} branch" in boundary_table(study)
     assert "unstable at 17 m/s (onset below the scan" in boundary_table(study)
+
+
+def test_the_sweep_dominant_frequency_is_the_f10_one(study, default_model):
+    # The sweep column is the reference work's F10 quantity, the peak above 1 Hz of the
+    # tip-velocity spectrum over the whole sweep (aeroplate.studies.response.sweep_response),
+    # not the dominant deflection frequency of the steady window (for a sweep, which never
+    # settles, the last half of the run: 0.25-0.5 s here, the sweep's 20-40 Hz).
+    from aeroplate.gusts import Sweep
+    from aeroplate.studies.response import sweep_response
+
+    study, _ = study
+    r = sweep_response(default_model.system("rom"), 20.0, 0.0,
+                       Sweep(amplitude_deg=0.75, f_start=0.0, f_end=40.0, duration=0.5))
+    assert study.variant("reference").sweep_dominant_hz[0.0] == r.dominant_frequency_hz
+    row = next(line for line in headline_table(study).splitlines()
+               if line.startswith("| reference |"))
+    assert row.rstrip(" |").endswith(f"{r.dominant_frequency_hz:.1f}")
 
 
 def failed_stepping(store):

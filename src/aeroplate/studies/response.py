@@ -411,13 +411,21 @@ def sweep_responses(system: CoupledSystem, conditions, max_frequency_hz: float =
                           transient_s=0.0, keep=response)
 
 
-def _sweep_result(system, speed, alpha0_deg, sweep, r, max_frequency_hz) -> SweepResponse:
-    w, v = r.sensors["tip"]
-    f, A = amplitude_spectrum(v, r.dt)
+def velocity_spectrum_peak(v, dt: float, max_frequency_hz: float = 60.0):
+    """The sweep rule of F9/F10: the amplitude spectrum of the tip velocity ``v`` up to
+    ``max_frequency_hz`` and the frequency of its largest peak at or above 1 Hz (the
+    dominant frequency of the whole record when no bin lies there): (f, A, peak Hz)."""
+    f, A = amplitude_spectrum(v, dt)
     keep = f <= max_frequency_hz
     fmask, Ak = f[keep], A[keep]
     lo = fmask >= 1.0
-    dom = float(fmask[lo][np.argmax(Ak[lo])]) if lo.any() else dominant_frequency(v, r.dt)
+    dom = float(fmask[lo][np.argmax(Ak[lo])]) if lo.any() else dominant_frequency(v, dt)
+    return fmask, Ak, dom
+
+
+def _sweep_result(system, speed, alpha0_deg, sweep, r, max_frequency_hz) -> SweepResponse:
+    w, v = r.sensors["tip"]
+    fmask, Ak, dom = velocity_spectrum_peak(v, r.dt, max_frequency_hz)
     return SweepResponse(float(speed), float(alpha0_deg), sweep, r.time, w, v, r.gust_angle_deg,
                          sweep.instantaneous_frequency(r.time), fmask, Ak, dom,
                          model_labels(system), system.case)

@@ -20,7 +20,8 @@ stability           U, alpha0_deg               max_abs_eigenvalue, critical_fre
 flutter             alpha0_deg (speeds set)     first onset / recovery speed and frequency,
                                                 first physical onset, every boundary
 simulate            U, alpha0_deg, gust.*       tip rms_deflection_over_thickness,
-                                                rms_velocity_m_s, dominant_frequency_hz, mean
+                                                rms_velocity_m_s, dominant_frequency_hz,
+                                                velocity_peak_frequency_hz, mean
 frequency-response  U, alpha0_deg,              peak_frequency_hz, max rms, rms per frequency
                     gust.amplitude_deg
 lco-map             alpha0_deg (speeds set)     rms / h and frequency per speed
@@ -107,6 +108,13 @@ def _positive(value, name):
     if isinstance(value, bool) or not isinstance(value, (int, float)) or \
             not math.isfinite(value) or value <= 0:
         raise CaseError(f"{name} must be a finite number > 0; got {value!r}")
+    return float(value)
+
+
+def _non_negative(value, name):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+            not math.isfinite(value) or value < 0:
+        raise CaseError(f"{name} must be a finite number >= 0; got {value!r}")
     return float(value)
 
 
@@ -378,6 +386,7 @@ def _run_simulate(model, p, st):
     as ``aeroplate simulate`` does: its statistics up to ``simulated_s``, failed, with
     the reason."""
     from ..analyses.simulation import simulate
+    from ..studies.response import velocity_spectrum_peak
     system = _system(model, st, st["nonlinear"])
     r = simulate(system, p["U"], p["alpha0_deg"], _gust(p, st), st["duration"],
                  transient_s=st.get("transient_s"), keep_partial=True)
@@ -387,6 +396,9 @@ def _run_simulate(model, p, st):
             "dominant_frequency_hz": t.dominant_frequency_hz,
             "mean_deflection_m": t.mean_deflection_m, "settled": float(r.settled),
             "simulated_s": r.simulated_s}
+    v = r.sensors["tip"][1][r.steady_from:]
+    vals["velocity_peak_frequency_hz"] = (velocity_spectrum_peak(v, r.dt)[2] if v.size >= 4
+                                          else math.nan)
     if not r.completed:
         return vals, f"stopped at {r.simulated_s:.4g} s of {st['duration']:g} s: {r.message}", \
             True
@@ -398,6 +410,9 @@ _SIMULATE_OUT = [
     Output("rms_velocity_m_s", "m/s", "tip RMS velocity"),
     Output("dominant_frequency_hz", "Hz", "dominant frequency of the tip"),
     Output("mean_deflection_m", "m", "tip mean deflection"),
+    Output("velocity_peak_frequency_hz", "Hz",
+           "peak at or above 1 Hz of the tip-velocity spectrum up to 60 Hz (the F9/F10 rule; "
+           "over the whole run with transient_s = 0)"),
     Output("settled", "1", "the steady-window rule held (1) or not (0)"),
     Output("simulated_s", "s", "time simulated (the duration, or less where the run "
            "stopped early: a failed point keeps what it computed)")]
@@ -487,7 +502,7 @@ ANALYSES: dict[str, AnalysisKind] = {
         "simulate", ("U", "alpha0_deg", "gust.frequency_hz", "gust.amplitude_deg"),
         (_AERO, ("nonlinear", True, _bool),
          ("duration", 2.0, validation.duration),
-         ("transient_s", None, _optional(_positive)),
+         ("transient_s", None, _optional(_non_negative)),
          ("gust.kind", "harmonic", _choice(("harmonic", "sweep", "none"))),
          ("gust.f_start_hz", 0.0, validation.frequency_hz),
          ("gust.f_end_hz", 40.0, validation.frequency_hz),

@@ -5,7 +5,8 @@
 sweeps over the ``variant`` axis (docs/sweeps.md): ``static`` (tip deflection at
 U = 20 m/s, alpha0 = 1 deg), ``flutter`` (every stability boundary in 5-45 m/s at
 alpha0 = 0, 1, 2 deg, classified physical or artifact), ``rms_peak`` (the U = 10 m/s
-frequency stepping) and ``sweep_dominant`` (the U = 20 m/s 0-40 Hz sweep).
+frequency stepping) and ``sweep_dominant`` (the U = 20 m/s 0-40 Hz sweep: the peak of the
+tip-velocity spectrum of the whole run, the rule of F10).
 :func:`read_model_choices` gathers them per variant; :func:`headline_table` and
 :func:`boundary_table` write them as Markdown, and
 :func:`aeroplate.plots.sweeps.model_choices_figure` draws them.
@@ -67,8 +68,10 @@ class VariantResult:
     rms_peak_hz : {alpha0: gust frequency (Hz) of the largest tip RMS}, NaN when the
         stepping stopped early (see ``rms_peak_note``)
     rms_peak_note : {alpha0: the store's error text of a stepping that stopped, or ""}
-    sweep_dominant_hz : {alpha0: dominant tip frequency (Hz) of the gust sweep}, NaN when
-        the run failed (see ``sweep_note``)
+    sweep_dominant_hz : {alpha0: dominant frequency (Hz) of the gust sweep: the peak at or
+        above 1 Hz of the tip-velocity spectrum over the statistics window (the whole run
+        with ``transient_s = 0``, as the spec sets: the rule of F9/F10)}, NaN when the run
+        failed (see ``sweep_note``)
     sweep_note : {alpha0: the error text of a failed run, or ""}
     flutter_note : {alpha0: "" when the speed scan finished, else why not}
     flutter_remark : {alpha0: the note of a finished scan (e.g. "8 boundaries, only the first
@@ -201,6 +204,10 @@ def read_model_choices(store: str | Path) -> ModelChoices:
     case = Case.from_toml_string(groups["static"].attrs["case_toml"])
     fl, rms, sw, st = groups["flutter"], groups["rms_peak"], groups["sweep_dominant"], \
         groups["static"]
+    if "velocity_peak_frequency_hz" not in sw:
+        raise CaseError(f"store {path!r} has no velocity_peak_frequency_hz in its sweep_dominant "
+                        "sweep (written before aeroplate recorded it): run the spec again into "
+                        "a new store")
     settings = {name: json.loads(groups[name].attrs.get("settings_json", "{}"))
                 for name in STUDIES}
     classified = bool(settings["flutter"].get("classify", False))
@@ -215,7 +222,7 @@ def read_model_choices(store: str | Path) -> ModelChoices:
             first[float(a)] = (s, f)
         peak = {float(a): _value(rms, "peak_frequency_hz", name, alpha0_deg=a)
                 for a in rms.alpha0_deg.values}
-        dom = {float(a): _value(sw, "dominant_frequency_hz", name, alpha0_deg=a)
+        dom = {float(a): _value(sw, "velocity_peak_frequency_hz", name, alpha0_deg=a)
                for a in sw.alpha0_deg.values}
         tip, tip_note = _value(st, "tip_deflection_over_thickness", name)
         variants.append(VariantResult(
