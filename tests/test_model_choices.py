@@ -178,8 +178,12 @@ def test_figure_draws_every_variant_and_leaves_out_what_failed(study, tmp_path):
         for n, value in zip(names, x):
             assert math.isnan(value) == ((n, a) == (name, alpha))
     n_boundaries = sum(len(v.boundaries[0.0]) for v in study.variants)
+    n_low = sum(v.unstable_at_lowest[0.0][0] > 0 for v in study.variants)
+    assert n_low == 2  # the published case at 17 m/s: the high-mode branches
     assert sum(len(line.get_xdata()) for line in axes[1].lines
-               if len(line.get_xdata()) == 1) == n_boundaries
+               if len(line.get_xdata()) == 1 and line.get_marker() != "x") == n_boundaries
+    assert [line.get_xdata()[0] for line in axes[1].lines
+            if len(line.get_xdata()) == 1 and line.get_marker() == "x"] == [17.0] * n_low
     path = model_choices_figure(study, tmp_path / "choices.png")
     assert path.stat().st_size > 10_000
 

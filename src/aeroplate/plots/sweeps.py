@@ -20,7 +20,8 @@ def model_choices_figure(mc, path=None):
 
     Four panels sharing the variant axis: the static tip deflection; every stability
     boundary at each angle (onsets as right-pointing triangles, recoveries left-pointing,
-    artifacts hollow); the RMS-peak frequency of the frequency stepping; and the dominant
+    artifacts hollow; a cross at the lowest speed where a branch is unstable there already,
+    its onset below the scan); the RMS-peak frequency of the frequency stepping; and the dominant
     frequency of the gust sweep.  Points that failed are left out (the tables say why).
     Dashed lines mark the reference's values.  Returns the matplotlib Figure, or writes it
     to ``path`` (PNG) and returns the path.
@@ -42,8 +43,12 @@ def model_choices_figure(mc, path=None):
     ax = axes[1]
     alphas = sorted(ref.boundaries)
     offset = {a: 0.25 * (i - (len(alphas) - 1) / 2) for i, a in enumerate(alphas)}
+    low = getattr(mc, "lowest_speed", math.nan)
     for v in mc.variants:
         for a in alphas:
+            n = getattr(v, "unstable_at_lowest", {}).get(a, (math.nan,))[0]
+            if math.isfinite(n) and n > 0 and not v.flutter_note[a]:
+                ax.plot(low, y[v.name] + offset[a], "x", color=_colour(a), ms=6)
             for b in v.boundaries[a]:
                 c = _colour(a)
                 ax.plot(b.speed_m_s, y[v.name] + offset[a], ">" if b.onset else "<",
@@ -52,6 +57,7 @@ def model_choices_figure(mc, path=None):
         ax.plot([], [], ">", color=_colour(a), label=f"onset, {a:g} deg")
     ax.plot([], [], "<", color="k", label="recovery")
     ax.plot([], [], ">", color="k", mfc="none", label="artifact onset")
+    ax.plot([], [], "x", color="k", label="unstable at the lowest speed")
     s = ref.first_onset.get(alphas[0], (math.nan, math.nan))[0] if alphas else math.nan
     if math.isfinite(s):
         ax.axvline(s, color=_colour(alphas[0]), ls="--", lw=0.8)
