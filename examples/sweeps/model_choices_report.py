@@ -5,7 +5,7 @@
 
 writes report/model_choices.md (the headline table and every stability boundary, with the
 configuration, the package version and the store they come from) and
-report/model_choices.png (the figure of docs/sweeps.md).  Works the same on a store of
+report/model_choices.png (the figure of docs/model-choices.md).  Works the same on a store of
 examples/sweeps/model_choices_study.toml, the study in the study configuration.
 """
 
