@@ -99,6 +99,49 @@ def test_overlapping_unstable_branches_are_both_reported():
         assert all(c["dominant_modes"] == [k + 1] for c in b.dominant_modes_changes())
 
 
+def test_a_branch_unstable_from_the_lowest_speed_is_reported():
+    # Constructed: mode 1 is unstable for 15 < U < 25 m/s, so a grid from 17 m/s starts
+    # inside its unstable interval and only its recovery at 25 m/s crosses |z| = 1; mode 2
+    # is unstable in 27-28 m/s too but stable at 17.  The step is z = exp(s dt): at 17 m/s
+    # |z| = exp(sigma_1 dt) and the frequency is 10 + 0.3 (17 - 10) Hz, both exact.
+    system = _SyntheticSystem()
+    scan = track_branches(system, 0.0, np.arange(17.0, 28.01, 1.0), classify=False)
+    low, = scan.unstable_at_lowest_speed
+    b = next(b for b in scan.branches if b.id == low.branch_id)
+    s1 = _SyntheticSystem.s(17.0)[0]
+    assert low.dominant_modes == (1,) and low.speed_m_s == 17.0
+    assert low.abs_eigenvalue == pytest.approx(np.exp(s1.real * system.dx / 17.0), rel=1e-12)
+    assert low.frequency_hz == pytest.approx(12.1, rel=1e-9)
+    # omega_1 dt = 2 pi 10 Hz * 0.02 m / 17 m/s = 0.074: resolved
+    assert low.time_step_resolves_dominant_modes
+    assert [c.speed for c in b.recoveries] == pytest.approx([25.0], abs=0.01) and not b.onsets
+    assert scan.to_dict()["unstable_at_lowest_speed"] == [low.to_dict()]
+    # from 10.25 m/s every branch starts stable: nothing is reported
+    assert track_branches(system, 0.0, np.arange(10.25, 28.0, 1.0),
+                          classify=False).unstable_at_lowest_speed == ()
+
+
+def test_a_branch_unstable_over_the_whole_grid_says_so(published):
+    # The published case's modes 1-3 onset is at 20.19 m/s at alpha0 = 0 (docs/limits.md);
+    # a grid from 21 to 22 m/s lies above it and below its recovery: the branch never
+    # crosses there, and its reason must not read as a stable branch's.  (The quarter-chord
+    # mode-8 artifact, docs/limits.md section 1, is unstable there too.)
+    scan = track_branches(published, 0.0, [21.0, 22.0], classify=False)
+    low = scan.unstable_at_lowest_speed
+    assert all(u.speed_m_s == 21.0 and u.abs_eigenvalue >= 1.0 for u in low)
+    assert [u.abs_eigenvalue for u in low] == sorted((u.abs_eigenvalue for u in low),
+                                                     reverse=True)
+    u13 = [u for u in low if set(u.dominant_modes) & {1, 2, 3}]
+    assert len(u13) == 1
+    b = next(b for b in scan.branches if b.id == u13[0].branch_id)
+    assert not b.crossings and "unstable over the whole grid" in b.artifact_reason
+    # from 18 m/s the same branch crosses at the published onset instead
+    below = track_branches(published, 0.0, [18.0, 19.0, 20.0, 21.0], classify=False)
+    onset = [c for b in below.branches for c in b.onsets if set(c.dominant_modes) & {1, 2, 3}]
+    assert [round(c.speed, 1) for c in onset] == [20.2]
+    assert not [u for u in below.unstable_at_lowest_speed if set(u.dominant_modes) & {1, 2, 3}]
+
+
 def test_tracking_reproduces_the_largest_eigenvalue_scan(published, study):
     # Independent reference: today's scan of the largest |z| (its own event detection
     # by frequency and bisection on "the largest |z| near f").  Wherever it reports a

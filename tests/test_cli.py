@@ -137,6 +137,22 @@ def test_flutter_json_shape(default_model, capsys, tmp_path):
     first = p0["first_physical_onset"]
     assert set(first) >= {"speed_m_s", "frequency_hz", "dominant_modes"}
     assert first["speed_m_s"] == pytest.approx(20.19, abs=0.05)
+    # every branch starts stable at 5 m/s (the in-vacuo modes are damped): nothing reported
+    assert all(p["unstable_at_lowest_speed"] == [] for p in data["points"])
+
+
+def test_flutter_says_when_the_scan_starts_unstable(default_model, capsys):
+    # A scan from 21 m/s starts above the modes 1-3 onset (20.19 m/s at alpha0 = 0,
+    # docs/limits.md): that branch never crosses on the grid.  The output had listed only
+    # crossing branches and a first physical onset, as if the wing were stable at 21 m/s.
+    assert main(["flutter", "--alpha0-deg", "0", "--speeds", "21:22:1"]) == 0
+    out = capsys.readouterr().out
+    assert "UNSTABLE at the lowest speed 21 m/s already" in out
+    assert "< 21.00" in out and "not judged" in out
+    assert main(["flutter", "--alpha0-deg", "0", "--speeds", "21:22:1", "--json"]) == 0
+    low = json.loads(capsys.readouterr().out)["points"][0]["unstable_at_lowest_speed"]
+    assert any(set(u["dominant_modes"]) & {1, 2, 3} for u in low)
+    assert all(u["speed_m_s"] == 21.0 and u["abs_eigenvalue"] >= 1.0 for u in low)
 
 
 def test_lco_map_json(default_model, capsys):

@@ -483,23 +483,36 @@ def flutter(alpha0_deg: str = typer.Option("0,0.5,1,1.5,2", "--alpha0-deg",
            columns, rows)
     rows = []
     for pt in data["points"]:
+        low = {u["branch_id"]: u for u in pt["unstable_at_lowest_speed"]}
         for b in pt["branches"]:
-            if not (b["onsets_m_s"] or b["recoveries_m_s"]):
+            if not (b["onsets_m_s"] or b["recoveries_m_s"] or b["id"] in low):
                 continue
+            onsets = ", ".join(f"{u:.2f}" for u in b["onsets_m_s"])
+            if b["id"] in low:  # unstable from the first speed: its onset is below the grid
+                onsets = ", ".join(x for x in (f"< {low[b['id']]['speed_m_s']:.2f}", onsets)
+                                   if x)
             rows.append([f"{pt['alpha0_deg']:g}", str(b["id"]),
-                         ",".join(map(str, b["dominant_modes"])),
-                         ", ".join(f"{u:.2f}" for u in b["onsets_m_s"]) or "-",
+                         ",".join(map(str, b["dominant_modes"])), onsets or "-",
                          ", ".join(f"{u:.2f}" for u in b["recoveries_m_s"]) or "-",
+                         "not judged" if b["id"] in low and not b["onsets_m_s"] else
                          "ARTIFACT" if b["artifact"] else "physical"])
-    _table("Tracked branches that cross |z| = 1 (evidence under --json: artifact_reason)",
+    _table("Tracked branches that cross |z| = 1 or are unstable from the lowest speed "
+           "(evidence under --json: artifact_reason)",
            ["alpha0 (deg)", "branch", "modes", "onsets (m/s)", "recoveries (m/s)", "verdict"],
            rows)
     for pt in data["points"]:
-        f = pt["first_physical_onset"]
+        f, low = pt["first_physical_onset"], pt["unstable_at_lowest_speed"]
         say(f"alpha0 = {pt['alpha0_deg']:g} deg: first physical onset " +
             ("none in the scanned speeds" if f is None else
              f"{f['speed_m_s']:.2f} m/s, {f['frequency_hz']:.1f} Hz, modes "
              f"{','.join(map(str, f['dominant_modes']))}"))
+        if low:
+            say(f"alpha0 = {pt['alpha0_deg']:g} deg: UNSTABLE at the lowest speed "
+                f"{low[0]['speed_m_s']:g} m/s already: {len(low)} branch(es), the most unstable "
+                f"|z| = {low[0]['abs_eigenvalue']:.6f} at {low[0]['frequency_hz']:.1f} Hz, modes "
+                f"{','.join(map(str, low[0]['dominant_modes']))}"
+                f"{'' if low[0]['time_step_resolves_dominant_modes'] else ' (not resolved by dt)'}"
+                "; their onsets lie below the scan (start --speeds lower to locate and judge them)")
 
 
 @app.command()

@@ -636,6 +636,39 @@ class Branch:
         }
 
 
+@dataclass(frozen=True)
+class UnstableAtLowest:
+    """A branch already unstable (|z| >= 1) at the lowest speed of its scan: its onset lies
+    below the grid, so no crossing locates it and it is neither located nor judged.
+
+    Attributes
+    ----------
+    branch_id : index of the branch in its scan
+    speed_m_s : the scan's lowest speed, m/s
+    abs_eigenvalue : |z| there (>= 1)
+    frequency_hz : its frequency there, Hz
+    dominant_modes : natural modes (1-based) leading it there
+    omega_dt : omega_k dt of those modes there (>= 1: not resolved by the time step)
+    """
+
+    branch_id: int
+    speed_m_s: float
+    abs_eigenvalue: float
+    frequency_hz: float
+    dominant_modes: tuple[int, ...]
+    omega_dt: tuple[float, ...]
+
+    @property
+    def time_step_resolves_dominant_modes(self) -> bool:
+        return all(w < 1.0 for w in self.omega_dt)
+
+    def to_dict(self) -> dict:
+        return {"branch_id": self.branch_id, "speed_m_s": self.speed_m_s,
+                "abs_eigenvalue": self.abs_eigenvalue, "frequency_hz": self.frequency_hz,
+                "dominant_modes": list(self.dominant_modes),
+                "time_step_resolves_dominant_modes": self.time_step_resolves_dominant_modes}
+
+
 @dataclass(frozen=True, eq=False)
 class BranchScan:
     """All tracked branches at one alpha0.
@@ -646,10 +679,14 @@ class BranchScan:
     speeds : (k,) every speed evaluated by the tracking (grid and inserted), m/s
     branches : the branches
     first_physical_onset : lowest onset judged physical, {speed_m_s, frequency_hz,
-        dominant_modes}, or None
+        dominant_modes}, or None; it is not the lowest onset when a branch is unstable at
+        the lowest speed already (:attr:`unstable_at_lowest_speed`)
     static_lost_from : m/s where the static equilibrium was lost (the scan stops), or None
     static_lost_message : why
     aero : description of the aerodynamic model
+    classified : whether the onsets were judged
+    unstable_at_lowest_speed : the branches with |z| >= 1 at the lowest speed, most unstable
+        first: the system is unstable there, whatever the onsets above say
     """
 
     alpha0_deg: float
@@ -660,6 +697,7 @@ class BranchScan:
     static_lost_message: str
     aero: str
     classified: bool
+    unstable_at_lowest_speed: tuple[UnstableAtLowest, ...] = ()
 
     def to_dict(self) -> dict:
         return {
@@ -668,6 +706,7 @@ class BranchScan:
             "speeds_m_s": [float(u) for u in self.speeds],
             "branches": [b.to_dict() for b in self.branches],
             "first_physical_onset": self.first_physical_onset,
+            "unstable_at_lowest_speed": [u.to_dict() for u in self.unstable_at_lowest_speed],
             "static_lost_from_m_s": self.static_lost_from,
             "static_lost_message": self.static_lost_message,
             "classified": self.classified,
@@ -755,7 +794,12 @@ def track_branches(system, alpha0_deg: float, speeds, *, classify: bool = True,
             verdicts.append(art)
             evidence.append(ev)
             reasons.append(f"onset {c.speed:.2f} m/s: {why}")
-        if not cr:
+        if not cr and abs(t.z[0]) >= 1.0 and t.speeds[0] == grid[0]:
+            artifact, reason = False, (f"unstable over the whole grid, from its lowest speed "
+                                       f"{t.speeds[0]:.2f} m/s (|z| = {abs(t.z[0]):.6f}): its "
+                                       "onset lies below the grid; start the grid lower to "
+                                       "locate and judge it")
+        elif not cr:
             artifact, reason = False, "never crosses |z| = 1 on the grid"
         elif not classify:
             artifact, reason = False, "not classified"
@@ -779,11 +823,19 @@ def track_branches(system, alpha0_deg: float, speeds, *, classify: bool = True,
                          "dominant_modes": list(c.dominant_modes), "branch_id": b.id}
     if first is not None and not classify:
         first = None
+    omega = np.asarray(system.structure.omega)
+    low = [UnstableAtLowest(b.id, float(grid[0]), float(b.abs_eigenvalue[0]),
+                            float(b.frequency_hz[0]), dominant_modes(b.participation[0]),
+                            tuple(float(omega[i - 1] * b.dt[0])
+                                  for i in dominant_modes(b.participation[0])))
+           for b in branches if b.speeds[0] == grid[0] and b.abs_eigenvalue[0] >= 1.0]
     return BranchScan(alpha0_deg=float(alpha0_deg), speeds=_ro(grid), branches=tuple(branches),
                       first_physical_onset=first,
                       static_lost_from=None if lost is None else lost[0],
                       static_lost_message="" if lost is None else lost[1],
-                      aero=system.aero.describe(), classified=bool(classify))
+                      aero=system.aero.describe(), classified=bool(classify),
+                      unstable_at_lowest_speed=tuple(sorted(low,
+                                                            key=lambda x: -x.abs_eigenvalue)))
 
 
 def _has_onset(t: _Track) -> bool:

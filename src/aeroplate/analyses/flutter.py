@@ -402,6 +402,7 @@ class FlutterResult:
                 tracked = self.branches[i].to_dict()
                 point["branches"] = tracked["branches"]
                 point["first_physical_onset"] = tracked["first_physical_onset"]
+                point["unstable_at_lowest_speed"] = tracked["unstable_at_lowest_speed"]
             points.append(point)
         disc = f"case lattice km={self.km}: boundaries are not grid-converged"
         if self.grid_checks is not None:

@@ -282,7 +282,7 @@ _STABILITY_OUT = [
 # -- flutter (a speed scan per point) -----------------------------------------------------
 
 def _run_flutter(model, p, st):
-    from ..analyses.branches import dominant_modes, track_branches
+    from ..analyses.branches import track_branches
     system = _system(model, st)
     scan = track_branches(system, p["alpha0_deg"], st["speeds"], classify=st["classify"],
                           build=model_for_case)
@@ -310,9 +310,8 @@ def _run_flutter(model, p, st):
     # A branch already unstable at the lowest speed has its onset below the scan: no
     # crossing locates it, so the onsets above say nothing of it; count it, and give the
     # frequency and leading mode of the most unstable one.
-    low = [b for b in scan.branches
-           if b.speeds.size and b.speeds[0] <= scan.speeds[0] and b.abs_eigenvalue[0] >= 1.0]
-    worst = max(low, key=lambda b: b.abs_eigenvalue[0], default=None)
+    low = scan.unstable_at_lowest_speed
+    worst = low[0] if low else None
     vals = {"first_onset_speed_m_s": _nan_if_none(first and first.speed),
             "first_onset_frequency_hz": _nan_if_none(first and first.frequency_hz),
             "first_recovery_speed_m_s": _nan_if_none(after[0].speed if after else None),
@@ -321,10 +320,9 @@ def _run_flutter(model, p, st):
             "first_physical_onset_frequency_hz": _nan_if_none(phys and phys["frequency_hz"]),
             "n_onsets": float(len(onsets)), "n_recoveries": float(len(recov)),
             "n_unstable_at_lowest_speed": float(len(low)),
-            "unstable_at_lowest_speed_frequency_hz":
-                _nan_if_none(worst and float(worst.frequency_hz[0])),
+            "unstable_at_lowest_speed_frequency_hz": _nan_if_none(worst and worst.frequency_hz),
             "unstable_at_lowest_speed_lead_mode": _nan_if_none(
-                worst and (dominant_modes(worst.participation[0]) or (None,))[0]),
+                worst and (worst.dominant_modes or (None,))[0]),
             "static_lost_from_speed_m_s": _nan_if_none(scan.static_lost_from), **out}
     error = ""
     if len(crossings) > n:
