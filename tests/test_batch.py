@@ -10,6 +10,8 @@ algorithm and is compared to round-off.
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -17,6 +19,7 @@ from aeroplate import ConvergenceError, DivergenceError
 from aeroplate.aeroelastic.batch import BatchCase, march_batch
 from aeroplate.aeroelastic.march import start_state
 from aeroplate.aeroelastic.operators import compiled_march
+from aeroplate.conventions import n_steps as count_steps
 from aeroplate.errors import CaseError
 
 EXCLUDING = "slowest-excluding-wake-relaxation"
@@ -303,14 +306,32 @@ def test_bad_input_is_refused_before_any_work(default_model, rom, monkeypatch):
         runs.result(0)
 
 
-def test_a_case_without_static_equilibrium_is_named(rom_linear):
+def test_a_case_without_static_equilibrium_stops_alone(rom_linear):
     # 70 m/s is beyond the linear static divergence of the default plate (statics.py refuses
-    # an equilibrium whose aeroelastic stiffness lost definiteness): the batch cannot start
-    # that case, and the error says which of the cases it is
-    cases = [BatchCase(20.0, 1.0, 0.05), BatchCase(25.0, 0.0, 0.05), BatchCase(70.0, 1.0, 0.05)]
-    with pytest.raises(ConvergenceError, match=r"cases\[2\] \(U = 70 m/s, alpha0 = 1 deg\) has "
-                                               r"no static equilibrium.*statically unstable"):
-        march_batch(rom_linear, cases)
+    # an equilibrium whose aeroelastic stiffness lost definiteness): that case is not
+    # marched (status 5, its error naming it and carrying the static solve's reason), and
+    # the others are marched exactly as on their own.  It had stopped the whole batch.
+    cases = [BatchCase(20.0, 1.0, 0.05), BatchCase(70.0, 1.0, 0.05), BatchCase(25.0, 0.0, 0.05)]
+    with pytest.raises(ConvergenceError) as alone:
+        rom_linear.static(70.0, 1.0)
+    runs = march_batch(rom_linear, cases)
+    assert runs.status.tolist() == [0, 5, 0]
+    assert runs.messages[1] == "no static equilibrium" and runs.steps_done[1] == 0
+    assert runs.n_steps[1] == count_steps(0.05, rom_linear.lattice.time_step(70.0)) > 0
+    err = runs.error(1)
+    assert isinstance(err, ConvergenceError)
+    assert str(err).startswith("cases[1] (U = 70 m/s, alpha0 = 1 deg) was not marched: no "
+                               "static equilibrium") and str(alone.value) in str(err)
+    with pytest.raises(ConvergenceError, match=r"cases\[1\]"):
+        runs.result(1)
+    assert np.isnan(runs.tip_deflection[1]).all() and np.isnan(runs.final_q[1]).all()
+    for i in (0, 2):
+        one = rom_linear.march(cases[i].speed, cases[i].alpha0_deg, cases[i].duration)
+        np.testing.assert_array_equal(runs.result(i).q, one.q)
+    d = runs.to_dict()["cases"][1]
+    assert d["completed"] is False and d["error"] == str(err)
+    assert d["final_tip_deflection_m"] is None
+    json.dumps(runs.to_dict(), allow_nan=False)
 
 
 def test_ctrl_c_stops_a_long_batch_at_once(rom):

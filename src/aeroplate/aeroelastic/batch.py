@@ -34,7 +34,13 @@ from .._arrays import readonly
 from ..conventions import incidence_normalwash, n_steps as count_steps
 from ..errors import CaseError, ConvergenceError, DivergenceError
 from .blocks import speed_blocks
-from .march import STATUS_MESSAGES, MarchResult, MarchState, gust_array, start_state
+from .march import STATUS_MESSAGES as MARCH_MESSAGES, MarchResult, MarchState, gust_array, \
+    start_state
+
+NO_STATIC = 5
+"""Status of a batch case that was not marched: no static equilibrium to start from."""
+STATUS_MESSAGES = MARCH_MESSAGES + ("interrupted", "no static equilibrium")
+"""Per status code: the march's four, 4 (a Ctrl-C, never in a result) and NO_STATIC."""
 from .operators import AERO_STEPS, _lattice_args, _no_lattice, lattice_step, step_operators
 from .statespace import FullOrderAero
 
@@ -159,16 +165,18 @@ class BatchMarch:
     cases : the cases, in order
     speed, alpha0_deg, dt : (n_cases,) m/s, deg, s
     n_steps : (n_cases,) steps requested; steps_done : (n_cases,) last step index computed
-    status : (n_cases,) 0 completed, 1 Newton failed, 2 non-finite state, 3 runaway
+    status : (n_cases,) 0 completed, 1 Newton failed, 2 non-finite state, 3 runaway,
+        5 not marched: no static equilibrium to start from (``error(i)`` says why)
     q, v : (n_cases, max_steps + 1, n) modal histories (NaN beyond steps_done), or None
         when only the tip was stored (``history="tip"``)
     tip_deflection, tip_velocity : (n_cases, max_steps + 1) at the tip sensor, m and m/s
         (NaN beyond steps_done)
     final_q, final_v : (n_cases, n); final_aero : (n_cases, n_states) last state computed
     newton_iterations : (n_cases, max_steps) per step
-    statics : the equilibrium each case started from
+    statics : the equilibrium each case started from (None for a case without one)
     tip_shape : (n,); thickness : h, m; aero : description; aero_step : "dense" or
         "structured"; tol, max_iter, runaway_over_thickness : the settings used
+    static_errors : per case, the ConvergenceError of a static solve that failed, or None
     """
 
     cases: tuple
@@ -194,6 +202,7 @@ class BatchMarch:
     tol: float
     max_iter: int
     runaway_over_thickness: float
+    static_errors: tuple = ()
 
     @property
     def n_cases(self) -> int:
@@ -220,8 +229,11 @@ class BatchMarch:
     def result(self, i: int) -> MarchResult:
         """Case i as the :class:`MarchResult` ``system.march`` returns (or carries when it fails).
 
-        Needs the full history (``history="full"``).
+        Needs the full history (``history="full"``).  A case that was not marched (no static
+        equilibrium, status 5) has no result: its error is raised.
         """
+        if int(self.status[i]) == NO_STATIC:
+            raise self.error(i)
         if self.q is None:
             raise CaseError("result(i) needs the modal histories; this batch stored only the "
                             "tip (history='tip'); use tip_deflection, final_state(i)")
@@ -242,6 +254,8 @@ class BatchMarch:
         s = int(self.status[i])
         if s == 0:
             return None
+        if s == NO_STATIC:
+            return self.static_errors[i]
         k = int(self.steps_done[i])
         part = self.result(i) if self.q is not None else None
         t = k * float(self.dt[i])
@@ -282,7 +296,8 @@ class BatchMarch:
                     "alpha0_deg": ("case", self.alpha0_deg, {"units": "deg"}),
                     "dt": ("case", self.dt, {"units": "s"})},
             attrs={"aero": self.aero, "aero_step": self.aero_step,
-                   "status_codes": "0 completed, 1 Newton failed, 2 non-finite state, 3 runaway"})
+                   "status_codes": "0 completed, 1 Newton failed, 2 non-finite state, "
+                                   "3 runaway, 5 no static equilibrium (not marched)"})
 
     def to_dict(self) -> dict:
         """The JSON form: one summary per case (SI units); a failed case's ``error`` is the
@@ -298,8 +313,11 @@ class BatchMarch:
                         "message": STATUS_MESSAGES[int(self.status[i])],
                         # what failed, where: the text of the exception march would raise
                         "error": None if self.status[i] == 0 else str(self.error(i)),
-                        "final_tip_deflection_m": float(w[-1]),
-                        "max_abs_tip_deflection_m": float(np.max(np.abs(w)))})
+                        # None for a case that was not marched (no static equilibrium)
+                        "final_tip_deflection_m": None if self.status[i] == NO_STATIC
+                        else float(w[-1]),
+                        "max_abs_tip_deflection_m": None if self.status[i] == NO_STATIC
+                        else float(np.max(np.abs(w)))})
         return {"aero": self.aero, "aero_step": self.aero_step, "cases": out}
 
 
@@ -434,7 +452,8 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
     Returns
     -------
     BatchMarch
-        Per-case histories and status codes; a failed case does not stop the others.
+        Per-case histories and status codes; a failed case does not stop the others, nor
+        does a case without a static equilibrium to start from (status 5, not marched).
 
     Examples
     --------
@@ -481,6 +500,8 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
                   np.array([c.gust_normalwash is not None for c, _ in checked]), n, nw,
                   history == "full")
     statics, ops, starts, steps, gusts, ev, eq_ = [], [], [], [], [], [], []
+    requested = np.array([k for _, k in checked], dtype=np.int64)
+    static_errors = [None] * nc
     eq_memo, ops_memo = {}, {}
     for i, (system, (c, k)) in enumerate(zip(systems, checked)):
         wg = None if c.gust_normalwash is None else gust_array(
@@ -491,15 +512,19 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
             if key not in eq_memo:
                 try:
                     eq_memo[key] = system.static(c.speed, c.alpha0_deg)
-                except ConvergenceError as err:  # name the case: the batch cannot start
-                    raise ConvergenceError(
-                        f"cases[{i}] (U = {float(c.speed):g} m/s, alpha0 = "
-                        f"{float(c.alpha0_deg):g} deg) has no static equilibrium to start "
-                        f"from, so no case was marched: {err}", last_iterate=err.last_iterate,
-                        residual=err.residual) from err
+                except ConvergenceError as err:  # this case is not marched; the others are
+                    eq_memo[key] = err
             initial = eq_memo[key]
-        eq, q, v, a = start_state(system, c.speed, c.alpha0_deg, k, initial, c.perturbation,
-                                  c.state, wg)
+        if isinstance(initial, ConvergenceError):
+            static_errors[i] = ConvergenceError(
+                f"cases[{i}] (U = {float(c.speed):g} m/s, alpha0 = {float(c.alpha0_deg):g} "
+                f"deg) was not marched: no static equilibrium to start from: {initial}",
+                last_iterate=initial.last_iterate, residual=initial.residual)
+            # a zero-step placeholder for the kernel; its outputs are set to NaN below
+            eq, q, v, a, k, wg = None, np.zeros(n), np.zeros(n), np.zeros(na), 0, None
+        else:
+            eq, q, v, a = start_state(system, c.speed, c.alpha0_deg, k, initial,
+                                      c.perturbation, c.state, wg)
         okey = (float(c.speed), float(c.alpha0_deg))
         if okey not in ops_memo:
             ops_memo[okey] = step_operators(system, c.speed, c.alpha0_deg)
@@ -567,12 +592,17 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
         np.ascontiguousarray(cubic.quadratic_index), jacobian_pairs(cubic.jacobian_coefficients),
         tol, max_iter, tip, runaway, structured, Ev, Eq, w_alpha, *lat,
         full_history, Q, V, TW, TV, iters, q_end, v_end, a_end, status, last, abort)
+    unmarched = np.array([e is not None for e in static_errors])
+    if unmarched.any():
+        status[unmarched], last[unmarched] = NO_STATIC, 0
+        for arr in (Q, V, TW, TV, q_end, v_end, a_end):
+            arr[unmarched] = nan
     if full_history:  # NaN beyond the last step computed, as Q and V
         TW, TV = Q @ tip, V @ tip
     return BatchMarch(
         cases=cases, speed=readonly([float(c.speed) for c in cases]),
         alpha0_deg=readonly([float(c.alpha0_deg) for c in cases]),
-        dt=readonly([o.dt for o in ops]), n_steps=readonly(steps), steps_done=readonly(last),
+        dt=readonly([o.dt for o in ops]), n_steps=readonly(requested), steps_done=readonly(last),
         status=readonly(status), q=readonly(Q) if full_history else None,
         v=readonly(V) if full_history else None, tip_deflection=readonly(TW),
         tip_velocity=readonly(TV), final_q=readonly(q_end), final_v=readonly(v_end),
@@ -580,6 +610,7 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
         statics=tuple(statics), tip_shape=tip, thickness=float(s.thickness),
         aero=ref.aero.describe(), aero_step="structured" if structured else "dense",
         tol=tol, max_iter=max_iter,
-        runaway_over_thickness=float(runaway_over_thickness))
+        runaway_over_thickness=float(runaway_over_thickness),
+        static_errors=tuple(static_errors))
 
 
