@@ -200,8 +200,8 @@ def test_a_store_that_is_not_a_model_choice_study_is_refused(tmp_path):
 
 @pytest.mark.slow
 def test_the_docs_tables_are_what_the_shipped_study_spec_gives(tmp_path):
-    # The whole study in the study configuration (162 points, about 40 s with the models
-    # cached, 2.5 min without, on two workers), against the table printed in
+    # The whole study in the study configuration (162 points, about 2 min on one worker
+    # with every variant model built, docs/model-choices.md), against the table printed in
     # docs/model-choices.md; the published configuration is not checked this way: there
     # the artifact drives the 10 m/s steppings to Newton failures whose frequencies change
     # with round-off (docs/model-choices.md).
