@@ -336,22 +336,19 @@ def test_a_case_without_static_equilibrium_stops_alone(rom_linear):
 
 def test_ctrl_c_stops_a_long_batch_at_once(rom):
     # A compiled call returns to the interpreter only at its end, so a Ctrl-C would wait for
-    # the whole batch (here about 2 x 10^6 case-steps, several seconds at the 3-6 us per
-    # case-step of docs/batched-march.md).  The interrupt, sent 0.5 s into the march, must
-    # stop it within 1.5 s (each worker stops before its next step, a few microseconds; the
-    # rest is the margin of a shared machine), and leave no march running.
+    # the whole batch (here two cases of 1500 s, 1.2-1.3 x 10^6 steps each: 3.5-8 s per case
+    # alone at the 3-6 us per case-step of docs/batched-march.md).  The interrupt, sent 0.5 s
+    # into the march, must stop it within 1.5 s (each worker stops before its next step, a
+    # few microseconds; the rest is the margin of a shared machine), and leave no march
+    # running.  Each case is longer than that limit, so a flag read only when a case starts
+    # (a load hoisted out of the step loop) fails here too, on any machine.
     import os
     import signal
     import threading
     import time
 
-    n = rom.n_modes
-    p = np.zeros(n)
-    p[:3] = 2e-5
-    cases = [BatchCase(20.0 + 0.5 * i, 1.0, 300.0, perturbation=p) for i in range(8)]
+    cases = _long_cases(rom, 1500.0)
     march_batch(rom, [BatchCase(20.0, 1.0, 0.01)])  # compiled
-    for c in cases:
-        rom.static(c.speed, c.alpha0_deg)
     timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
     t0 = time.perf_counter()
     timer.start()
@@ -362,8 +359,51 @@ def test_ctrl_c_stops_a_long_batch_at_once(rom):
     assert elapsed < 2.0, f"Ctrl-C took {elapsed - 0.5:.1f} s to stop the batch"
     assert not any(t.name == "aeroplate-march-batch" for t in threading.enumerate())
     # the next batch is unaffected: bit-identical to the case run alone
-    c = BatchCase(22.0, 1.0, 0.05, perturbation=p)
+    c = BatchCase(22.0, 1.0, 0.05, perturbation=cases[0].perturbation)
     _assert_identical(march_batch(rom, [c]).result(0), _single(rom, c))
+
+
+def _long_cases(system, duration):
+    """Two perturbed cases at 20 and 23 m/s, 1 deg, of ``duration`` s, statics computed."""
+    p = np.zeros(system.n_modes)
+    p[:3] = 2e-5
+    cases = [BatchCase(u, 1.0, duration, perturbation=p) for u in (20.0, 23.0)]
+    for c in cases:
+        system.static(c.speed, c.alpha0_deg)
+    return cases
+
+
+def test_the_abort_flag_stops_every_case_within_its_march(rom, monkeypatch):
+    # The flag Ctrl-C sets is read before every step, not once per case: set 0.3 s into a
+    # batch of two cases of 1000 s (0.8-0.9 x 10^6 steps each, seconds alone), it stops both
+    # cases before their end, with the kernel's ABORTED status and the step reached, their
+    # histories finite up to it and NaN after.  Without a signal: the kernel is called directly (the
+    # helper thread of _interruptible replaced) and a timer thread sets the flag while the
+    # GIL-free kernel runs.  A load hoisted out of the step loop would let both complete.
+    import threading
+
+    from aeroplate.aeroelastic import batch
+    from aeroplate.aeroelastic.kernel import ABORTED
+
+    def abort_later(abort, kernel, *args):
+        timer = threading.Timer(0.3, abort.__setitem__, (0, 1))
+        timer.start()
+        try:
+            kernel(*args)
+        finally:
+            timer.cancel()
+
+    cases = _long_cases(rom, 1000.0)
+    march_batch(rom, [BatchCase(20.0, 1.0, 0.01)])  # compiled
+    monkeypatch.setattr(batch, "_interruptible", abort_later)
+    runs = march_batch(rom, cases, history="tip", workers=2)
+    assert runs.status.tolist() == [ABORTED, ABORTED]
+    # part-way (a case that only starts after the flag is set, on a single numba thread,
+    # stops at step 0)
+    assert runs.steps_done.max() > 0 and np.all(runs.steps_done < runs.n_steps)
+    for i, k in enumerate(runs.steps_done):
+        assert np.isfinite(runs.tip_deflection[i, :k + 1]).all()
+        assert np.isnan(runs.tip_deflection[i, k + 1:]).all()
 
 
 def test_each_speed_of_a_large_study_builds_its_blocks_once(rom_linear):
