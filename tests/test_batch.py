@@ -334,6 +334,32 @@ def test_a_case_without_static_equilibrium_stops_alone(rom_linear):
     json.dumps(runs.to_dict(), allow_nan=False)
 
 
+def test_a_non_finite_case_has_valid_json(rom_linear):
+    # A gust normal-wash of 1e308 (finite, so accepted) from step 2 overflows the linear
+    # state to non-finite numbers at step 2 (status 2), as the single run says.  Its JSON
+    # form had NaN as the final and largest tip deflection, which json refuses; it gives
+    # None and the largest of the finite steps before.
+    nw = rom_linear.lattice.n_wing
+    k = count_steps(0.01, rom_linear.lattice.time_step(20.0))
+    g = np.zeros((k + 1, nw))
+    g[2:] = 1e308
+    kw = {"runaway_over_thickness": 1e12}
+    c = BatchCase(20.0, 1.0, 0.01, gust_normalwash=g)
+    with pytest.raises(DivergenceError, match="non-finite state at step 2") as single:
+        rom_linear.march(c.speed, c.alpha0_deg, c.duration, gust_normalwash=g, **kw)
+    for history in ("full", "tip"):
+        runs = march_batch(rom_linear, [c], history=history, **kw)
+        assert runs.messages == ("non-finite state",) and runs.steps_done[0] == 2
+        d = json.loads(json.dumps(runs.to_dict(), allow_nan=False))["cases"][0]
+        assert d["error"] == str(single.value)
+        assert d["final_tip_deflection_m"] is None
+        w = single.value.partial.tip_deflection
+        assert not np.isfinite(w[-1]) and not np.isfinite(runs.tip_deflection[0, 2])
+        assert d["max_abs_tip_deflection_m"] == np.max(np.abs(runs.tip_deflection[0, :2]))
+        # the tip sum's order differs from the single run's (1e-13, as above)
+        assert d["max_abs_tip_deflection_m"] == pytest.approx(np.max(np.abs(w[:-1])), rel=1e-13)
+
+
 def test_ctrl_c_stops_a_long_batch_at_once(rom):
     # A compiled call returns to the interpreter only at its end, so a Ctrl-C would wait for
     # the whole batch (here two cases of 1500 s, 1.2-1.3 x 10^6 steps each: 3.5-8 s per case

@@ -301,11 +301,17 @@ class BatchMarch:
 
     def to_dict(self) -> dict:
         """The JSON form: one summary per case (SI units); a failed case's ``error`` is the
-        message of the exception ``system.march`` raises for it (None if it completed)."""
+        message of the exception ``system.march`` raises for it (None if it completed).
+
+        Valid JSON (no NaN or infinity): the final tip deflection (m) of a case whose state
+        became non-finite is None, and its largest tip deflection (m) is that of the finite
+        steps before.
+        """
         out = []
         for i in range(self.n_cases):
             k = int(self.steps_done[i])
             w = self.tip_deflection[i, :k + 1]
+            finite = np.abs(w[np.isfinite(w)])
             out.append({"speed_m_s": float(self.speed[i]),
                         "alpha0_deg": float(self.alpha0_deg[i]), "dt_s": float(self.dt[i]),
                         "n_steps": int(self.n_steps[i]), "steps_done": k,
@@ -313,11 +319,11 @@ class BatchMarch:
                         "message": STATUS_MESSAGES[int(self.status[i])],
                         # what failed, where: the text of the exception march would raise
                         "error": None if self.status[i] == 0 else str(self.error(i)),
-                        # None for a case that was not marched (no static equilibrium)
-                        "final_tip_deflection_m": None if self.status[i] == NO_STATIC
-                        else float(w[-1]),
-                        "max_abs_tip_deflection_m": None if self.status[i] == NO_STATIC
-                        else float(np.max(np.abs(w)))})
+                        # None for a case not marched (no static equilibrium, NaN)
+                        "final_tip_deflection_m": float(w[-1]) if np.isfinite(w[-1])
+                        else None,
+                        "max_abs_tip_deflection_m": float(np.max(finite)) if finite.size
+                        else None})
         return {"aero": self.aero, "aero_step": self.aero_step, "cases": out}
 
 
