@@ -156,7 +156,12 @@ def test_failed_cases_keep_their_partial_history_and_do_not_stop_the_others(rom,
     ds.to_netcdf(path, engine="h5netcdf")
     with xr.open_dataset(path, engine="h5netcdf") as back:
         assert back.status.values.tolist() == [0, 3, 1, 0, 0]
-        assert back.status.attrs["flag_meanings"].split()[1] == "Newton_failed"
+        # CF flags: each code a result can hold with its meaning, and no other (not 4,
+        # 'interrupted': an interrupted batch returns nothing)
+        meaning = dict(zip(back.status.attrs["flag_values"].tolist(),
+                           back.status.attrs["flag_meanings"].split()))
+        assert meaning == {0: "completed", 1: "Newton_failed", 2: "non-finite_state",
+                           3: "runaway", 5: "no_static_equilibrium"}
         assert np.array_equal(back.n_steps.values, runs.n_steps)
         assert np.array_equal(back.steps_done.values, runs.steps_done)
         assert np.array_equal(back.tip_deflection.values, runs.tip_deflection, equal_nan=True)

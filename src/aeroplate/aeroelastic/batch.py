@@ -41,6 +41,8 @@ NO_STATIC = 5
 """Status of a batch case that was not marched: no static equilibrium to start from."""
 STATUS_MESSAGES = MARCH_MESSAGES + ("interrupted", "no static equilibrium")
 """Per status code: the march's four, 4 (a Ctrl-C, never in a result) and NO_STATIC."""
+RESULT_STATUSES = (0, 1, 2, 3, NO_STATIC)
+"""The status codes a :class:`BatchMarch` holds (not 4: an interrupted batch returns none)."""
 from .operators import AERO_STEPS, _lattice_args, _no_lattice, lattice_step, step_operators
 from .statespace import FullOrderAero
 
@@ -282,9 +284,9 @@ class BatchMarch:
             {"tip_deflection": (("case", "step"), self.tip_deflection, {"units": "m"}),
              "tip_velocity": (("case", "step"), self.tip_velocity, {"units": "m/s"}),
              "status": ("case", self.status,
-                        {"flag_values": np.arange(len(STATUS_MESSAGES)),
-                         "flag_meanings": " ".join(m.replace(" ", "_")
-                                                   for m in STATUS_MESSAGES)}),
+                        {"flag_values": np.array(RESULT_STATUSES, dtype=self.status.dtype),
+                         "flag_meanings": " ".join(STATUS_MESSAGES[c].replace(" ", "_")
+                                                   for c in RESULT_STATUSES)}),
              "n_steps": ("case", self.n_steps, {"long_name": "steps requested"}),
              "steps_done": ("case", self.steps_done,
                             {"long_name": "last step computed"}),
