@@ -36,6 +36,8 @@ from ..errors import CaseError, ConvergenceError, DivergenceError
 from .blocks import speed_blocks
 from .march import STATUS_MESSAGES as MARCH_MESSAGES, MarchResult, MarchState, gust_array, \
     start_state
+from .operators import AERO_STEPS, _lattice_args, _no_lattice, lattice_step, step_operators
+from .statespace import FullOrderAero
 
 NO_STATIC = 5
 """Status of a batch case that was not marched: no static equilibrium to start from."""
@@ -43,8 +45,6 @@ STATUS_MESSAGES = MARCH_MESSAGES + ("interrupted", "no static equilibrium")
 """Per status code: the march's four, 4 (a Ctrl-C, never in a result) and NO_STATIC."""
 RESULT_STATUSES = (0, 1, 2, 3, NO_STATIC)
 """The status codes a :class:`BatchMarch` holds (not 4: an interrupted batch returns none)."""
-from .operators import AERO_STEPS, _lattice_args, _no_lattice, lattice_step, step_operators
-from .statespace import FullOrderAero
 
 HISTORIES = ("full", "tip")
 
@@ -430,9 +430,10 @@ def _check_memory(steps: np.ndarray, gust: np.ndarray, n: int, nw: int,
         i = int(np.argmax(steps))
         raise CaseError(
             f"the histories and gusts of this batch need {need / 2**30:.3g} GiB, more than "
-            f"this machine's {have / 2**30:.3g} GiB: {steps.size} case(s) padded to the longest, cases[{i}] "
-            f"({int(steps[i])} steps)" + ("; history='tip' stores 16 bytes per case-step "
-                                          "instead of " + str(16 * n) if full_history else "")
+            f"this machine's {have / 2**30:.3g} GiB: {steps.size} case(s) padded to the "
+            f"longest, cases[{i}] ({int(steps[i])} steps)"
+            + ("; history='tip' stores 16 bytes per case-step instead of " + str(16 * n)
+               if full_history else "")
             + "; march fewer or shorter cases per call")
 
 
