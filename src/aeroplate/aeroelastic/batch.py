@@ -32,10 +32,10 @@ import numpy as np
 from .. import validation
 from .._arrays import readonly
 from ..conventions import incidence_normalwash, n_steps as count_steps
-from ..errors import CaseError, ConvergenceError, DivergenceError
+from ..errors import CaseError, ConvergenceError
 from .blocks import speed_blocks
 from .march import STATUS_MESSAGES as MARCH_MESSAGES, MarchResult, MarchState, gust_array, \
-    start_state
+    march_error, start_state
 from .operators import AERO_STEPS, _lattice_args, _no_lattice, lattice_step, step_operators
 from .statespace import FullOrderAero
 
@@ -260,17 +260,8 @@ class BatchMarch:
             return self.static_errors[i]
         k = int(self.steps_done[i])
         part = self.result(i) if self.q is not None else None
-        t = k * float(self.dt[i])
-        if s == 1:
-            return ConvergenceError(f"implicit step {k + 1} did not converge in {self.max_iter} "
-                                    f"Newton iterations (tolerance {self.tol:.0e})",
-                                    last_iterate=part)
-        if s == 2:
-            return DivergenceError(f"non-finite state at step {k} (t = {t:.4f} s)", partial=part)
-        return DivergenceError(
-            f"runaway response: tip deflection {self.tip_deflection[i, k] / self.thickness:.3g} h "
-            f"at step {k} (t = {t:.4f} s), beyond {self.runaway_over_thickness:g} h",
-            partial=part)
+        return march_error(s, k, float(self.dt[i]), self.tip_deflection[i, k] / self.thickness,
+                           self.tol, self.max_iter, self.runaway_over_thickness, part)
 
     def to_xarray(self):
         """Tip histories over (case, step), with each case's speed, incidence, dt, status

@@ -268,14 +268,26 @@ def march(system, speed: float, alpha0_deg: float, duration: float, initial=None
                          static=eq, newton_iterations=iters[:k], aero=a_s.describe(),
                          final_aero_state=a_end, completed=status == 0,
                          message=STATUS_MESSAGES[status])
+    if status in (1, 2, 3):
+        raise march_error(status, k, dt, result.tip_deflection[-1] / s.thickness, tol,
+                          max_iter, runaway_over_thickness, result)
+    return result
+
+
+def march_error(status: int, k: int, dt: float, tip_over_thickness: float, tol: float,
+                max_iter: int, runaway_over_thickness: float, partial):
+    """The exception of a march that stopped with ``status`` (1, 2 or 3) at step index k.
+
+    dt in s; ``tip_over_thickness``: the tip deflection at step k over h (status 3);
+    ``partial``: the MarchResult computed until then, or None.  One text for
+    :func:`march` and the batched march's ``error(i)`` (whose JSON form carries it).
+    """
     t = k * dt
     if status == 1:
-        raise ConvergenceError(f"implicit step {k + 1} did not converge in {max_iter} Newton "
-                               f"iterations (tolerance {tol:.0e})", last_iterate=result)
+        return ConvergenceError(f"implicit step {k + 1} did not converge in {max_iter} Newton "
+                                f"iterations (tolerance {tol:.0e})", last_iterate=partial)
     if status == 2:
-        raise DivergenceError(f"non-finite state at step {k} (t = {t:.4f} s)", partial=result)
-    if status == 3:
-        raise DivergenceError(
-            f"runaway response: tip deflection {result.tip_deflection[-1] / s.thickness:.3g} h "
-            f"at step {k} (t = {t:.4f} s), beyond {runaway_over_thickness:g} h", partial=result)
-    return result
+        return DivergenceError(f"non-finite state at step {k} (t = {t:.4f} s)", partial=partial)
+    return DivergenceError(
+        f"runaway response: tip deflection {tip_over_thickness:.3g} h "
+        f"at step {k} (t = {t:.4f} s), beyond {runaway_over_thickness:g} h", partial=partial)
