@@ -394,6 +394,37 @@ def test_ctrl_c_stops_a_long_batch_at_once(rom):
     _assert_identical(march_batch(rom, [c]).result(0), _single(rom, c))
 
 
+def test_a_second_ctrl_c_does_not_leave_the_march_running():
+    # While _interruptible waits for the stopping call, a second Ctrl-C must not cut the
+    # wait short: it had raised at once, with the helper thread (and the compiled call)
+    # still running.  A stand-in call that takes 0.6 s to stop (time.sleep releases the GIL
+    # as the nogil kernel does); Ctrl-C at 0.1 s and again at 0.3 s: the first
+    # KeyboardInterrupt is raised once the call has returned, at 0.6 s.
+    import os
+    import signal
+    import threading
+    import time
+
+    from aeroplate.aeroelastic.batch import _interruptible
+
+    def slow_call():
+        time.sleep(0.6)
+
+    timers = [threading.Timer(t, os.kill, (os.getpid(), signal.SIGINT)) for t in (0.1, 0.3)]
+    t0 = time.perf_counter()
+    for t in timers:
+        t.start()
+    abort = np.zeros(1, dtype=np.int64)
+    with pytest.raises(KeyboardInterrupt):
+        _interruptible(abort, slow_call)
+    elapsed = time.perf_counter() - t0
+    for t in timers:
+        t.join()
+    assert abort[0] == 1
+    assert not any(t.name == "aeroplate-march-batch" for t in threading.enumerate())
+    assert elapsed >= 0.6
+
+
 def _long_cases(system, duration):
     """Two perturbed cases at 20 and 23 m/s, 1 deg, of ``duration`` s, statics computed."""
     p = np.zeros(system.n_modes)

@@ -365,7 +365,8 @@ def _interruptible(abort: np.ndarray, kernel, *args) -> None:
     KeyboardInterrupt until it has finished: minutes, for a large batch.  From the main
     thread the call runs in a helper thread while this one waits in short joins, which
     take the signal; on KeyboardInterrupt it sets ``abort[0]``, which every case reads
-    before each step, waits for the call to stop (microseconds), and re-raises.
+    before each step, waits for the call to stop (microseconds; a further Ctrl-C meanwhile
+    does not cut the wait short), and re-raises.
     """
     if threading.current_thread() is not threading.main_thread():
         kernel(*args)  # only the main thread receives Ctrl-C
@@ -392,8 +393,12 @@ def _interruptible(abort: np.ndarray, kernel, *args) -> None:
             pass
     except BaseException:
         abort[0] = 1
-        while not done.wait(0.05):
-            pass
+        while True:  # the call stops within a step; the helper is joined before raising
+            try:
+                if done.wait(0.05):
+                    break
+            except KeyboardInterrupt:  # a second Ctrl-C meanwhile: already stopping
+                pass
         worker.join()
         raise
     worker.join()
