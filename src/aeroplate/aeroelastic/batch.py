@@ -167,6 +167,7 @@ class BatchMarch:
     cases : the cases, in order
     speed, alpha0_deg, dt : (n_cases,) m/s, deg, s
     n_steps : (n_cases,) steps requested; steps_done : (n_cases,) last step index computed
+        (0 for a case not marched, whose step 0 is NaN too)
     status : (n_cases,) 0 completed, 1 Newton failed, 2 non-finite state, 3 runaway,
         5 not marched: no static equilibrium to start from (``error(i)`` says why)
     q, v : (n_cases, max_steps + 1, n) modal histories (NaN beyond steps_done), or None
