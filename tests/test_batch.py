@@ -489,3 +489,36 @@ def test_docstring_examples(default_model):
     import aeroplate.aeroelastic.batch
     res = doctest.testmod(aeroplate.aeroelastic.batch)
     assert res.failed == 0 and res.attempted > 0
+
+
+def test_concurrent_batches_under_the_workqueue_layer(tmp_path):
+    # numba's workqueue threading layer (its fallback without OpenMP or TBB) terminates the
+    # process when two threads launch parallel kernels at once; three threads marching
+    # batches together did so (3 of 3 tries) before the batches took turns.  Each must
+    # equal the same batch marched alone.
+    import os
+    import subprocess
+    import sys
+    script = tmp_path / "batches_together.py"
+    script.write_text(
+        "import threading\n"
+        "import numpy as np\n"
+        "import aeroplate\n"
+        "from aeroplate.aeroelastic.batch import BatchCase, march_batch\n"
+        "s = aeroplate.build(aeroplate.Case.default()).system('rom')\n"
+        "cases = [BatchCase(20.0 + i, 1.0, 2.0) for i in range(4)]\n"
+        "ref = march_batch(s, cases)\n"
+        "out = {}\n"
+        "def go(k):\n"
+        "    out[k] = march_batch(s, cases)\n"
+        "ts = [threading.Thread(target=go, args=(k,)) for k in range(3)]\n"
+        "[t.start() for t in ts]\n"
+        "[t.join() for t in ts]\n"
+        "import numba\n"
+        "assert numba.threading_layer() == 'workqueue', numba.threading_layer()\n"
+        "assert all(np.array_equal(out[k].q, ref.q, equal_nan=True) for k in range(3))\n"
+        "print('ok')\n")
+    env = {**os.environ, "NUMBA_THREADING_LAYER": "workqueue", "OPENBLAS_NUM_THREADS": "1"}
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env,
+                       timeout=600)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr[-2000:]

@@ -359,6 +359,12 @@ def _assign(cost: np.ndarray, workers: int) -> tuple[np.ndarray, np.ndarray]:
     return order, bounds
 
 
+_KERNEL_LOCK = threading.Lock()
+"""One batched kernel at a time per process: it already runs on every core, and numba's
+workqueue threading layer (its fallback where no OpenMP or TBB is found) aborts the
+process when two threads launch parallel kernels at once."""
+
+
 def _interruptible(abort: np.ndarray, kernel, *args) -> None:
     """``kernel(*args)`` (a nogil compiled call), stopped promptly by Ctrl-C.
 
@@ -370,14 +376,16 @@ def _interruptible(abort: np.ndarray, kernel, *args) -> None:
     does not cut the wait short), and re-raises.
     """
     if threading.current_thread() is not threading.main_thread():
-        kernel(*args)  # only the main thread receives Ctrl-C
+        with _KERNEL_LOCK:
+            kernel(*args)  # only the main thread receives Ctrl-C
         return
     failure = []
     done = threading.Event()
 
     def run():
         try:
-            kernel(*args)
+            with _KERNEL_LOCK:
+                kernel(*args)
         except BaseException as err:  # re-raised in the caller's thread
             failure.append(err)
         finally:

@@ -149,9 +149,9 @@ def figure_f2(settings: StudySettings) -> Figure:
             txt += "; artifact onsets " + ", ".join(arts) + " m/s"
         low = t.unstable_at_lowest_speed
         if low:
+            modes = ",".join(str((u.dominant_modes or ("?",))[0]) for u in low)
             txt += (f"; UNSTABLE at {low[0].speed_m_s:g} m/s already ({len(low)} branch(es), "
-                    f"modes {','.join(str(u.dominant_modes[0]) for u in low)}): onsets below "
-                    "the scan")
+                    f"modes {modes}): onsets below the scan")
         summary.append(("F2", f"alpha0 = {sc.alpha0_deg:g} deg", txt))
     return Figure("F2", _dataset(settings, ds, "flutter boundaries vs alpha0"),
                   draw.draw_f2_branches(tracked, f"F2: {system.aero.describe()}"),
