@@ -150,6 +150,13 @@ def stub_compute(mode, names, folder):
     if multiprocessing.parent_process() is not None:
         if mode == "die":
             os._exit(1)
+        if mode == "hang":  # half-way through writing its figures, for minutes
+            from aeroplate.studies import reproduce as module
+            getattr(module, "_computing", [])[:] = [(folder, tuple(names))]  # as _compute
+            for n in names:
+                (Path(folder) / f".{n}.half.tmp.png").write_bytes(b"half")
+            (Path(folder) / "worker.pid").write_text(str(os.getpid()))
+            time.sleep(300)
         if mode == "fail" and "C" in names:
             raise CaseError("figure C failed")
     else:
@@ -180,6 +187,47 @@ def test_every_group_is_computed_once_or_the_run_stops(mode, tmp_path):
     else:
         run()
         assert sorted(done) == list("ABCDEFG")
+
+
+def test_a_worker_ends_with_its_killed_parent(tmp_path):
+    # SIGKILL (or the out-of-memory killer) ends the parent without a word to its worker;
+    # the worker must not live on: it removes what it was writing and exits at once.
+    start = ("import sys, time; sys.path.insert(0, sys.argv[1]); "
+             "from test_reproduce import stub_compute; "
+             "from aeroplate.studies.reproduce import _run_on_workers; "
+             "_run_on_workers('hang', [('A',), ('B',)], sys.argv[2], 2, "
+             "lambda g: time.sleep(300), lambda g, r: None, compute=stub_compute)")
+    parent = subprocess.Popen([sys.executable, "-c", start, str(Path(__file__).parent),
+                               str(tmp_path)], start_new_session=True)
+    pid_file = tmp_path / "worker.pid"
+
+    def alive(pid):  # a zombie (exited, not yet reaped) is not alive
+        try:
+            return Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0] != "Z"
+        except FileNotFoundError:
+            return False
+
+    worker = None
+    try:
+        deadline = time.monotonic() + 60
+        while not pid_file.exists() and time.monotonic() < deadline and parent.poll() is None:
+            time.sleep(0.05)
+        assert pid_file.exists(), "the worker did not start"
+        worker = int(pid_file.read_text())
+        assert (tmp_path / ".B.half.tmp.png").exists()
+        os.kill(parent.pid, signal.SIGKILL)
+        parent.wait(timeout=30)
+        deadline = time.monotonic() + 20
+        while alive(worker) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not alive(worker), "the worker outlived its parent"
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+            parent.wait()
+        if worker is not None and alive(worker):
+            os.kill(worker, signal.SIGKILL)
+    assert not [p.name for p in tmp_path.iterdir() if ".tmp" in p.name]
 
 
 def test_a_workers_figures_are_told_while_this_process_still_computes(tmp_path):

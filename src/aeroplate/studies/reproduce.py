@@ -14,6 +14,7 @@ files do not depend on the number of workers.
 
 from __future__ import annotations
 
+import os
 import signal
 import threading
 import time
@@ -104,15 +105,23 @@ def _write_figure(folder: Path, name: str, fig) -> None:
                      lambda p, ds=fig.data: ds.to_netcdf(p, engine="h5netcdf"))
 
 
+_computing: list = []  # [(folder, names)] while a worker computes: left unfinished if
+# its parent dies (see _exit_with_parent)
+
+
 def _compute(settings: StudySettings, names, folder: str) -> list:
     """Compute and write the figures ``names`` in order: [(name, rows, seconds)]."""
     out = []
-    for name in names:
-        t0 = time.perf_counter()
-        fig = FIGURES[name](settings)
-        fig.data.attrs["summary_rows"] = "\n".join(" | ".join(r) for r in fig.rows)
-        _write_figure(Path(folder), name, fig)
-        out.append((name, tuple(fig.rows), time.perf_counter() - t0))
+    _computing[:] = [(folder, tuple(names))]
+    try:
+        for name in names:
+            t0 = time.perf_counter()
+            fig = FIGURES[name](settings)
+            fig.data.attrs["summary_rows"] = "\n".join(" | ".join(r) for r in fig.rows)
+            _write_figure(Path(folder), name, fig)
+            out.append((name, tuple(fig.rows), time.perf_counter() - t0))
+    finally:
+        _computing.clear()
     return out
 
 
@@ -243,9 +252,30 @@ def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
                         tuple(rows), time.perf_counter() - t_start, n_proc)
 
 
-def _ignore_sigint() -> None:
-    """Worker start-up: Ctrl-C is the parent's to handle (it stops the workers)."""
+def _worker_start() -> None:
+    """Worker start-up: Ctrl-C is the parent's to handle (it stops the workers), and the
+    worker ends with its parent (:func:`_exit_with_parent`)."""
+    import multiprocessing
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = multiprocessing.parent_process()
+    if parent is not None:
+        threading.Thread(target=_exit_with_parent, args=(parent.sentinel,),
+                         daemon=True).start()
+
+
+def _exit_with_parent(sentinel) -> None:
+    """Wait for the parent's end; then remove what this worker was writing and exit.
+
+    A parent killed by SIGKILL, SIGTERM or the out-of-memory killer cannot stop its
+    workers; a worker would otherwise finish its figure, write it for nobody, and then
+    wait forever on its task queue (it holds that queue's write end itself), keeping its
+    memory.  A normal end or Ctrl-C stops the workers before the parent ends.
+    """
+    from multiprocessing.connection import wait
+    wait([sentinel])
+    for folder, names in list(_computing):
+        _remove_partial(Path(folder), names)
+    os._exit(1)
 
 
 def _start_workers(pool, n: int) -> None:
@@ -305,7 +335,7 @@ def _run_on_workers(settings, groups, folder, n_proc, here, came_back, compute=N
     failed = threading.Event()
     finished = queue.Queue()      # (group, results or the exception raised)
     running = {}                  # feeder -> the group on its worker
-    pool = ProcessPoolExecutor(max_workers=n_proc - 1, initializer=_ignore_sigint,
+    pool = ProcessPoolExecutor(max_workers=n_proc - 1, initializer=_worker_start,
                                mp_context=multiprocessing.get_context("spawn"))
 
     def take():
