@@ -19,7 +19,7 @@ import pytest
 
 from aeroplate import Case
 from aeroplate.errors import CaseError
-from aeroplate.studies.reproduce import _run_on_workers, reproduce
+from aeroplate.studies.reproduce import _run_on_workers, figure_names, reproduce
 
 # F4 alone, the F7/F8 pair and the F9/F10 pair (each pair drawn from one set of runs): with
 # two processes the parent starts with F4 and a spawned worker takes a pair at a time.
@@ -262,6 +262,19 @@ def test_workers_that_cannot_start_leave_every_group_to_this_process(tmp_path, m
     _run_on_workers("ok", groups, tmp_path, 2, lambda g: done.extend(g),
                     lambda g, r: pytest.fail("no worker ran"), compute=stub_compute)
     assert done == ["A", "B", "C"]
+
+
+def test_figure_names_take_commas_any_case_and_run_each_once():
+    # A figure named twice had its headlines twice in summary.md and twice in the JSON's
+    # figures and skipped; F2,F5 (the lists of the other commands) and f3 were refused.
+    assert figure_names(["F3", "F3"]) == ["F3"]
+    assert figure_names(["F2,F5"]) == ["F2", "F5"]
+    assert figure_names(["f2l", "F10, f3", "F2L"]) == ["F2L", "F10", "F3"]
+    assert figure_names(["ALL"]) == figure_names(None) == figure_names(["F4", "all"])
+    assert len(figure_names(["all"])) == 10
+    for bad in (["F11"], [""], ["F2,,F5"], ["F2;F5"]):
+        with pytest.raises(CaseError, match="unknown figure"):
+            figure_names(bad)
 
 
 @pytest.mark.parametrize("workers", [0, 65, 1.5, True, "2"])

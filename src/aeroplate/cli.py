@@ -901,7 +901,7 @@ def frequency_response_cmd(
 
 
 @app.command()
-def reproduce(figures: list[str] = typer.Argument(None, help="F2, F2L, F3 ... F10 or all"),
+def reproduce(figures: list[str] = typer.Argument(None, help="F2, F2L, F3 ... F10 or all (spaces or commas)"),
               out: str = typer.Option(..., "--out", help="Output folder."),
               quick: bool = Flag(False, "--quick", help="Coarser steps, shorter runs."),
               as_published: bool = Flag(

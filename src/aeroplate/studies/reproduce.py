@@ -65,12 +65,19 @@ class Reproduction:
 
 
 def figure_names(figures) -> list[str]:
-    """The figures asked for (``all`` or none: every one), checked against the table."""
-    names = list(FIGURES) if (not figures or "all" in figures) else list(figures)
-    bad = [f for f in names if f not in FIGURES]
+    """The figures asked for (``all`` or none: every one), checked against the table.
+
+    Names are matched in any case and may be separated by commas (``F2,F5`` as the other
+    commands take lists); a figure named twice runs once, at its first place.
+    """
+    given = [part.strip() for f in (figures or ()) for part in str(f).split(",")]
+    if not given or any(g.lower() == "all" for g in given):
+        return list(FIGURES)
+    by_upper = {name.upper(): name for name in FIGURES}
+    bad = [g for g in given if g.upper() not in by_upper]
     if bad:
         raise CaseError(f"unknown figure(s) {bad}; expected some of {', '.join(FIGURES)} or all")
-    return names
+    return list(dict.fromkeys(by_upper[g.upper()] for g in given))
 
 
 def _complete(out: Path, name: str, settings: StudySettings) -> tuple | None:
