@@ -264,6 +264,28 @@ def test_workers_that_cannot_start_leave_every_group_to_this_process(tmp_path, m
     assert done == ["A", "B", "C"]
 
 
+def test_every_number_in_the_figures_data_has_units(one_process):
+    # F3's frequencies and speeds, F4's tip histories, F6's velocities, F10's frequencies
+    # and every alpha0 coordinate had none; the ratios to h say so ("1" and a long name).
+    import xarray as xr
+
+    from aeroplate.studies.figures import FIGURES, StudySettings
+    ref_dir, _ = one_process
+    sets = {name: xr.open_dataset(ref_dir / f"{name}.nc", engine="h5netcdf").load()
+            for name in NAMES}
+    settings = StudySettings.of(Case.default(), quick=True)
+    sets.update({name: FIGURES[name](settings).data for name in ("F5", "F6")})
+    missing = [f"{name}: {v}" for name, ds in sets.items() for v in ds.variables
+               if ds[v].dtype.kind == "f" and not ds[v].attrs.get("units")]
+    assert not missing, missing
+    assert sets["F4"]["tip_deflection_10hz"].attrs["units"] == "m"
+    assert sets["F4"]["time"].attrs["units"] == "s"
+    assert sets["F6"]["rms_velocity"].attrs["units"] == "m/s"
+    assert sets["F9"]["alpha0_deg"].attrs["units"] == "deg"
+    f5 = sets["F5"]["rms_deflection_over_thickness"].attrs
+    assert f5["units"] == "1" and "thickness h" in f5["long_name"]
+
+
 def test_figure_names_take_commas_any_case_and_run_each_once():
     # A figure named twice had its headlines twice in summary.md and twice in the JSON's
     # figures and skipped; F2,F5 (the lists of the other commands) and f3 were refused.

@@ -102,8 +102,43 @@ def study_system(case_toml: str) -> CoupledSystem:
     return build(_case(case_toml)).system("rom")
 
 
+UNITS = {
+    "speed": "m/s", "first_physical_onset_speed": "m/s", "rms_velocity": "m/s",
+    "tip_velocity": "m/s", "velocity_fft_amplitude": "m/s",
+    "frequency": "Hz", "gust_frequency": "Hz", "fft_frequency": "Hz",
+    "instantaneous_frequency": "Hz", "dominant_frequency": "Hz",
+    "first_physical_onset_frequency": "Hz",
+    "alpha0": "deg", "alpha0_deg": "deg", "gust_angle_deg": "deg",
+    "time": "s", "tip_deflection": "m",
+}
+"""Units of the reference figures' variables and coordinates, by name (a name not here
+and not in :data:`RATIOS` is text, an index or a flag)."""
+
+RATIOS = {
+    "rms_up": "tip RMS deflection / plate thickness h, stepping up in frequency",
+    "rms_down": "tip RMS deflection / plate thickness h, stepping down in frequency",
+    "rms_deflection_over_thickness": "tip RMS deflection / plate thickness h",
+    "tip_rms_over_thickness": "limit-cycle tip RMS deflection / plate thickness h",
+}
+"""The dimensionless variables (units "1"), with what they are the ratio of."""
+
+
+def _units(ds):
+    """Give every variable and coordinate named in UNITS or RATIOS its units attribute."""
+    for name in ds.variables:
+        attrs = ds[name].attrs
+        base = "tip_deflection" if str(name).startswith("tip_deflection_") else name
+        if "units" not in attrs and base in UNITS:
+            attrs["units"] = UNITS[base]
+        elif base in RATIOS:
+            attrs.setdefault("units", "1")
+            attrs.setdefault("long_name", RATIOS[base])
+    return ds
+
+
 def _dataset(settings: StudySettings, ds, description: str):
     system = study_system(settings.case_toml)
+    ds = _units(ds)
     ds.attrs = provenance(settings.case, model_labels(system), description=description,
                           configuration=settings.configuration, quick=settings.quick)
     return ds
