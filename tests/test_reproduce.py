@@ -333,3 +333,36 @@ def test_a_run_stopped_between_a_figures_files_leaves_no_pair_marked_complete(
     again = reproduce(Case.default(), ["F4"], tmp_path, quick=True, workers=1)
     assert again.skipped == ()  # recomputed, to the quick run's files
     assert_same_figures(ref_dir, tmp_path, ["F4"])
+
+
+def test_the_studies_table_of_the_model_page_has_every_figure_and_f2s_steps(default_model,
+                                                                             monkeypatch):
+    # docs/model.md section 10 had no F2L row, and gave F2's alpha0 steps as 0.25 (0.5)
+    # long after F2 went to 0.1 (0.25): the table is checked against what F2 asks for.
+    import re
+
+    import aeroplate.studies.figures as fg
+
+    page = (Path(__file__).resolve().parent.parent / "docs" / "model.md").read_text()
+    section = page.split("## 10. Reference studies")[1].split("\n## ")[0]
+    rows = {m.group(1): m.group(0) for m in re.finditer(r"^\| (F\w+)(?: / F\w+)? \|.*$",
+                                                         section, re.M)}
+    named = {n for row in rows.values() for n in re.findall(r"\bF\d+L?\b", row.split("|")[1])}
+    assert named == set(fg.FIGURES)
+
+    class Asked(Exception):
+        pass
+
+    def steps(quick):
+        asked = []
+        monkeypatch.setattr(fg, "flutter_scan", lambda system, a, speeds: asked.append(
+            (a, speeds)))
+        monkeypatch.setattr(fg, "track_branches", lambda *a, **k: (_ for _ in ()).throw(Asked))
+        with pytest.raises(Asked):
+            fg.figure_f2(fg.StudySettings.of(Case.default(), quick=quick))
+        alphas, speeds = np.array([a for a, _ in asked]), asked[0][1]
+        return np.diff(alphas)[0], np.diff(speeds)[0], alphas[-1], speeds[0], speeds[-1]
+
+    (da, du, a1, u0, u1), (qa, qu, *_) = steps(False), steps(True)
+    assert (f"`alpha0` 0-{a1:g} deg in steps of {da:g} ({qa:g}); speeds {u0:g}-{u1:g} m/s "
+            f"in steps of {du:g} ({qu:g})") in rows["F2"]
