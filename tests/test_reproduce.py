@@ -7,6 +7,7 @@ import filecmp
 import functools
 import multiprocessing
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -286,6 +287,22 @@ def test_every_number_in_the_figures_data_has_units(one_process):
     assert f5["units"] == "1" and "thickness h" in f5["long_name"]
 
 
+def test_f5_and_f6_headlines_name_their_quantity_and_units(default_model):
+    # They read "max 2.122 at 35.0 m/s" and "max 0.3197 at 35.0 m/s": h or m/s, which?
+    # (memoized with the units test above: the speed scans run once)
+    from aeroplate.studies.figures import FIGURES, StudySettings
+    settings = StudySettings.of(Case.default(), quick=True)
+    f5, f6 = FIGURES["F5"](settings), FIGURES["F6"](settings)
+    assert len(f5.rows) == len(f6.rows) == 6
+    assert all(re.fullmatch(r"max w_rms/h [\d.]+ at [\d.]+ m/s( \(the highest speed scanned\))?",
+                            r[2]) for r in f5.rows), f5.rows
+    assert all(re.fullmatch(r"max tip velocity RMS [\d.]+ m/s at [\d.]+ m/s"
+                            r"( \(the highest speed scanned\))?", r[2]) for r in f6.rows), f6.rows
+    y = f5.data["rms_deflection_over_thickness"].sel(gust_frequency=20.0, alpha0_deg=0.0)
+    ends = int(np.nanargmax(y.values)) == y.size - 1
+    assert ("(the highest speed scanned)" in f5.rows[3][2]) == ends, f5.rows[3]
+
+
 def test_figure_names_take_commas_any_case_and_run_each_once():
     # A figure named twice had its headlines twice in summary.md and twice in the JSON's
     # figures and skipped; F2,F5 (the lists of the other commands) and f3 were refused.
@@ -339,8 +356,6 @@ def test_the_studies_table_of_the_model_page_has_every_figure_and_f2s_steps(defa
                                                                              monkeypatch):
     # docs/model.md section 10 had no F2L row, and gave F2's alpha0 steps as 0.25 (0.5)
     # long after F2 went to 0.1 (0.25): the table is checked against what F2 asks for.
-    import re
-
     import aeroplate.studies.figures as fg
 
     page = (Path(__file__).resolve().parent.parent / "docs" / "model.md").read_text()

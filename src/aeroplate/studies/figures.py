@@ -323,7 +323,9 @@ def _speed_responses(settings: StudySettings) -> dict:
     return dict(zip(conditions, scans))
 
 
-def _vs_speed(settings: StudySettings, name: str, variable: str, label: str) -> Figure:
+def _vs_speed(settings: StudySettings, name: str, variable: str, label: str,
+              headline: str) -> Figure:
+    """``headline.format(value)`` names the largest value with its quantity and units."""
     import xarray as xr
     responses, sets, summary = {}, [], []
     for f in (10.0, 20.0):
@@ -332,8 +334,9 @@ def _vs_speed(settings: StudySettings, name: str, variable: str, label: str) -> 
             responses[(f, a)] = r
             y = getattr(r, variable)
             k = int(np.nanargmax(y))
+            end = " (the highest speed scanned)" if k == len(y) - 1 else ""
             summary.append((name, f"gust {f:g} Hz, alpha0 = {a:g} deg",
-                            f"max {y[k]:.4g} at {r.speed[k]:.1f} m/s"))
+                            f"max {headline.format(y[k])} at {r.speed[k]:.1f} m/s{end}"))
             sets.append(xr.Dataset({variable: ("speed", y)}, coords={"speed": r.speed})
                         .expand_dims(gust_frequency=[f], alpha0_deg=[a]))
     ds = xr.combine_by_coords(sets)
@@ -343,12 +346,14 @@ def _vs_speed(settings: StudySettings, name: str, variable: str, label: str) -> 
 
 def figure_f5(settings: StudySettings) -> Figure:
     """Tip w_rms / h against airspeed at gust 10 and 20 Hz, alpha0 = 0, 1, 2 deg."""
-    return _vs_speed(settings, "F5", "rms_deflection_over_thickness", "tip w_rms / h")
+    return _vs_speed(settings, "F5", "rms_deflection_over_thickness", "tip w_rms / h",
+                     "w_rms/h {:.4g}")
 
 
 def figure_f6(settings: StudySettings) -> Figure:
     """Tip velocity RMS against airspeed at gust 10 and 20 Hz, alpha0 = 0, 1, 2 deg."""
-    return _vs_speed(settings, "F6", "rms_velocity", "tip velocity RMS (m/s)")
+    return _vs_speed(settings, "F6", "rms_velocity", "tip velocity RMS (m/s)",
+                     "tip velocity RMS {:.4g} m/s")
 
 
 # ----------------------------------------------------------------------------- F7/F8
