@@ -303,6 +303,40 @@ def test_f5_and_f6_headlines_name_their_quantity_and_units(default_model):
     assert ("(the highest speed scanned)" in f5.rows[3][2]) == ends, f5.rows[3]
 
 
+def test_every_image_says_its_configuration_and_quick_or_full(tmp_path, monkeypatch):
+    # The PNGs, the files a reader cites, said neither the configuration (study or
+    # published) nor quick or full: an image out of its folder could not be told apart.
+    import xarray as xr
+
+    import aeroplate.studies.reproduce as rp
+    from aeroplate._version import __version__
+    from aeroplate.plots.base import pyplot
+    from aeroplate.studies.figures import Figure, StudySettings
+
+    drawn = []
+
+    def fake(settings):
+        fig, ax = pyplot().subplots(figsize=(3, 2))
+        ax.set_xlabel("U (m/s)")
+        drawn.append(fig)
+        return Figure("F4", xr.Dataset({"x": ("i", [1.0])}), fig, (("F4", "case", "row"),))
+
+    monkeypatch.setitem(rp.FIGURES, "F4", fake)
+    texts = {}
+    for quick, published in ((True, False), (False, True)):
+        settings = StudySettings.of(Case.default(), quick=quick, as_published=published)
+        folder = tmp_path / f"{quick}-{published}"
+        folder.mkdir()
+        rp._compute(settings, ["F4"], str(folder))
+        texts[quick, published] = " ".join(t.get_text() for t in drawn[-1].texts)
+        assert (folder / "F4.png").stat().st_size > 0
+    quick_study, full_published = texts[True, False], texts[False, True]
+    assert "QUICK run" in quick_study and "study configuration" in quick_study
+    assert "element-centre loads" in quick_study and __version__ in quick_study
+    assert "full run" in full_published and "published configuration" in full_published
+    assert "QUICK" not in full_published
+
+
 def test_figure_names_take_commas_any_case_and_run_each_once():
     # A figure named twice had its headlines twice in summary.md and twice in the JSON's
     # figures and skipped; F2,F5 (the lists of the other commands) and f3 were refused.

@@ -99,15 +99,35 @@ def _complete(out: Path, name: str, settings: StudySettings) -> tuple | None:
     return tuple(tuple(r.split(" | ", 2)) for r in rows.split("\n") if r)
 
 
-def _write_figure(folder: Path, name: str, fig) -> None:
-    """Write NAME.png, then NAME.nc, whose inputs mark the pair complete (``_complete``).
+def stamp(settings: StudySettings) -> str:
+    """The line under every reproduced figure: package version, configuration, quick or
+    full, so that an image taken out of its folder still says what produced it."""
+    config = ("published configuration (the case as given)"
+              if settings.configuration.startswith("case as given") else
+              "study configuration (element-centre loads, ROM rule "
+              "'slowest-excluding-wake-relaxation')")
+    run = "QUICK run (coarse steps, short runs)" if settings.quick else "full run"
+    return f"aeroplate {__version__} reproduce: {config}; {run}; gust 0.75 deg"
+
+
+def _stamped(fig, settings: StudySettings):
+    """Write :func:`stamp` below the figure's content (the saved image grows to hold it)."""
+    fig.text(0.5, 0.0, stamp(settings), ha="center", va="top", fontsize=7, color="0.3")
+    return fig
+
+
+def _write_figure(folder: Path, name: str, fig, settings: StudySettings) -> None:
+    """Write NAME.png (stamped with its inputs: :func:`stamp`), then NAME.nc, whose inputs
+    mark the pair complete (``_complete``).
 
     An older NAME.nc goes first: a run stopped between the two files must not leave the
     new image beside a NetCDF whose inputs (perhaps other inputs than the image's) would
     mark the pair complete.
     """
     (folder / f"{name}.nc").unlink(missing_ok=True)
-    write_atomically(folder / f"{name}.png", lambda p, f=fig.figure: save(f, p))
+    image = _stamped(fig.figure, settings)
+    write_atomically(folder / f"{name}.png",
+                     lambda p, f=image: save(f, p, bbox_inches="tight"))
     write_atomically(folder / f"{name}.nc",
                      lambda p, ds=fig.data: ds.to_netcdf(p, engine="h5netcdf"))
 
@@ -125,7 +145,7 @@ def _compute(settings: StudySettings, names, folder: str) -> list:
             t0 = time.perf_counter()
             fig = FIGURES[name](settings)
             fig.data.attrs["summary_rows"] = "\n".join(" | ".join(r) for r in fig.rows)
-            _write_figure(Path(folder), name, fig)
+            _write_figure(Path(folder), name, fig, settings)
             out.append((name, tuple(fig.rows), time.perf_counter() - t0))
     finally:
         _computing.clear()
