@@ -132,6 +132,20 @@ def test_output_paths_are_checked_before_the_run(no_build, capsys, tmp_path):
     assert_clean_error(*run(["reproduce", "F4", "--out", str(a_file)], capsys), "--out")
 
 
+@pytest.mark.skipif(not Path("/proc/self").is_dir() or not Path("/sys/kernel").is_dir(),
+                    reason="needs Linux /proc and /sys")
+@pytest.mark.parametrize("folder", ["/proc/aeroplate-out", "/sys/kernel"])
+def test_a_reproduce_folder_that_cannot_be_written_is_refused_before_the_run(
+        no_build, capsys, monkeypatch, folder):
+    # As root every permission check passes (here made so for any user): /proc refused the
+    # folder with "cannot read or write '/proc/...'", not naming --out, and /sys/kernel only
+    # after the first figure was computed.
+    import aeroplate.validation
+    monkeypatch.setattr(aeroplate.validation.os, "access", lambda *a, **k: True)
+    assert_clean_error(*run(["reproduce", "F4", "--quick", "--json", "--out", folder],
+                            capsys), "--out", folder, "this process can write")
+
+
 @pytest.mark.parametrize("argv, words", [
     # an empty value (an unset shell variable) is not the current directory
     (["reproduce", "F4", "--out", ""], ["--out", "got ''"]),

@@ -916,12 +916,13 @@ def reproduce(figures: list[str] = typer.Argument(None, help="F2, F2L, F3 ... F1
     """The reference studies F2-F10 (and F2L, the LCO map): figures, NetCDF data, summary.md."""
     from .cpus import usable_cpus
     from .studies.reproduce import check_workers, figure_names, reproduce as run
-    from .validation import output_dir
+    from .validation import created_output_dir, output_dir
     names = figure_names(figures)
     n_workers = check_workers(min(2, usable_cpus()) if workers is None else workers,
                               "--workers")
     folder = output_dir(out, "--out")
     c = _case(case)
+    folder = created_output_dir(folder, "--out")  # after the case: no folder for a bad one
     with Progress("reproduce") as progress:
         res = run(c, names, folder, quick=quick, as_published=as_published, force=force,
                   progress=progress, workers=n_workers)

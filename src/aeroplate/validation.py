@@ -329,3 +329,24 @@ def output_dir(path: Any, name: str) -> Path:
         raise CaseError(f"{name} cannot be created: {str(ancestor)!r} is not writable "
                         f"(got {str(p)!r})")
     return p
+
+
+def created_output_dir(path: Any, name: str) -> Path:
+    """:func:`output_dir`, then created, with a file written in it and removed.
+
+    The permission bits :func:`output_dir` reads do not tell everything: root passes every
+    such check, also on a read-only mount or in /proc and /sys, where the first write of
+    a run would fail only after its computing, with the system's message and not the
+    option's name.
+    """
+    import tempfile
+    p = output_dir(path, name)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=p, prefix=".aeroplate-write-check.")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise CaseError(f"{name} must be a directory this process can write; {str(p)!r}: "
+                        f"{exc.strerror or exc}") from None
+    return p
