@@ -512,7 +512,8 @@ def flutter(alpha0_deg: str = typer.Option("0,0.5,1,1.5,2", "--alpha0-deg",
                 f"|z| = {low[0]['abs_eigenvalue']:.6f} at {low[0]['frequency_hz']:.1f} Hz, modes "
                 f"{','.join(map(str, low[0]['dominant_modes']))}"
                 f"{'' if low[0]['time_step_resolves_dominant_modes'] else ' (not resolved by dt)'}"
-                "; their onsets lie below the scan (start --speeds lower to locate and judge them)")
+                "; their onsets lie below the scan (start --speeds lower to locate and judge "
+                "them)")
 
 
 @app.command()
@@ -901,7 +902,8 @@ def frequency_response_cmd(
 
 
 @app.command()
-def reproduce(figures: list[str] = typer.Argument(None, help="F2, F2L, F3 ... F10 or all (spaces or commas)"),
+def reproduce(figures: list[str] = typer.Argument(None, help="F2, F2L, F3 ... F10 or all "
+                                                  "(spaces or commas)"),
               out: str = typer.Option(..., "--out", help="Output folder."),
               quick: bool = Flag(False, "--quick", help="Coarser steps, shorter runs."),
               as_published: bool = Flag(

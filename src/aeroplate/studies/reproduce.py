@@ -29,7 +29,7 @@ from ..case import Case
 from ..errors import CaseError
 from ..plots.base import save
 from ..results import write_atomically
-from .figures import FIGURES, SHARED_RUNS, StudySettings, study_system
+from .figures import EXCLUDING, FIGURES, GUST_DEG, SHARED_RUNS, StudySettings, study_system
 
 
 @dataclass(frozen=True)
@@ -104,10 +104,9 @@ def stamp(settings: StudySettings) -> str:
     full, so that an image taken out of its folder still says what produced it."""
     config = ("published configuration (the case as given)"
               if settings.configuration.startswith("case as given") else
-              "study configuration (element-centre loads, ROM rule "
-              "'slowest-excluding-wake-relaxation')")
+              f"study configuration (element-centre loads, ROM rule '{EXCLUDING}')")
     run = "QUICK run (coarse steps, short runs)" if settings.quick else "full run"
-    return f"aeroplate {__version__} reproduce: {config}; {run}; gust 0.75 deg"
+    return f"aeroplate {__version__} reproduce: {config}; {run}; gust {GUST_DEG:g} deg"
 
 
 def _stamped(fig, settings: StudySettings):
