@@ -116,6 +116,35 @@ def test_ctrl_c_on_two_processes_leaves_only_complete_files(default_model, tmp_p
     assert "F3.nc" not in names  # interrupted during F3
 
 
+def test_sigterm_stops_a_run_as_ctrl_c_does(default_model, tmp_path):
+    # kill, or a batch system's time limit, sends SIGTERM, to the command alone or to its
+    # whole job: the run had died by the signal (exit -15), the multiprocessing resource
+    # tracker warning of leaked semaphores.  It now stops as for Ctrl-C: workers stopped,
+    # partial files removed, "terminated (SIGTERM)", exit 143 (128 + 15, as a shell gives).
+    code = "import sys; from aeroplate.cli import main; sys.exit(main(sys.argv[1:]))"
+    for to_group in (False, True):
+        out = tmp_path / f"group_{to_group}"
+        proc = subprocess.Popen([sys.executable, "-c", code, "reproduce", "F3", "F4",
+                                 "--quick", "--workers", "2", "--out", str(out)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                start_new_session=True)
+        seen = ""
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            line = proc.stderr.readline()
+            seen += line
+            if "reproduce: 0/2 F3" in line or not line:
+                break
+        time.sleep(1.0)
+        (os.killpg if to_group else os.kill)(proc.pid, signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+        assert proc.returncode == 143, (to_group, proc.returncode, seen + err)
+        assert "terminated (SIGTERM)" in err and "Traceback" not in err, err
+        assert "leaked" not in err, err
+        names = sorted(p.name for p in out.iterdir())
+        assert not [n for n in names if ".tmp" in n] and "F3.nc" not in names, names
+
+
 def test_a_run_of_some_figures_keeps_the_others_in_the_summary(one_process, tmp_path):
     # Running F4 into a folder that already holds F7 and F8 (same inputs) must not drop
     # their headlines from summary.md; a figure from other inputs is named, not listed.

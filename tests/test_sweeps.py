@@ -751,6 +751,64 @@ def test_ctrl_c_stops_a_local_cluster_run_without_worker_tracebacks(default_mode
     assert resumed.done == 6 and resumed.skipped_done == done
 
 
+@pytest.mark.slow
+def test_sigterm_stops_a_local_cluster_run_and_what_was_written_resumes(default_model,
+                                                                       tmp_path):
+    """A batch system's time limit sends SIGTERM to the whole job: the command and its dask
+    workers.  The run had died by the signal (exit -15, a resource-tracker warning of
+    leaked semaphores); it now stops as for Ctrl-C, says "terminated (SIGTERM)" and exits
+    143, and what was written resumes to the full store."""
+    spec = tmp_path / "SPEC.toml"
+    spec.write_text('analysis = "frequency-response"\n[axes]\nalpha0_deg = [0.0, 0.5, 1.0, '
+                    '1.5, 2.0, 2.5]\n[settings]\nU = 10.0\nfrequencies = "4:30:1"\n'
+                    'duration = 2.0\n')
+    store = tmp_path / "s.zarr"
+    code = "import sys; from aeroplate.cli import main; sys.exit(main(sys.argv[1:]))"
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    proc = subprocess.Popen([sys.executable, "-c", code, "sweep", str(spec), "--out",
+                             str(store), "--workers", "2"], env=env, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    seen = []
+    for line in proc.stderr:
+        seen.append(line)
+        if "1/6 points" in line:
+            break
+    os.killpg(proc.pid, signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    err = "".join(seen) + err
+    assert proc.returncode == 143, err
+    assert "terminated (SIGTERM)" in err and "Traceback" not in err and "leaked" not in err
+    assert out == ""
+    done = int((_open(store).status.values == 1).sum())
+    assert 1 <= done < 6
+    resumed = run_sweep(spec, store, scheduler="synchronous", resume=True)
+    assert resumed.done == 6 and resumed.skipped_done == done
+
+
+def test_a_sigterm_while_workers_start_is_raised_once_they_are_up():
+    # A KeyboardInterrupt in the middle of a cluster's start could leave its processes
+    # behind, so the CLI's SIGTERM handler defers inside sigint_ignored (where workers
+    # start) and the stop is raised at its end; outside, it raises at once.
+    from aeroplate import cli
+    from aeroplate._interrupts import sigint_ignored
+    previous = signal.signal(signal.SIGTERM, cli._on_sigterm)
+    reached = []
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with sigint_ignored():
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.05)  # the handler runs here, between bytecodes
+                reached.append("after the signal")
+        assert reached == ["after the signal"]
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.05)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        cli._STATE.update(interrupted=False, terminated=False)
+
+
 def test_a_scheduler_without_workers_is_said_to_be_waiting(default_model, tmp_path):
     """dask waits for workers to join (a batch system may start them later); the run had
     waited silently after 'starting' (a newcomer's report).  A real scheduler with no

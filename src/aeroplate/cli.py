@@ -4,7 +4,8 @@ Nothing physical is decided here: every command checks its arguments and
 output paths (before any model is built), calls one library function and
 prints the result's ``to_dict()`` (under ``--json``, exactly one JSON object
 on stdout) or a short table.  Errors a user can cause print one line and exit
-with status 2; Ctrl-C prints "interrupted" and exits with 130; ``--debug``
+with status 2; Ctrl-C prints "interrupted" and exits with 130 (SIGTERM: "terminated
+(SIGTERM)", 143); ``--debug``
 shows the traceback of an unexpected error.  Progress goes to stderr (a bar
 on a terminal, plain lines otherwise) and ``--quiet`` silences it.
 """
@@ -1073,9 +1074,28 @@ def _on_sigint(signum, frame):
     raise KeyboardInterrupt
 
 
+def _on_sigterm(signum, frame):
+    """SIGTERM (``kill``, a batch system's time limit) stops a run as Ctrl-C does: workers
+    stopped, partial files removed, what is complete kept; the exit code is then 143."""
+    from ._interrupts import defer_stop
+    _STATE["interrupted"] = _STATE["terminated"] = True
+    if not defer_stop():
+        raise KeyboardInterrupt
+
+
+def _stopped() -> int:
+    """Say why the run stopped (Ctrl-C or SIGTERM) and return the shell's exit code."""
+    if _STATE.get("terminated"):
+        sys.stderr.write("terminated (SIGTERM)\n")
+        return 143
+    sys.stderr.write("interrupted\n")
+    return 130
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI with the given arguments; returns the exit code (for tests and scripts)."""
     import signal
+    import threading
     from .errors import AeroplateError
     try:
         limit_blas_threads()
@@ -1083,7 +1103,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"error: {exc}\n")
         return 2
     command = typer.main.get_command(app)
-    _STATE.update(quiet=False, debug=False, interrupted=False)
+    _STATE.update(quiet=False, debug=False, interrupted=False, terminated=False)
     if not (sys.argv[1:] if argv is None else argv):
         argv = ["--help"]  # no command: the help, not an error
     # Remember a Ctrl-C even where a library swallows the KeyboardInterrupt it raises (a
@@ -1091,6 +1111,9 @@ def main(argv: list[str] | None = None) -> int:
     previous = signal.getsignal(signal.SIGINT)
     if previous is signal.default_int_handler:
         signal.signal(signal.SIGINT, _on_sigint)
+    previous_term = signal.getsignal(signal.SIGTERM)
+    if previous_term is signal.SIG_DFL and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _on_sigterm)
     # A Ctrl-C that lands in a callback Python cannot raise from (a garbage-collector
     # callback of dask's) is remembered above and reported as "interrupted", not printed
     # as an ignored exception with its traceback.
@@ -1103,9 +1126,11 @@ def main(argv: list[str] | None = None) -> int:
         sys.unraisablehook = unraisable
         if previous is signal.default_int_handler:
             signal.signal(signal.SIGINT, previous)
-    if _STATE["interrupted"] and code != 130:
-        sys.stderr.write("interrupted\n")
-        return 130
+        if previous_term is signal.SIG_DFL and \
+                threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, previous_term)
+    if _STATE["interrupted"] and code not in (130, 143):
+        return _stopped()
     return code
 
 
@@ -1132,8 +1157,7 @@ def _dispatch(command, argv, AeroplateError) -> int:
         sys.stderr.write(f"error: {exc}\n")
         return 2
     except KeyboardInterrupt:
-        sys.stderr.write("interrupted\n")
-        return 130
+        return _stopped()
     except typer.Exit as exc:
         return int(exc.exit_code or 0)
     except OSError as exc:
@@ -1144,12 +1168,10 @@ def _dispatch(command, argv, AeroplateError) -> int:
         return 2
     except Exception as exc:  # an unexpected error: one line unless --debug
         if _interrupted(exc):  # Ctrl-C inside compiled code surfaces as its SystemError
-            sys.stderr.write("interrupted\n")
-            return 130
+            return _stopped()
         # The click layer (typer vendors its own click): usage errors and Ctrl-C at a prompt.
         if type(exc).__name__ == "Abort":
-            sys.stderr.write("interrupted\n")
-            return 130
+            return _stopped()
         if hasattr(exc, "format_message") and hasattr(exc, "exit_code"):  # usage error
             message = " ".join(exc.format_message().split())
             value = _bad_value(exc, sys.argv[1:] if argv is None else argv)
