@@ -635,7 +635,8 @@ U = 15.0
 @pytest.mark.slow
 def test_example_spec_runs_on_two_workers(default_model, tmp_path):
     """The shipped example on a LocalCluster: every point done (its time, under a minute
-    here, is measured, not asserted: docs/sweeps.md), and at U = 10 m/s (well below the first onset) the tip follows the gust: a stable linear
+    here, is measured, not asserted: docs/sweeps.md), and at U = 10 m/s (well below the
+    first onset) the tip follows the gust: a stable linear
     time-invariant system forced harmonically settles at the forcing frequency (the
     nonlinearity at 0.75 deg adds harmonics, not a shift of the fundamental); 1 % is
     the FFT peak's resolution over a steady window of several periods."""
