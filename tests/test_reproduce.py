@@ -20,7 +20,7 @@ import pytest
 
 from aeroplate import Case
 from aeroplate.errors import CaseError
-from aeroplate.studies.reproduce import _run_on_workers, figure_names, reproduce
+from aeroplate.studies.reproduce import LOCK_NAME, _run_on_workers, figure_names, reproduce
 
 # F4 alone, the F7/F8 pair and the F9/F10 pair (each pair drawn from one set of runs): with
 # two processes the parent starts with F4 and a spawned worker takes a pair at a time.
@@ -57,7 +57,7 @@ def test_two_processes_write_what_one_writes(one_process, tmp_path):
     assert res.rows == ref.rows and res.figures == ref.figures
     assert_same_figures(ref_dir, tmp_path, NAMES)
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
-        [f"{n}.{e}" for n in NAMES for e in ("nc", "png")] + ["summary.md"])
+        [f"{n}.{e}" for n in NAMES for e in ("nc", "png")] + ["summary.md", LOCK_NAME])
     assert res.to_dict()["elapsed_s"] > 0 and res.to_dict()["workers"] == 2
 
 
@@ -143,6 +143,39 @@ def test_sigterm_stops_a_run_as_ctrl_c_does(default_model, tmp_path):
         assert "leaked" not in err, err
         names = sorted(p.name for p in out.iterdir())
         assert not [n for n in names if ".tmp" in n] and "F3.nc" not in names, names
+
+
+def test_one_run_writes_a_folder_and_clears_what_a_killed_run_left(default_model, tmp_path):
+    # Two runs into one folder would overwrite each other's figures and summary; and a run
+    # killed while writing left hidden temporary files that no later run removed.  The
+    # folder's lock refuses the second run, naming --out and the holder; under the lock the
+    # temporaries of a dead run go.  (A real second process holds the lock: flock locks
+    # are per open file, so a lock held in this process would not exercise the refusal.)
+    from aeroplate._locks import exclusive_lock
+    stale = [tmp_path / ".F10.x1y2.tmp.png", tmp_path / ".summary.ab12.tmp.md"]
+    for p in stale:
+        p.write_text("left by a killed run")
+    keep = tmp_path / "notes.txt"
+    keep.write_text("the user's")
+    code = ("import sys, time; from aeroplate._locks import exclusive_lock\n"
+            "with exclusive_lock(sys.argv[1], 'cannot', 'busy'):\n"
+            "    print('held', flush=True); time.sleep(60)\n")
+    holder = subprocess.Popen([sys.executable, "-c", code, str(tmp_path / LOCK_NAME)],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(CaseError, match=r"--out .* is being written by another reproduce "
+                                            r"run \(pid \d+ on .*\)"):
+            reproduce(Case.default(), ["F10"], tmp_path, quick=True)
+        assert all(p.exists() for p in stale)  # nothing touched without the lock
+    finally:
+        holder.kill()
+        holder.wait()
+    reproduce(Case.default(), ["F10"], tmp_path, quick=True)
+    assert not any(p.exists() for p in stale) and keep.read_text() == "the user's"
+    assert (tmp_path / "F10.nc").is_file()
+    with exclusive_lock(tmp_path / LOCK_NAME, "cannot", "busy"):  # released by the run
+        pass
 
 
 def test_a_run_of_some_figures_keeps_the_others_in_the_summary(one_process, tmp_path):

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Callable
 
 from .._interrupts import sigint_ignored
+from .._locks import exclusive_lock
 from .._version import __version__
 from ..case import Case
 from ..errors import CaseError
@@ -62,6 +63,10 @@ class Reproduction:
                 "configuration": self.configuration, "summary": str(self.out / "summary.md"),
                 "package_version": __version__, "elapsed_s": self.elapsed_s,
                 "workers": self.workers}
+
+
+LOCK_NAME = ".aeroplate-reproduce.lock"
+"""The lock file in an output folder, held by the run writing it."""
 
 
 def figure_names(figures) -> list[str]:
@@ -193,6 +198,19 @@ def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
     settings = StudySettings.of(case, quick, as_published)
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
+    # one run writes a folder at a time; under the lock, what a killed run left half-written
+    # (a worker's or this process's temporary files) is a dead run's and goes
+    with exclusive_lock(folder / LOCK_NAME, f"cannot take the lock of --out {str(folder)!r}",
+                        f"--out {str(folder)!r} is being written by another reproduce run "
+                        "({holder}); wait for it to end or stop it, or choose another --out"):
+        _remove_partial(folder, [*FIGURES, "summary"])
+        return _reproduce_in(folder, names, settings, n_proc, force, progress)
+
+
+def _reproduce_in(folder: Path, names, settings: StudySettings, n_proc: int, force: bool,
+                  progress) -> Reproduction:
+    """:func:`reproduce`'s run, in its locked folder."""
+    quick = settings.quick
     t_start = time.perf_counter()
     study_system(settings.case_toml)  # built (and cached on disk) before any worker starts
     done_rows, timings, skipped = {}, {}, []

@@ -40,13 +40,13 @@ import hashlib
 import json
 import os
 import shutil
-import socket
 import tempfile
 import warnings
 from pathlib import Path
 
 import numpy as np
 
+from .._locks import exclusive_lock
 from .._version import __version__
 from ..errors import CaseError
 from .analyses import STATUS_PENDING
@@ -203,53 +203,17 @@ def lock_path(path: str | Path) -> Path:
 def writer_lock(path: str | Path):
     """Hold the store's writer lock while the block runs: one run writes a store at a time.
 
-    An advisory lock (``flock``; ``msvcrt.locking`` on Windows) on :func:`lock_path`, taken
+    An advisory lock on :func:`lock_path` (:func:`aeroplate._locks.exclusive_lock`), taken
     without waiting: a second run on the same store gets a CaseError naming the process
-    that holds it.  The operating system releases the lock when its process ends in any
-    way (SIGKILL included), so a killed run never leaves a stale lock.  The file stays
-    (removing it would race with a run opening it); the lock works between the processes
-    of one host (the client of a distributed sweep, which does all the writing, runs on
-    one host).
+    that holds it.  A killed run (SIGKILL included) releases it.  The lock works between
+    the processes of one host (the client of a distributed sweep, which does all the
+    writing, runs on one host).
     """
-    lock = lock_path(path)
-    try:
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
-    except OSError as exc:
-        raise CaseError(f"cannot take the writer lock of store {str(path)!r}: {exc.strerror} "
-                        f"({str(lock)!r}); its directory must be writable") from None
-    try:
-        try:
-            _lock_nowait(fd)
-        except OSError:
-            try:
-                os.lseek(fd, 0, os.SEEK_SET)
-                holder = os.read(fd, 200).decode(errors="replace").strip()
-            except OSError:
-                holder = ""
-            raise CaseError(f"store {str(path)!r} is being written by another run "
-                            f"({holder or 'process unknown'}); wait for it to end or stop it "
-                            "(a killed run releases the store), then --resume") from None
-        os.ftruncate(fd, 0)
-        os.lseek(fd, 0, os.SEEK_SET)
-        os.write(fd, f"pid {os.getpid()} on {socket.gethostname()}".encode())
+    with exclusive_lock(lock_path(path), f"cannot take the writer lock of store {str(path)!r}",
+                        f"store {str(path)!r} is being written by another run ({{holder}}); "
+                        "wait for it to end or stop it (a killed run releases the store), "
+                        "then --resume"):
         yield
-    finally:
-        os.close(fd)  # releases the lock
-
-
-_WINDOWS_LOCK_OFFSET = 1 << 20  # the byte locked on Windows, beyond the text written
-
-
-def _lock_nowait(fd: int) -> None:
-    """Exclusive non-blocking lock on ``fd``; OSError if another process holds it."""
-    try:
-        import fcntl
-    except ImportError:  # Windows: lock one byte past the holder's text, which stays readable
-        import msvcrt
-        os.lseek(fd, _WINDOWS_LOCK_OFFSET, os.SEEK_SET)
-        msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
-        return
-    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
 
 
 def check_path(path: str | Path, resume: bool) -> bool:

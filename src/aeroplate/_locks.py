@@ -1,0 +1,60 @@
+"""One writer at a time: an advisory lock on a file, released when its process ends."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import socket
+from pathlib import Path
+
+from .errors import CaseError
+
+_WINDOWS_LOCK_OFFSET = 1 << 20  # the byte locked on Windows, beyond the text written
+
+
+def _lock_nowait(fd: int) -> None:
+    """Exclusive non-blocking lock on ``fd``; OSError if another process holds it."""
+    try:
+        import fcntl
+    except ImportError:  # Windows: lock one byte past the holder's text, which stays readable
+        import msvcrt
+        os.lseek(fd, _WINDOWS_LOCK_OFFSET, os.SEEK_SET)
+        msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+        return
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+
+@contextlib.contextmanager
+def exclusive_lock(lock: str | Path, cannot: str, busy: str):
+    """Hold an advisory lock (``flock``; ``msvcrt.locking`` on Windows) on the file ``lock``
+    while the block runs, taken without waiting.
+
+    ``cannot`` starts the CaseError when the file cannot be opened; ``busy`` is the
+    CaseError when another process holds the lock, formatted with ``{holder}`` (the pid and
+    host that process wrote into the file).  The operating system releases the lock when its
+    process ends in any way (SIGKILL included), so a killed run never leaves a stale lock.
+    The file stays (removing it would race with a run opening it); the lock works between
+    the processes of one host.
+    """
+    lock = Path(lock)
+    try:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as exc:
+        raise CaseError(f"{cannot}: {exc.strerror} ({str(lock)!r}); its directory must be "
+                        "writable") from None
+    try:
+        try:
+            _lock_nowait(fd)
+        except OSError:
+            try:
+                os.lseek(fd, 0, os.SEEK_SET)
+                holder = os.read(fd, 200).decode(errors="replace").strip()
+            except OSError:
+                holder = ""
+            raise CaseError(busy.format(holder=holder or "process unknown")) from None
+        os.ftruncate(fd, 0)
+        os.lseek(fd, 0, os.SEEK_SET)
+        os.write(fd, f"pid {os.getpid()} on {socket.gethostname()}".encode())
+        yield
+    finally:
+        os.close(fd)  # releases the lock
