@@ -178,6 +178,31 @@ def test_one_run_writes_a_folder_and_clears_what_a_killed_run_left(default_model
         pass
 
 
+def test_f4_without_a_gust_says_whether_the_static_state_holds(one_process):
+    # Without a gust the march starts at the static state; an unstable system departs from
+    # it growing from round-off, too small for w_rms/h (0.0000) to show.  The rule, on
+    # w = w0 + eps exp(sigma t) sin(2 pi 50 t) over 4 s: the largest departure in the last
+    # quarter against the first half is exp(sigma T / 2) = e^3 to within the one cycle
+    # (0.02 s, 3 %) by which a sampled peak can fall short of the envelope.
+    from aeroplate.studies.figures import _at_rest_or_growing
+    t = np.arange(0.0, 4.0, 1e-3)
+    grow = 1.0 + 1e-9 * np.exp(1.5 * t) * np.sin(2 * np.pi * 50 * t)
+    text = _at_rest_or_growing(grow, 1.0)
+    ratio = float(re.search(r"growing x([\d.]+)", text).group(1))
+    assert ratio == pytest.approx(np.exp(3.0), rel=0.05) and "unstable here" in text
+    rest = 1.0 + 1e-9 * np.sin(2 * np.pi * 50 * t)  # a bounded residual
+    assert _at_rest_or_growing(rest, 1.0).startswith("; at rest at the static state")
+    # the quick F4 of the study configuration: the verdict is that of the linear stability
+    # at 30 m/s, 1 deg (eigenvalues of the step, an independent computation)
+    _, ref = one_process
+    row = next(r for r in ref.rows if r[0] == "F4" and "gust 0 Hz" in r[1])[2]
+    from aeroplate import build
+    from aeroplate.studies.figures import StudySettings
+    stable = build(StudySettings.of(Case.default(), True).case).stability(30.0, 1.0).stable
+    assert ("at rest at the static state" in row) == stable, row
+    assert ("unstable here" in row) == (not stable), row
+
+
 def test_a_run_of_some_figures_keeps_the_others_in_the_summary(one_process, tmp_path):
     # Running F4 into a folder that already holds F7 and F8 (same inputs) must not drop
     # their headlines from summary.md; a figure from other inputs is named, not listed.

@@ -290,6 +290,21 @@ def figure_f3(settings: StudySettings) -> Figure:
 
 # ----------------------------------------------------------------------------- F4
 
+def _at_rest_or_growing(w: np.ndarray, h: float) -> str:
+    """Without a gust the run starts at the static state: a stable system stays there to
+    the static solve's residual, an unstable one departs from it, growing from round-off
+    (too small for w_rms/h to show).  Says which, from the largest departure |w - w(0)| in
+    the last quarter of the run against that in its first half (growing: more than 2x)."""
+    dev = np.abs(np.asarray(w) - w[0]) / h
+    n = dev.size
+    first, last = dev[:max(1, n // 2)].max(), dev[3 * n // 4:].max()
+    growth = last / first if first > 0 else (np.inf if last > 0 else 1.0)
+    if growth > 2.0:
+        return (f"; departing from the static state, growing x{growth:.3g} from the first "
+                f"half to the last quarter of the run (to {last:.2g} h): unstable here")
+    return f"; at rest at the static state (largest departure {dev.max():.2g} h)"
+
+
 def figure_f4(settings: StudySettings) -> Figure:
     """Tip histories and FFTs at 30 m/s, alpha0 = 1 deg, gust 0, 4, 10 Hz."""
     import xarray as xr
@@ -305,7 +320,10 @@ def figure_f4(settings: StudySettings) -> Figure:
         summary.append(("F4", f"U = 30 m/s, alpha0 = 1 deg, gust {f:g} Hz",
                         f"mean {r.tip.mean_deflection_m / h:.3f} h, w_rms/h "
                         f"{r.tip.rms_deflection_over_thickness:.4f}, dominant "
-                        f"{r.tip.dominant_frequency_hz if f > 0 else 0.0:.2f} Hz"))
+                        f"{r.tip.dominant_frequency_hz if f > 0 else 0.0:.2f} Hz"
+                        + (_at_rest_or_growing(w, h) if f == 0 else
+                           "" if r.settled else " (not settled in the run: the statistics "
+                           "are of a response still changing)")))
     ds = xr.Dataset(data, coords={"time": r.time})
     return Figure("F4", _dataset(settings, ds, "tip histories at 30 m/s, 1 deg"),
                   draw.draw_f4(runs, h), tuple(summary))
