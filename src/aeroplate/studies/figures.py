@@ -238,6 +238,21 @@ def largest_jump(frequency, rms) -> tuple[float, float]:
     return float(0.5 * (f[k] + f[k + 1])), float(d[k])
 
 
+def fold_list(frequencies_hz) -> str:
+    """Fold frequencies to 0.01 Hz, or to 0.00001 Hz where neighbours would print alike (a
+    fold pair of a tiny loop: 12.00, 12.00 read as one fold given twice).
+
+    >>> fold_list([12.44009, 12.38756])
+    '12.44, 12.39'
+    >>> fold_list([11.999877, 11.999751, 14.93])
+    '11.99988, 11.99975, 14.93'
+    """
+    short = [f"{f:.2f}" for f in frequencies_hz]
+    return ", ".join(f"{f:.5f}" if (i > 0 and short[i - 1] == t) or
+                     (i + 1 < len(short) and short[i + 1] == t) else t
+                     for i, (f, t) in enumerate(zip(frequencies_hz, short)))
+
+
 def figure_f3(settings: StudySettings) -> Figure:
     """Tip RMS against gust frequency 0-40 Hz, stepping up and down, at 10/20/30 m/s."""
     import xarray as xr
@@ -271,7 +286,7 @@ def figure_f3(settings: StudySettings) -> Figure:
             hb_text = "" if hb is None else (
                 f"; HB (H = {hb.harmonics}{', fixed: quick' if settings.quick else ''}) peak "
                 f"{hb.peak_frequency_hz:.2f} Hz, folds " +
-                (", ".join(f"{f:.2f}" for f, _ in hb.folds) or "none") +
+                (fold_list([f for f, _ in hb.folds]) or "none") +
                 ("" if abs(hb.frequency_hz[-1] - HB_STOP_HZ) < 1e-6 else
                  f" (stopped short of {HB_STOP_HZ:g} Hz: {hb.message})"))
             summary.append(("F3", f"U = {U:g} m/s, alpha0 = {a:g} deg",
