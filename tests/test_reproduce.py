@@ -203,6 +203,22 @@ def test_f4_without_a_gust_says_whether_the_static_state_holds(one_process):
     assert ("unstable here" in row) == (not stable), row
 
 
+@pytest.mark.slow
+def test_f2_does_not_headline_the_high_mode_branch_the_finer_lattice_removes(default_model):
+    # docs/limits.md section 1: in the study configuration a mode-7 branch (about 130 Hz)
+    # has onsets in 28-39 m/s at alpha0 = 0.2-0.6 deg and is gone on the lattice twice as
+    # fine.  F2 classified without that check and headlined it as the first physical onset
+    # (28.8 m/s, 129.3 Hz at 0.5 deg); the modes 1-3 onset at 0 deg, 38.69 m/s (the
+    # published-work comparison of docs/limits.md), stays physical.
+    import aeroplate.studies.figures as fg
+    fig = fg.figure_f2(fg.StudySettings.of(Case.default(), quick=True))
+    rows = {case: text for _, case, text in fig.rows}
+    assert rows["alpha0 = 0 deg"].startswith("first physical onset 38.7 m/s 22.8 Hz")
+    half = rows["alpha0 = 0.5 deg"]
+    assert half.startswith("first physical onset none in 5-45 m/s"), half
+    assert "artifact onsets 28.8 m/s" in half, half
+
+
 def test_a_run_of_some_figures_keeps_the_others_in_the_summary(one_process, tmp_path):
     # Running F4 into a folder that already holds F7 and F8 (same inputs) must not drop
     # their headlines from summary.md; a figure from other inputs is named, not listed.

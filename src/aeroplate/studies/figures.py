@@ -154,7 +154,8 @@ def figure_f2(settings: StudySettings) -> Figure:
     alphas = np.round(np.arange(0.0, 2.001, 0.25 if settings.quick else 0.1), 10)
     speeds = np.arange(5.0, 45.01, 1.0 if settings.quick else 0.5)
     scans = [flutter_scan(system, a, speeds) for a in alphas]
-    tracked = [track_branches(system, a, speeds, build=variant_model) for a in alphas]
+    tracked = [track_branches(system, a, speeds, build=variant_model, refine=True)
+               for a in alphas]
     rows = [(sc.alpha0_deg, b) for sc in scans for b in sc.boundaries]
     ds = xr.Dataset({
         "alpha0_deg": ("boundary", [r[0] for r in rows]),
