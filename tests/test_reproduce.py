@@ -152,11 +152,16 @@ def test_one_run_writes_a_folder_and_clears_what_a_killed_run_left(default_model
     # temporaries of a dead run go.  (A real second process holds the lock: flock locks
     # are per open file, so a lock held in this process would not exercise the refusal.)
     from aeroplate._locks import exclusive_lock
-    stale = [tmp_path / ".F10.x1y2.tmp.png", tmp_path / ".summary.ab12.tmp.md"]
-    for p in stale:
+    import tempfile
+    stale = [Path(tempfile.mkstemp(dir=tmp_path, prefix=f".{stem}.", suffix=f".tmp{ext}")[1])
+             for stem, ext in (("F10", ".png"), ("F2", ".nc"), ("summary", ".md"))]
+    for p in stale:  # the names write_atomically gives its temporaries
         p.write_text("left by a killed run")
-    keep = tmp_path / "notes.txt"
-    keep.write_text("the user's")
+    # the user's files, also those that look like a temporary but are not write_atomically's
+    keep = [tmp_path / n for n in ("notes.txt", ".F2.notes.tmp.txt", ".F10.notebook.tmp.txt",
+                                   ".F10.x1y2.tmp.png", ".summary.md.tmp")]
+    for p in keep:
+        p.write_text("the user's")
     code = ("import sys, time; from aeroplate._locks import exclusive_lock\n"
             "with exclusive_lock(sys.argv[1], 'cannot', 'busy'):\n"
             "    print('held', flush=True); time.sleep(60)\n")
@@ -172,7 +177,8 @@ def test_one_run_writes_a_folder_and_clears_what_a_killed_run_left(default_model
         holder.kill()
         holder.wait()
     reproduce(Case.default(), ["F10"], tmp_path, quick=True)
-    assert not any(p.exists() for p in stale) and keep.read_text() == "the user's"
+    assert not any(p.exists() for p in stale)
+    assert all(p.read_text() == "the user's" for p in keep)
     assert (tmp_path / "F10.nc").is_file()
     with exclusive_lock(tmp_path / LOCK_NAME, "cannot", "busy"):  # released by the run
         pass
@@ -257,8 +263,8 @@ def stub_compute(mode, names, folder):
         if mode == "hang":  # half-way through writing its figures, for minutes
             from aeroplate.studies import reproduce as module
             getattr(module, "_computing", [])[:] = [(folder, tuple(names))]  # as _compute
-            for n in names:
-                (Path(folder) / f".{n}.half.tmp.png").write_bytes(b"half")
+            for n in names:  # a name as write_atomically gives it
+                (Path(folder) / f".{n}.half0000.tmp.png").write_bytes(b"half")
             (Path(folder) / "worker.pid").write_text(str(os.getpid()))
             time.sleep(300)
         if mode == "fail" and "C" in names:
@@ -318,7 +324,7 @@ def test_a_worker_ends_with_its_killed_parent(tmp_path):
             time.sleep(0.05)
         assert pid_file.exists(), "the worker did not start"
         worker = int(pid_file.read_text())
-        assert (tmp_path / ".B.half.tmp.png").exists()
+        assert (tmp_path / ".B.half0000.tmp.png").exists()
         os.kill(parent.pid, signal.SIGKILL)
         parent.wait(timeout=30)
         deadline = time.monotonic() + 20

@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -116,3 +117,18 @@ def write_atomically(path: str | Path, write: Callable[[Path], object]) -> Path:
         tmp_path.unlink(missing_ok=True)
         raise
     return final
+
+
+def atomic_temporaries(path: str | Path) -> list[Path]:
+    """The temporary files :func:`write_atomically` left beside ``path`` (writes killed
+    before their rename, which no ``finally`` removed): ``.STEM.XXXXXXXX.tmp.SUFFIX``,
+    XXXXXXXX being the eight random characters of ``tempfile.mkstemp``.
+
+    Only that exact form: a user's file such as ``.F2.notes.tmp.txt`` beside ``F2.png``
+    is not one.
+    """
+    final = Path(path)
+    folder = final.parent if str(final.parent) else Path(".")
+    form = re.compile(rf"\.{re.escape(final.stem)}\.[a-z0-9_]{{8}}\.tmp"
+                      rf"{re.escape(final.suffix)}")
+    return [p for p in folder.glob(f".{final.stem}.*") if form.fullmatch(p.name)]

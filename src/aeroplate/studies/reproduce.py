@@ -29,7 +29,7 @@ from .._version import __version__
 from ..case import Case
 from ..errors import CaseError
 from ..plots.base import save
-from ..results import write_atomically
+from ..results import atomic_temporaries, write_atomically
 from .figures import EXCLUDING, FIGURES, GUST_DEG, SHARED_RUNS, StudySettings, study_system
 
 
@@ -346,10 +346,12 @@ def _stop_workers(pool) -> None:
 
 
 def _remove_partial(folder: Path, names) -> None:
-    """Remove the temporary files a terminated worker left while writing ``names``."""
+    """Remove the temporary files a terminated worker left while writing ``names`` (figure
+    names: NAME.png and NAME.nc; ``summary``: summary.md), and no other file."""
     for name in names:
-        for path in Path(folder).glob(f".{name}.*.tmp*"):
-            path.unlink(missing_ok=True)
+        for suffix in (".md",) if name == "summary" else (".png", ".nc"):
+            for path in atomic_temporaries(Path(folder) / f"{name}{suffix}"):
+                path.unlink(missing_ok=True)
 
 
 def _run_on_workers(settings, groups, folder, n_proc, here, came_back, compute=None):
