@@ -923,3 +923,41 @@ def test_a_local_workers_heartbeat_into_the_closed_scheduler_is_dropped_and_noth
     for kept in ("Unexpected exception during heartbeat. Closing worker.", "Compute Failed",
                  "Failed to communicate with scheduler"):
         assert _lost_scheduler_heartbeat(record(kept)) is True
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="flock: two opens in one process")
+def test_the_lock_refusals_read_as_before_also_for_paths_with_braces(tmp_path):
+    # The texts of the store's writer lock are those it had before aeroplate._locks (tests
+    # and scripts compare them); a path with braces ({1}, {x}) had made the refusal an
+    # IndexError / KeyError ("internal error"), the holder being put in by str.format.
+    # flock locks belong to an open file, so a second open in this process is refused too.
+    import socket
+
+    from aeroplate import Case
+    from aeroplate._locks import exclusive_lock
+    from aeroplate.studies.reproduce import LOCK_NAME, reproduce
+    from aeroplate.sweeps.store import lock_path, writer_lock
+    holder = f"pid {os.getpid()} on {socket.gethostname()}"
+    store = tmp_path / "run{1}.zarr"
+    with writer_lock(store):
+        with pytest.raises(CaseError) as err:
+            with writer_lock(store):
+                pass
+    assert str(err.value) == (
+        f"store {str(store)!r} is being written by another run ({holder}); wait for it to "
+        "end or stop it (a killed run releases the store), then --resume")
+    missing = tmp_path / "no-such-dir" / "s{x}.zarr"
+    with pytest.raises(CaseError) as err:
+        with writer_lock(missing):
+            pass
+    assert str(err.value) == (
+        f"cannot take the writer lock of store {str(missing)!r}: No such file or directory "
+        f"({str(lock_path(missing))!r}); its directory must be writable")
+    out = tmp_path / "out{x}"
+    out.mkdir()
+    with exclusive_lock(out / LOCK_NAME, "cannot", "busy"):
+        with pytest.raises(CaseError) as err:
+            reproduce(Case.default(), ["F4"], out, quick=True)
+    assert str(err.value) == (
+        f"--out {str(out)!r} is being written by another reproduce run ({holder}); wait for "
+        "it to end or stop it, or choose another --out")

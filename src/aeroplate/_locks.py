@@ -30,8 +30,9 @@ def exclusive_lock(lock: str | Path, cannot: str, busy: str):
     while the block runs, taken without waiting.
 
     ``cannot`` starts the CaseError when the file cannot be opened; ``busy`` is the
-    CaseError when another process holds the lock, formatted with ``{holder}`` (the pid and
-    host that process wrote into the file).  The operating system releases the lock when its
+    CaseError when another process holds the lock, its last ``{holder}`` replaced by the
+    pid and host that process wrote into the file (replaced, not ``str.format``: the texts
+    hold paths, and a path may hold braces).  The operating system releases the lock when its
     process ends in any way (SIGKILL included), so a killed run never leaves a stale lock.
     The file stays (removing it would race with a run opening it); the lock works between
     the processes of one host.
@@ -51,7 +52,9 @@ def exclusive_lock(lock: str | Path, cannot: str, busy: str):
                 holder = os.read(fd, 200).decode(errors="replace").strip()
             except OSError:
                 holder = ""
-            raise CaseError(busy.format(holder=holder or "process unknown")) from None
+            head, mark, tail = busy.rpartition("{holder}")  # the last: after any path
+            raise CaseError(head + (holder or "process unknown") + tail if mark else busy
+                            ) from None
         os.ftruncate(fd, 0)
         os.lseek(fd, 0, os.SEEK_SET)
         os.write(fd, f"pid {os.getpid()} on {socket.gethostname()}".encode())
