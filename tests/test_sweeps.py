@@ -810,6 +810,52 @@ def test_a_sigterm_while_workers_start_is_raised_once_they_are_up():
         cli._STATE.update(interrupted=False, terminated=False)
 
 
+def test_a_deferred_sigterm_is_neither_lost_nor_left_pending_nor_moved_to_a_thread():
+    # An error of the start (a pool that cannot start its processes) had carried the
+    # deferred stop away and left it pending: the run went on (all figures here) and a
+    # later, unrelated start in the process raised a KeyboardInterrupt.  And a start in
+    # another thread had deferred the main thread's SIGTERM, raising it in that thread.
+    import threading
+
+    from aeroplate import cli
+    from aeroplate._interrupts import _STARTING, sigint_ignored
+    previous = signal.signal(signal.SIGTERM, cli._on_sigterm)
+    try:
+        with pytest.raises(KeyboardInterrupt) as stop:
+            with sigint_ignored():
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.05)
+                raise RuntimeError("the workers cannot start")
+        assert isinstance(stop.value.__context__, RuntimeError)
+        with sigint_ignored():  # nothing left pending
+            time.sleep(0.05)
+        inside, leave, seen = threading.Event(), threading.Event(), []
+
+        def start_elsewhere():
+            try:
+                with sigint_ignored():
+                    inside.set()
+                    leave.wait(10)
+            except BaseException as exc:  # noqa: BLE001 - recorded for the assertion
+                seen.append(exc)
+
+        t = threading.Thread(target=start_elsewhere)
+        t.start()
+        try:
+            assert inside.wait(10)
+            with pytest.raises(KeyboardInterrupt):
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.05)  # raised here, at once
+        finally:
+            leave.set()
+            t.join(10)
+        assert seen == [] and _STARTING == {"depth": 0, "pending": False}
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        cli._STATE.update(interrupted=False, terminated=False)
+        _STARTING.update(depth=0, pending=False)
+
+
 def test_a_scheduler_without_workers_is_said_to_be_waiting(default_model, tmp_path):
     """dask waits for workers to join (a batch system may start them later); the run had
     waited silently after 'starting' (a newcomer's report).  A real scheduler with no

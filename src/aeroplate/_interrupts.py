@@ -29,20 +29,25 @@ def sigint_ignored():
     which then stops its workers, instead of printing a traceback from each of them.
     Outside the main thread the handler cannot change, and this does nothing.  A SIGTERM
     meanwhile (the CLI's handler, :func:`defer_stop`) is raised as KeyboardInterrupt at the
-    end; SIGTERM itself is not ignored, since the workers inherit an ignored signal and
-    their pools stop them with SIGTERM.
+    end of the main thread's outermost block, also when the block raised; SIGTERM itself
+    is not ignored, since the workers inherit an ignored signal and their pools stop them
+    with SIGTERM.
     """
     try:
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except ValueError:  # not the main thread
-        previous = None
-    _STARTING["depth"] += 1
+        previous, in_main = signal.signal(signal.SIGINT, signal.SIG_IGN), True
+    except ValueError:  # not the main thread, where signal handlers run: nothing to defer
+        previous, in_main = None, False
+    if in_main:
+        _STARTING["depth"] += 1
     try:
         yield
     finally:
-        _STARTING["depth"] -= 1
-        if previous is not None:
-            signal.signal(signal.SIGINT, previous)
-    if _STARTING["depth"] == 0 and _STARTING["pending"]:
-        _STARTING["pending"] = False
-        raise KeyboardInterrupt
+        if in_main:
+            _STARTING["depth"] -= 1
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
+            if _STARTING["depth"] == 0 and _STARTING["pending"]:
+                _STARTING["pending"] = False
+                # also over an exception of the start (then its context): the stop wins,
+                # and none is left pending for a later start
+                raise KeyboardInterrupt
