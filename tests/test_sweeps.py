@@ -856,6 +856,38 @@ def test_a_deferred_sigterm_is_neither_lost_nor_left_pending_nor_moved_to_a_thre
         _STARTING.update(depth=0, pending=False)
 
 
+def test_a_sigterm_while_the_local_cluster_starts_closes_it(monkeypatch):
+    # The SIGTERM deferred while the local cluster starts is raised as the start ends: the
+    # cluster, already up, had been left running (its worker processes behind the run).
+    import distributed
+
+    from aeroplate import cli
+    from aeroplate._interrupts import _STARTING
+    clusters = []
+
+    class Cluster:  # a stand-in that gets the SIGTERM in the middle of its start
+        def __init__(self, **kwargs):
+            clusters.append(self)
+            self.closed = False
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.05)
+
+        def close(self):
+            self.closed = True
+
+    monkeypatch.setattr(distributed, "LocalCluster", Cluster)
+    monkeypatch.setattr(distributed, "Client", lambda *a, **k: pytest.fail("no client"))
+    previous = signal.signal(signal.SIGTERM, cli._on_sigterm)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            runner._connect("local", 2)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        cli._STATE.update(interrupted=False, terminated=False)
+        _STARTING.update(depth=0, pending=False)
+    assert len(clusters) == 1 and clusters[0].closed
+
+
 def test_a_scheduler_without_workers_is_said_to_be_waiting(default_model, tmp_path):
     """dask waits for workers to join (a batch system may start them later); the run had
     waited silently after 'starting' (a newcomer's report).  A real scheduler with no

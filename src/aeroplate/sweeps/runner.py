@@ -371,16 +371,19 @@ def _connect(scheduler: str, workers: int | None) -> _Session:
         # The scheduler's HTTP server on a free port of the loopback interface (8787 may
         # be another run's).  The workers start with Ctrl-C ignored: it stops them through
         # this process (a Ctrl-C during these 1-3 s of start-up is ignored too).
-        with sigint_ignored():
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address="127.0.0.1:0", env=dict(WORKER_ENV),
-                                   silence_logs=logging.ERROR)
+        # A SIGTERM during the start is raised as the block ends, the cluster up: closed too.
+        cluster = None
         try:
+            with sigint_ignored():
+                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                       dashboard_address="127.0.0.1:0", env=dict(WORKER_ENV),
+                                       silence_logs=logging.ERROR)
             client = Client(cluster)
             client.register_plugin(_quiet_local_worker_plugin())
             return _Session(client, cluster, n)
         except BaseException:
-            cluster.close()
+            if cluster is not None:
+                cluster.close()
             raise
     _probe(scheduler)
     try:
