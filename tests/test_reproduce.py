@@ -209,6 +209,22 @@ def test_f4_without_a_gust_says_whether_the_static_state_holds(one_process):
     assert ("unstable here" in row) == (not stable), row
 
 
+def test_f4s_no_gust_verdict_on_histories_that_are_empty_or_not_finite():
+    # A history that turned NaN (a march that blew up) had read "at rest at the static
+    # state (largest departure nan h)", NaN failing the growth test; an empty one raised
+    # IndexError.
+    from aeroplate.studies.figures import _at_rest_or_growing
+    w = np.full(400, 1e-3)
+    w[300:] = np.nan
+    text = _at_rest_or_growing(w, 1e-3)
+    assert "at rest" not in text and "not finite (from sample 300 on)" in text, text
+    assert "unstable here" in text
+    w[300:] = np.inf
+    assert "at rest" not in _at_rest_or_growing(w, 1e-3)
+    assert _at_rest_or_growing(np.array([]), 1e-3) == "; no history"
+    assert _at_rest_or_growing(np.array([2e-3]), 1e-3).startswith("; at rest")
+
+
 @pytest.mark.slow
 def test_f2_does_not_headline_the_high_mode_branch_the_finer_lattice_removes(default_model):
     # docs/limits.md section 1: in the study configuration a mode-7 branch (about 130 Hz)

@@ -310,8 +310,16 @@ def _at_rest_or_growing(w: np.ndarray, h: float) -> str:
     """Without a gust the run starts at the static state: a stable system stays there to
     the static solve's residual, an unstable one departs from it, growing from round-off
     (too small for w_rms/h to show).  Says which, from the largest departure |w - w(0)| in
-    the last quarter of the run against that in its first half (growing: more than 2x)."""
-    dev = np.abs(np.asarray(w) - w[0]) / h
+    the last quarter of the run against that in its first half (growing: more than 2x).
+    ``w`` is the tip deflection history (m), ``h`` the plate thickness (m); a history with
+    a non-finite value has left the static state (it does not read as at rest)."""
+    w = np.asarray(w, dtype=float)
+    if w.size == 0:
+        return "; no history"
+    if not np.all(np.isfinite(w)):
+        return ("; departing from the static state: the history is not finite (from "
+                f"sample {int(np.argmin(np.isfinite(w)))} on): unstable here")
+    dev = np.abs(w - w[0]) / h
     n = dev.size
     first, last = dev[:max(1, n // 2)].max(), dev[3 * n // 4:].max()
     growth = last / first if first > 0 else (np.inf if last > 0 else 1.0)
