@@ -425,6 +425,44 @@ def test_a_second_ctrl_c_does_not_leave_the_march_running():
     assert elapsed >= 0.6
 
 
+def test_ctrl_c_while_another_threads_batch_has_the_turn_stops_at_once():
+    # Batches of several threads take turns (_KERNEL_LOCK).  A Ctrl-C while this thread's
+    # call waited for its turn had waited for the other thread's whole batch (minutes for
+    # a large one); it is raised at once, the call not run.  The other batch: the lock
+    # held for 3 s by a thread; Ctrl-C at 0.2 s.
+    import os
+    import signal
+    import threading
+    import time
+
+    from aeroplate.aeroelastic import batch
+
+    held, ran = threading.Event(), []
+
+    def other_batch():
+        with batch._KERNEL_LOCK:
+            held.set()
+            time.sleep(3.0)
+
+    other = threading.Thread(target=other_batch)
+    other.start()
+    assert held.wait(10)
+    timer = threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGINT))
+    abort = np.zeros(1, dtype=np.int64)
+    t0 = time.perf_counter()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            batch._interruptible(abort, lambda: ran.append("ran"))
+        elapsed = time.perf_counter() - t0
+    finally:
+        timer.join()
+        other.join()
+    assert abort[0] == 1 and ran == []
+    assert elapsed < 1.5, elapsed
+    assert not any(t.name == "aeroplate-march-batch" for t in threading.enumerate())
+
+
 def _long_cases(system, duration):
     """Two perturbed cases at 20 and 23 m/s, 1 deg, of ``duration`` s, statics computed."""
     p = np.zeros(system.n_modes)

@@ -384,8 +384,15 @@ def _interruptible(abort: np.ndarray, kernel, *args) -> None:
 
     def run():
         try:
-            with _KERNEL_LOCK:
+            # waiting for the turn, a Ctrl-C here (abort set) ends the wait: the caller
+            # raises without this call having run, not after the other thread's batch
+            while not _KERNEL_LOCK.acquire(timeout=0.05):
+                if abort[0]:
+                    return
+            try:
                 kernel(*args)
+            finally:
+                _KERNEL_LOCK.release()
         except BaseException as err:  # re-raised in the caller's thread
             failure.append(err)
         finally:
