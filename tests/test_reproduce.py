@@ -149,10 +149,11 @@ def test_one_run_writes_a_folder_and_clears_what_a_killed_run_left(default_model
     # Two runs into one folder would overwrite each other's figures and summary; and a run
     # killed while writing left hidden temporary files that no later run removed.  The
     # folder's lock refuses the second run, naming --out and the holder; under the lock the
-    # temporaries of a dead run go.  (A real second process holds the lock: flock locks
-    # are per open file, so a lock held in this process would not exercise the refusal.)
-    from aeroplate._locks import exclusive_lock
+    # temporaries of a dead run go.  (A real second process holds the lock, as another run
+    # would; flock locks belong to an open file, so a second open here is refused too.)
     import tempfile
+
+    from aeroplate._locks import exclusive_lock
     stale = [Path(tempfile.mkstemp(dir=tmp_path, prefix=f".{stem}.", suffix=f".tmp{ext}")[1])
              for stem, ext in (("F10", ".png"), ("F2", ".nc"), ("summary", ".md"))]
     for p in stale:  # the names write_atomically gives its temporaries
