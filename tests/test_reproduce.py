@@ -448,6 +448,7 @@ def test_every_image_says_its_configuration_and_quick_or_full(tmp_path, monkeypa
         return Figure("F4", xr.Dataset({"x": ("i", [1.0])}), fig, (("F4", "case", "row"),))
 
     monkeypatch.setitem(rp.FIGURES, "F4", fake)
+    monkeypatch.setitem(rp.FIGURES, "F2", fake)
     texts = {}
     for quick, published in ((True, False), (False, True)):
         settings = StudySettings.of(Case.default(), quick=quick, as_published=published)
@@ -460,7 +461,11 @@ def test_every_image_says_its_configuration_and_quick_or_full(tmp_path, monkeypa
     assert "QUICK run" in quick_study and "study configuration" in quick_study
     assert "element-centre loads" in quick_study and __version__ in quick_study
     assert "full run" in full_published and "published configuration" in full_published
-    assert "QUICK" not in full_published
+    assert "QUICK" not in full_published and "gust 0.75 deg" in full_published
+    # F2 (flutter boundaries) and F2L (free limit cycles) have no gust: not "gust 0.75 deg"
+    rp._compute(settings, ["F2"], str(folder))
+    flutter = " ".join(t.get_text() for t in drawn[-1].texts)
+    assert "no gust" in flutter and "0.75" not in flutter, flutter
 
 
 def test_figure_names_take_commas_any_case_and_run_each_once():

@@ -104,19 +104,26 @@ def _complete(out: Path, name: str, settings: StudySettings) -> tuple | None:
     return tuple(tuple(r.split(" | ", 2)) for r in rows.split("\n") if r)
 
 
-def stamp(settings: StudySettings) -> str:
+UNGUSTED = ("F2", "F2L")
+"""The figures without a gust (flutter boundaries, the free response's limit cycles)."""
+
+
+def stamp(settings: StudySettings, gusted: bool = True) -> str:
     """The line under every reproduced figure: package version, configuration, quick or
-    full, so that an image taken out of its folder still says what produced it."""
+    full, and the gust amplitude (deg) where the figure has a gust, so that an image taken
+    out of its folder still says what produced it."""
     config = ("published configuration (the case as given)"
               if settings.configuration.startswith("case as given") else
               f"study configuration (element-centre loads, ROM rule '{EXCLUDING}')")
     run = "QUICK run (coarse steps, short runs)" if settings.quick else "full run"
-    return f"aeroplate {__version__} reproduce: {config}; {run}; gust {GUST_DEG:g} deg"
+    gust = f"; gust {GUST_DEG:g} deg" if gusted else "; no gust"
+    return f"aeroplate {__version__} reproduce: {config}; {run}{gust}"
 
 
-def _stamped(fig, settings: StudySettings):
+def _stamped(fig, settings: StudySettings, name: str = ""):
     """Write :func:`stamp` below the figure's content (the saved image grows to hold it)."""
-    fig.text(0.5, 0.0, stamp(settings), ha="center", va="top", fontsize=7, color="0.3")
+    fig.text(0.5, 0.0, stamp(settings, gusted=name not in UNGUSTED), ha="center", va="top",
+             fontsize=7, color="0.3")
     return fig
 
 
@@ -129,7 +136,7 @@ def _write_figure(folder: Path, name: str, fig, settings: StudySettings) -> None
     mark the pair complete.
     """
     (folder / f"{name}.nc").unlink(missing_ok=True)
-    image = _stamped(fig.figure, settings)
+    image = _stamped(fig.figure, settings, name)
     write_atomically(folder / f"{name}.png",
                      lambda p, f=image: save(f, p, bbox_inches="tight"))
     write_atomically(folder / f"{name}.nc",
