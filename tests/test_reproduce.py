@@ -90,13 +90,13 @@ def test_a_killed_worker_has_its_figures_computed_here(one_process, tmp_path):
     assert not [p for p in tmp_path.iterdir() if ".tmp" in p.name]
 
 
-def test_ctrl_c_on_two_processes_leaves_only_complete_files(default_model, tmp_path):
-    # As a terminal's Ctrl-C does: SIGINT to the whole process group (the parent computing
-    # F3, the worker F4), in a session of its own so the test runner is not hit.
-    start = ("import signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
-             "from aeroplate.cli import run; run()")
+def _stop_a_two_process_run(start, out, signum, to_group=True, options=()):
+    """Start ``reproduce F3 F4 --quick --workers 2`` (the parent computing F3, the worker
+    F4) with the code ``start``, in a session of its own so the test runner is not hit;
+    once F3 is under way send ``signum`` to the process group (or to the command alone).
+    Returns (exit code, stdout, stderr, the folder's file names)."""
     proc = subprocess.Popen([sys.executable, "-c", start, "reproduce", "F3", "F4", "--quick",
-                             "--workers", "2", "--out", str(tmp_path)],
+                             "--workers", "2", "--out", str(out), *options],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     seen = ""
@@ -107,11 +107,18 @@ def test_ctrl_c_on_two_processes_leaves_only_complete_files(default_model, tmp_p
         if "reproduce: 0/2 F3" in line or not line:
             break
     time.sleep(1.0)
-    os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, (proc.returncode, seen + err)
+    (os.killpg if to_group else os.kill)(proc.pid, signum)
+    stdout, err = proc.communicate(timeout=120)
+    return proc.returncode, stdout, seen + err, sorted(p.name for p in Path(out).iterdir())
+
+
+def test_ctrl_c_on_two_processes_leaves_only_complete_files(default_model, tmp_path):
+    # As a terminal's Ctrl-C does: SIGINT to the whole process group.
+    start = ("import signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
+             "from aeroplate.cli import run; run()")
+    code, _, err, names = _stop_a_two_process_run(start, tmp_path, signal.SIGINT)
+    assert code == 130, (code, err)
     assert "interrupted" in err and "Traceback" not in err
-    names = sorted(p.name for p in Path(tmp_path).iterdir())
     assert not [n for n in names if ".tmp" in n], names
     assert "F3.nc" not in names  # interrupted during F3
 
@@ -120,28 +127,15 @@ def test_sigterm_stops_a_run_as_ctrl_c_does(default_model, tmp_path):
     # kill, or a batch system's time limit, sends SIGTERM, to the command alone or to its
     # whole job: the run had died by the signal (exit -15), the multiprocessing resource
     # tracker warning of leaked semaphores.  It now stops as for Ctrl-C: workers stopped,
-    # partial files removed, "terminated (SIGTERM)", exit 143 (128 + 15, as a shell gives).
-    code = "import sys; from aeroplate.cli import main; sys.exit(main(sys.argv[1:]))"
+    # partial files removed, "terminated (SIGTERM)", exit 143 (128 + 15, as a shell gives),
+    # and nothing on stdout under --json.
+    start = "import sys; from aeroplate.cli import main; sys.exit(main(sys.argv[1:]))"
     for to_group in (False, True):
-        out = tmp_path / f"group_{to_group}"
-        proc = subprocess.Popen([sys.executable, "-c", code, "reproduce", "F3", "F4",
-                                 "--quick", "--workers", "2", "--out", str(out)],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                start_new_session=True)
-        seen = ""
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline:
-            line = proc.stderr.readline()
-            seen += line
-            if "reproduce: 0/2 F3" in line or not line:
-                break
-        time.sleep(1.0)
-        (os.killpg if to_group else os.kill)(proc.pid, signal.SIGTERM)
-        _, err = proc.communicate(timeout=120)
-        assert proc.returncode == 143, (to_group, proc.returncode, seen + err)
+        code, stdout, err, names = _stop_a_two_process_run(
+            start, tmp_path / f"group_{to_group}", signal.SIGTERM, to_group, ["--json"])
+        assert code == 143, (to_group, code, err)
         assert "terminated (SIGTERM)" in err and "Traceback" not in err, err
-        assert "leaked" not in err, err
-        names = sorted(p.name for p in out.iterdir())
+        assert "leaked" not in err and stdout == "", (err, stdout)
         assert not [n for n in names if ".tmp" in n] and "F3.nc" not in names, names
 
 
