@@ -718,12 +718,11 @@ def test_jobqueue_cluster_runs_the_sweep_as_documented(default_model, tmp_path):
             np.testing.assert_array_equal(ds[name].values, ref[name].values)
 
 
-def test_ctrl_c_stops_a_local_cluster_run_without_worker_tracebacks(default_model, tmp_path):
-    """Ctrl-C at a terminal reaches every process of the group: the command and its dask
-    workers.  A real `aeroplate sweep` on a LocalCluster gets SIGINT to its process group
-    once a point is written: it prints `interrupted` and exits 130, with no traceback from
-    the workers (they start with SIGINT ignored and are stopped by the command), and what
-    was written resumes."""
+def _stop_a_local_cluster_sweep(tmp_path, signum):
+    """Run a real `aeroplate sweep` of 6 points on a LocalCluster of 2 workers and send
+    ``signum`` to its process group once a point is written; then check the run, what
+    was written (1-5 points) and that it resumes to the full store.  Returns
+    (exit code, stderr)."""
     spec = tmp_path / "SPEC.toml"
     spec.write_text('analysis = "frequency-response"\n[axes]\nalpha0_deg = [0.0, 0.5, 1.0, '
                     '1.5, 2.0, 2.5]\n[settings]\nU = 10.0\nfrequencies = "4:30:1"\n'
@@ -740,16 +739,26 @@ def test_ctrl_c_stops_a_local_cluster_run_without_worker_tracebacks(default_mode
         seen.append(line)
         if "1/6 points" in line:
             break
-    os.killpg(proc.pid, signal.SIGINT)
+    os.killpg(proc.pid, signum)
     out, err = proc.communicate(timeout=120)
     err = "".join(seen) + err
-    assert proc.returncode == 130, err
-    assert "interrupted" in err and "Traceback" not in err, err
+    assert "Traceback" not in err, err
     assert out == ""
     done = int((_open(store).status.values == 1).sum())
     assert 1 <= done < 6
     resumed = run_sweep(spec, store, scheduler="synchronous", resume=True)
     assert resumed.done == 6 and resumed.skipped_done == done
+    return proc.returncode, err
+
+
+def test_ctrl_c_stops_a_local_cluster_run_without_worker_tracebacks(default_model, tmp_path):
+    """Ctrl-C at a terminal reaches every process of the group: the command and its dask
+    workers.  A real `aeroplate sweep` on a LocalCluster gets SIGINT to its process group
+    once a point is written: it prints `interrupted` and exits 130, with no traceback from
+    the workers (they start with SIGINT ignored and are stopped by the command), and what
+    was written resumes."""
+    code, err = _stop_a_local_cluster_sweep(tmp_path, signal.SIGINT)
+    assert code == 130 and "interrupted" in err, err
 
 
 @pytest.mark.slow
@@ -759,32 +768,9 @@ def test_sigterm_stops_a_local_cluster_run_and_what_was_written_resumes(default_
     workers.  The run had died by the signal (exit -15, a resource-tracker warning of
     leaked semaphores); it now stops as for Ctrl-C, says "terminated (SIGTERM)" and exits
     143, and what was written resumes to the full store."""
-    spec = tmp_path / "SPEC.toml"
-    spec.write_text('analysis = "frequency-response"\n[axes]\nalpha0_deg = [0.0, 0.5, 1.0, '
-                    '1.5, 2.0, 2.5]\n[settings]\nU = 10.0\nfrequencies = "4:30:1"\n'
-                    'duration = 2.0\n')
-    store = tmp_path / "s.zarr"
-    code = "import sys; from aeroplate.cli import main; sys.exit(main(sys.argv[1:]))"
-    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-    proc = subprocess.Popen([sys.executable, "-c", code, "sweep", str(spec), "--out",
-                             str(store), "--workers", "2"], env=env, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            start_new_session=True)
-    seen = []
-    for line in proc.stderr:
-        seen.append(line)
-        if "1/6 points" in line:
-            break
-    os.killpg(proc.pid, signal.SIGTERM)
-    out, err = proc.communicate(timeout=120)
-    err = "".join(seen) + err
-    assert proc.returncode == 143, err
-    assert "terminated (SIGTERM)" in err and "Traceback" not in err and "leaked" not in err
-    assert out == ""
-    done = int((_open(store).status.values == 1).sum())
-    assert 1 <= done < 6
-    resumed = run_sweep(spec, store, scheduler="synchronous", resume=True)
-    assert resumed.done == 6 and resumed.skipped_done == done
+    code, err = _stop_a_local_cluster_sweep(tmp_path, signal.SIGTERM)
+    assert code == 143, err
+    assert "terminated (SIGTERM)" in err and "leaked" not in err, err
 
 
 def test_a_sigterm_while_workers_start_is_raised_once_they_are_up():
