@@ -808,7 +808,8 @@ def turbulence_response_cmd(
     say(f"tip RMS / h: linear PSD {lin['rms_deflection_over_thickness']:.4f} (N0 "
         f"{lin['n0_hz']:.2f} Hz), linear Monte Carlo {lmc['rms_deflection_over_thickness']:.4f} "
         f"{_interval(lmc['ci95'])}, nonlinear Monte Carlo "
-        f"{nl['rms_deflection_over_thickness']:.4f} {_interval(nl['ci95'])}; gust sigma {data['gust_check']['sigma_measured_m_s']:.4f} m/s "
+        f"{nl['rms_deflection_over_thickness']:.4f} {_interval(nl['ci95'])}; gust sigma "
+        f"{data['gust_check']['sigma_measured_m_s']:.4f} m/s "
         f"(target {data['gust_check']['sigma_target_m_s']:.4f})")
 
 

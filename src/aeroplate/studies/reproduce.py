@@ -295,7 +295,8 @@ def _reproduce_in(folder: Path, names, settings: StudySettings, n_proc: int, for
                   f"--quick or version; not listed): {', '.join(other)}."]
     lines += ["", "| figure | seconds |", "|---|---|"]
     was_complete = "- (complete from an earlier run, skipped)"
-    lines += [f"| {f} | {was_complete if f in skipped else f'{t:.1f}'} |" for f, t in timings.items()]
+    lines += [f"| {f} | {was_complete if f in skipped else f'{t:.1f}'} |"
+              for f, t in timings.items()]
     lines += ["", "The case that ran:", "", "```toml", settings.case_toml.rstrip(), "```"]
     write_atomically(folder / "summary.md",
                      lambda p: p.write_text("\n".join(lines) + "\n"))
@@ -373,8 +374,8 @@ def _run_on_workers(settings, groups, folder, n_proc, here, came_back, compute=N
     ``here(group)`` computes a group in this process; ``came_back(group, results)`` takes
     a worker's as soon as it is back, called from that worker's feeder thread (so
     possibly while ``here`` runs, and from two feeders at once with more workers); and
-    ``compute(settings, names, folder) -> [(name, rows, seconds)]`` is what the workers run: ``_compute`` unless given (a module-level function: the workers
-    import it).
+    ``compute(settings, names, folder) -> [(name, rows, seconds)]`` is what the workers
+    run: ``_compute`` unless given (a module-level function: the workers import it).
     """
     import multiprocessing
     import queue
