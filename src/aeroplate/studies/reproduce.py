@@ -198,7 +198,9 @@ def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
     fails stops the run with its error once the running figures are written; a worker
     that dies has its figures computed here, and so do all figures if the workers cannot
     start (e.g. in a daemonic process); Ctrl-C terminates the workers, leaving only
-    complete files.
+    complete files.  One run writes a folder at a time: while another live process holds
+    the lock file :data:`LOCK_NAME` in ``out``, a CaseError names it; holding the lock,
+    the run first removes the temporaries a killed run left there.
     """
     names = figure_names(figures)
     n_proc = check_workers(workers)
