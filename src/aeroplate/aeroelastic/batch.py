@@ -380,14 +380,15 @@ def _interruptible(abort: np.ndarray, kernel, *args) -> None:
             kernel(*args)  # only the main thread receives Ctrl-C
         return
     failure = []
-    done = threading.Event()
+    done, stopping = threading.Event(), threading.Event()
 
     def run():
         try:
-            # waiting for the turn, a Ctrl-C here (abort set) ends the wait: the caller
-            # raises without this call having run, not after the other thread's batch
+            # waiting for the turn, a Ctrl-C here ends the wait: the caller raises without
+            # this call having run, not after the other thread's batch (an abort flag set
+            # otherwise still runs the kernel, whose cases then report it)
             while not _KERNEL_LOCK.acquire(timeout=0.05):
-                if abort[0]:
+                if stopping.is_set():
                     return
             try:
                 kernel(*args)
@@ -409,6 +410,7 @@ def _interruptible(abort: np.ndarray, kernel, *args) -> None:
             pass
     except BaseException:
         abort[0] = 1
+        stopping.set()
         while True:  # the call stops within a step; the helper is joined before raising
             try:
                 if done.wait(0.05):
