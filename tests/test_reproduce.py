@@ -468,9 +468,10 @@ def test_figure_names_take_commas_any_case_and_run_each_once():
     assert figure_names(["F3", "F3"]) == ["F3"]
     assert figure_names(["F2,F5"]) == ["F2", "F5"]
     assert figure_names(["f2l", "F10, f3", "F2L"]) == ["F2L", "F10", "F3"]
+    assert figure_names(["F2 F5", " f4 "]) == ["F2", "F5", "F4"]  # "$FIGURES", quoted
     assert figure_names(["ALL"]) == figure_names(None) == figure_names(["F4", "all"])
     assert len(figure_names(["all"])) == 10
-    for bad in (["F11"], [""], ["F2,,F5"], ["F2;F5"]):
+    for bad in (["F11"], [""], [" "], ["F2,,F5"], ["F2, ,F5"], ["F2;F5"]):
         with pytest.raises(CaseError, match="unknown figure"):
             figure_names(bad)
 

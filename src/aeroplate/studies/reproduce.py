@@ -73,9 +73,12 @@ def figure_names(figures) -> list[str]:
     """The figures asked for (``all`` or none: every one), checked against the table.
 
     Names are matched in any case and may be separated by commas (``F2,F5`` as the other
-    commands take lists); a figure named twice runs once, at its first place.
+    commands take lists) or spaces within one argument (``"F2 F5"``, a quoted shell
+    variable); a figure named twice runs once, at its first place.  An empty name (``""``,
+    ``F2,,F5``) is refused.
     """
-    given = [part.strip() for f in (figures or ()) for part in str(f).split(",")]
+    given = [word for f in (figures or ()) for part in str(f).split(",")
+             for word in (part.split() or [""])]
     if not given or any(g.lower() == "all" for g in given):
         return list(FIGURES)
     by_upper = {name.upper(): name for name in FIGURES}
