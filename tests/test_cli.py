@@ -356,6 +356,24 @@ def test_table_cells_are_folded_not_cut_in_a_narrow_terminal():
     assert rid in text and "…" not in text  # the other cells fold over several lines
 
 
+def test_a_table_wider_than_the_console_is_printed_whole():
+    # flutter --grid-check's boundary table (9 columns) needs 86 columns: in an 80-column
+    # pipe rich cropped it at the right edge, and the grid-converged verdict was lost
+    import io
+
+    from rich.console import Console
+
+    from aeroplate.cli import _table
+    buf = io.StringIO()
+    _table("t", ["alpha0 (deg)", "U (m/s)", "f (Hz)", "kind", "modes", "resolved by dt",
+                 "U on 2 km (m/s)", "shift", "grid-converged"],
+           [("0.5", "28.79", "129.3", "recovery", "7,8", "yes", "gone", "", "NO")],
+           console=Console(file=buf, width=80))
+    rows = [line for line in buf.getvalue().splitlines() if "28.79" in line]
+    assert rows and rows[0].rstrip().endswith("NO │")
+    assert "grid-converged" in buf.getvalue()
+
+
 def test_flags_show_no_value_placeholder_in_help(capsys, monkeypatch):
     # typer printed '<bool>' after every on/off flag and --help, as if they took a value
     import click

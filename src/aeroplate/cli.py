@@ -221,8 +221,10 @@ def _table(title: str, columns, rows, console=None) -> None:
     """A table on stdout.  In a narrow terminal (or a pipe, 80 columns) a cell that does not
     fit is folded onto more lines, never cut short with an ellipsis: a run id or a status
     is printed whole.  The first column (what the row is) keeps the width of its widest
-    cell."""
+    cell.  A table whose columns need more than the console's width (flutter --grid-check's
+    nine columns in 80) is printed at its natural width: rich would crop its right-hand columns."""
     from rich.console import Console
+    from rich.measure import Measurement
     from rich.table import Table
     rows = [tuple(row) for row in rows]
     table = Table(title=title)
@@ -235,7 +237,14 @@ def _table(title: str, columns, rows, console=None) -> None:
         table.add_column(col, justify="right", overflow="fold", min_width=min(widest, 40))
     for row in rows:
         table.add_row(*row)
-    (console or Console()).print(table)
+    console = console or Console()
+    # each column's least width, its padding (2) and a rule (1), and the closing rule; when
+    # that does not fit, rich's folding overshoots the width, so print the natural width
+    need = sum(col.min_width for col in table.columns) + 3 * len(table.columns) + 1
+    if need > console.width:
+        console.width = Measurement.get(console, console.options.update(max_width=10_000),
+                                        table).maximum
+    console.print(table)
 
 
 @app.callback(invoke_without_command=True)
