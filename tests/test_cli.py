@@ -374,6 +374,39 @@ def test_a_table_wider_than_the_console_is_printed_whole():
     assert "grid-converged" in buf.getvalue()
 
 
+def test_a_stop_signal_swallowed_by_a_gc_callback_is_delivered_again(monkeypatch):
+    # a SIGTERM whose KeyboardInterrupt landed in distributed.gc's garbage-collector
+    # callback was swallowed as unraisable, and the sweep ran on to its end
+    import gc
+    import signal
+    import sys
+    import time
+
+    from aeroplate import cli
+    got = []
+    monkeypatch.setitem(cli._STATE, "terminated", True)
+    monkeypatch.setattr(sys, "unraisablehook", cli._unraisable_stop(sys.unraisablehook))
+    raised = []
+
+    def callback(phase, info):
+        if not raised:
+            raised.append(phase)
+            raise KeyboardInterrupt  # what the CLI's SIGTERM handler raises
+
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: got.append(signum))
+    gc.callbacks.append(callback)
+    try:
+        gc.collect()
+        for _ in range(1000):  # the handler runs again 50 ms later
+            if got:
+                break
+            time.sleep(0.001)
+    finally:
+        gc.callbacks.remove(callback)
+        signal.signal(signal.SIGTERM, previous)
+    assert raised and got == [signal.SIGTERM]
+
+
 def test_flags_show_no_value_placeholder_in_help(capsys, monkeypatch):
     # typer printed '<bool>' after every on/off flag and --help, as if they took a value
     import click

@@ -1093,6 +1093,29 @@ def _on_sigterm(signum, frame):
         raise KeyboardInterrupt
 
 
+def _unraisable_stop(previous):
+    """The ``sys.unraisablehook`` of a run.  A Ctrl-C or SIGTERM whose KeyboardInterrupt
+    lands in a callback Python cannot raise from (a garbage-collector callback of dask's,
+    ``distributed.gc``) is not printed as an ignored exception with its traceback, and it
+    is delivered again to the main thread: dropped, it had let a sweep run on to its end
+    (a SIGTERM 1.5 s after the start was lost 2 times in 6).  Any other exception goes to
+    ``previous``."""
+    def hook(u):
+        if not isinstance(u.exc_value, KeyboardInterrupt):
+            return previous(u)
+        import _thread
+        import signal
+        import threading
+        # this process's handler (_on_sigterm or _on_sigint) runs again in the main thread,
+        # 50 ms later: called from here, its KeyboardInterrupt would be swallowed too;
+        # nothing happens when the signal is ignored or default by then
+        again = threading.Timer(0.05, _thread.interrupt_main,
+                                (signal.SIGTERM if _STATE.get("terminated") else signal.SIGINT,))
+        again.daemon = True
+        again.start()
+    return hook
+
+
 def _stopped() -> int:
     """Say why the run stopped (Ctrl-C or SIGTERM) and return the shell's exit code."""
     if _STATE.get("terminated"):
@@ -1124,12 +1147,8 @@ def main(argv: list[str] | None = None) -> int:
     previous_term = signal.getsignal(signal.SIGTERM)
     if previous_term is signal.SIG_DFL and threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _on_sigterm)
-    # A Ctrl-C that lands in a callback Python cannot raise from (a garbage-collector
-    # callback of dask's) is remembered above and reported as "interrupted", not printed
-    # as an ignored exception with its traceback.
     unraisable = sys.unraisablehook
-    sys.unraisablehook = lambda u: None if isinstance(u.exc_value, KeyboardInterrupt) \
-        else unraisable(u)
+    sys.unraisablehook = _unraisable_stop(unraisable)
     try:
         code = _dispatch(command, argv, AeroplateError)
     finally:
