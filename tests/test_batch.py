@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from aeroplate import ConvergenceError, DivergenceError
+from aeroplate.aeroelastic import batch as batch_module
 from aeroplate.aeroelastic.batch import BatchCase, march_batch
 from aeroplate.aeroelastic.march import start_state
 from aeroplate.aeroelastic.operators import compiled_march
@@ -388,7 +389,8 @@ def test_ctrl_c_stops_a_long_batch_at_once(rom):
     elapsed = time.perf_counter() - t0
     timer.join()
     assert elapsed < 2.0, f"Ctrl-C took {elapsed - 0.5:.1f} s to stop the batch"
-    assert not any(t.name == "aeroplate-march-batch" for t in threading.enumerate())
+    # no call still running: the kernel holds the turn (_KERNEL_LOCK) until it returns
+    assert not batch_module._KERNEL_LOCK.locked()
     # the next batch is unaffected: bit-identical to the case run alone
     c = BatchCase(22.0, 1.0, 0.05, perturbation=cases[0].perturbation)
     _assert_identical(march_batch(rom, [c]).result(0), _single(rom, c))
@@ -421,7 +423,8 @@ def test_a_second_ctrl_c_does_not_leave_the_march_running():
     for t in timers:
         t.join()
     assert abort[0] == 1
-    assert not any(t.name == "aeroplate-march-batch" for t in threading.enumerate())
+    # no call still running: the kernel holds the turn (_KERNEL_LOCK) until it returns
+    assert not batch_module._KERNEL_LOCK.locked()
     assert elapsed >= 0.6
 
 
@@ -460,7 +463,8 @@ def test_ctrl_c_while_another_threads_batch_has_the_turn_stops_at_once():
         other.join()
     assert abort[0] == 1 and ran == []
     assert elapsed < 1.5, elapsed
-    assert not any(t.name == "aeroplate-march-batch" for t in threading.enumerate())
+    # no call still running: the kernel holds the turn (_KERNEL_LOCK) until it returns
+    assert not batch_module._KERNEL_LOCK.locked()
 
 
 def _long_cases(system, duration):

@@ -365,12 +365,34 @@ workqueue threading layer (its fallback where no OpenMP or TBB is found) aborts 
 process when two threads launch parallel kernels at once."""
 
 
+_RUNNER: dict = {"pid": None, "queue": None}
+
+
+def _in_helper_thread(job) -> None:
+    """Run ``job()`` on this process's helper thread, started at the first call and kept:
+    the OpenMP thread team of the kernel's parallel loop belongs to the thread that
+    launches it, and a new thread per batch made a new team each time (about 5 % of a
+    short batch's time).  A process forked meanwhile gets a helper of its own."""
+    import os
+    import queue
+    if _RUNNER["pid"] != os.getpid():
+        jobs = queue.SimpleQueue()
+
+        def serve():
+            while True:
+                jobs.get()()
+
+        threading.Thread(target=serve, name="aeroplate-march-batch", daemon=True).start()
+        _RUNNER.update(pid=os.getpid(), queue=jobs)
+    _RUNNER["queue"].put(job)
+
+
 def _interruptible(abort: np.ndarray, kernel, *args) -> None:
     """``kernel(*args)`` (a nogil compiled call), stopped promptly by Ctrl-C.
 
     A compiled call does not return to the interpreter, which therefore cannot raise
     KeyboardInterrupt until it has finished: minutes, for a large batch.  From the main
-    thread the call runs in a helper thread while this one waits in short joins, which
+    thread the call runs in a helper thread while this one waits in short steps, which
     take the signal; on KeyboardInterrupt it sets ``abort[0]``, which every case reads
     before each step, waits for the call to stop (microseconds; a further Ctrl-C meanwhile
     does not cut the wait short), and re-raises.
@@ -399,8 +421,7 @@ def _interruptible(abort: np.ndarray, kernel, *args) -> None:
         finally:
             done.set()
 
-    worker = threading.Thread(target=run, name="aeroplate-march-batch", daemon=True)
-    worker.start()
+    _in_helper_thread(run)
     try:
         # short waits: the signal may reach another thread than this one, and its Python
         # handler runs only when this thread next runs Python code.  (An Event, not
@@ -411,15 +432,13 @@ def _interruptible(abort: np.ndarray, kernel, *args) -> None:
     except BaseException:
         abort[0] = 1
         stopping.set()
-        while True:  # the call stops within a step; the helper is joined before raising
+        while True:  # the call stops within a step; it has returned before this raises
             try:
                 if done.wait(0.05):
                     break
             except KeyboardInterrupt:  # a second Ctrl-C meanwhile: already stopping
                 pass
-        worker.join()
         raise
-    worker.join()
     if failure:
         raise failure[0]
 

@@ -171,7 +171,7 @@ def gust_array(gust_normalwash, n_steps: int, n_wing: int,
     if arr.shape != (n_steps + 1, n_wing):
         raise CaseError(f"{name} must have shape ({n_steps + 1}, {n_wing}); "
                         f"got {arr.shape}")
-    bad = np.argwhere(~np.isfinite(arr))
+    bad = np.empty((0, 2)) if np.isfinite(arr).all() else np.argwhere(~np.isfinite(arr))
     if bad.size:
         k, j = (int(x) for x in bad[0])
         raise CaseError(f"{name} must be finite; got {arr[k, j]} at step {k}, collocation "
