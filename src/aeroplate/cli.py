@@ -429,16 +429,18 @@ def flutter(alpha0_deg: str = typer.Option("0,0.5,1,1.5,2", "--alpha0-deg",
             case: Optional[str] = CaseOption, aero: str = AeroOption,
             json_out: bool = JsonOption,
             plot: Optional[str] = typer.Option(None, "--plot", help="Draw the boundaries "
-                                                "(speed and frequency vs alpha0) to a PNG."),
+                                                "(speed and frequency vs alpha0) to a PNG "
+                                                "(PDF, SVG by the suffix)."),
             check_grid: bool = Flag(False, "--grid-check", help="Repeat on a lattice "
                                             "twice as fine (km, kn, kmm doubled) and report how "
                                             "far each boundary moves (slow)."),
             vg: Optional[str] = typer.Option(None, "--vg", help="Draw damping and frequency "
                                               "versus speed per tracked branch (V-g / V-f) to "
-                                              "a PNG; artifacts faint."),
+                                              "a PNG (PDF, SVG by the suffix); artifacts faint."),
             root_locus: Optional[str] = typer.Option(None, "--root-locus", help="Draw the "
                                                       "tracked eigenvalues in the z-plane, "
-                                                      "coloured by speed, to a PNG.")
+                                                      "coloured by speed, to a PNG (PDF, SVG "
+                                                      "by the suffix).")
             ) -> None:
     """Flutter boundaries: every eigenvalue branch tracked in airspeed, per angle of attack.
 
