@@ -824,11 +824,13 @@ def track_branches(system, alpha0_deg: float, speeds, *, classify: bool = True,
     if first is not None and not classify:
         first = None
     omega = np.asarray(system.structure.omega)
-    low = [UnstableAtLowest(b.id, float(grid[0]), float(b.abs_eigenvalue[0]),
-                            float(b.frequency_hz[0]), dominant_modes(b.participation[0]),
-                            tuple(float(omega[i - 1] * b.dt[0])
-                                  for i in dominant_modes(b.participation[0])))
-           for b in branches if b.speeds[0] == grid[0] and b.abs_eigenvalue[0] >= 1.0]
+    low = []
+    for b in branches:
+        if b.speeds[0] == grid[0] and b.abs_eigenvalue[0] >= 1.0:
+            dom = dominant_modes(b.participation[0])
+            low.append(UnstableAtLowest(b.id, float(grid[0]), float(b.abs_eigenvalue[0]),
+                                        float(b.frequency_hz[0]), dom,
+                                        tuple(float(omega[i - 1] * b.dt[0]) for i in dom)))
     return BranchScan(alpha0_deg=float(alpha0_deg), speeds=_ro(grid), branches=tuple(branches),
                       first_physical_onset=first,
                       static_lost_from=None if lost is None else lost[0],

@@ -49,10 +49,14 @@ ALPHAS = (0.0, 1.0, 2.0)
 EXCLUDING = "slowest-excluding-wake-relaxation"
 
 
+PUBLISHED_CONFIGURATION = "case as given (published reference configuration)"
+"""The configuration sentence of a run with ``as_published``."""
+
+
 def study_case(case: Case, as_published: bool = False) -> tuple[Case, str]:
     """The case the studies run, and a sentence saying which configuration it is."""
     if as_published:
-        return case, "case as given (published reference configuration)"
+        return case, PUBLISHED_CONFIGURATION
     c = dataclasses.replace(
         case, lattice=dataclasses.replace(case.lattice, load_point="centre"),
         rom=dataclasses.replace(case.rom, selection=EXCLUDING))

@@ -30,7 +30,8 @@ from ..case import Case
 from ..errors import CaseError
 from ..plots.base import save
 from ..results import atomic_temporaries, write_atomically
-from .figures import EXCLUDING, FIGURES, GUST_DEG, SHARED_RUNS, StudySettings, study_system
+from .figures import (EXCLUDING, FIGURES, GUST_DEG, PUBLISHED_CONFIGURATION, SHARED_RUNS,
+                      StudySettings, study_system)
 
 
 @dataclass(frozen=True)
@@ -116,7 +117,7 @@ def stamp(settings: StudySettings, gusted: bool = True) -> str:
     full, and the gust amplitude (deg) where the figure has a gust, so that an image taken
     out of its folder still says what produced it."""
     config = ("published configuration (the case as given)"
-              if settings.configuration.startswith("case as given") else
+              if settings.configuration == PUBLISHED_CONFIGURATION else
               f"study configuration (element-centre loads, ROM rule '{EXCLUDING}')")
     run = "QUICK run (coarse steps, short runs)" if settings.quick else "full run"
     gust = f"; gust {GUST_DEG:g} deg" if gusted else "; no gust"
