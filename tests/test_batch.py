@@ -396,6 +396,34 @@ def test_ctrl_c_stops_a_long_batch_at_once(rom):
     _assert_identical(march_batch(rom, [c]).result(0), _single(rom, c))
 
 
+def test_ctrl_c_stops_a_long_single_march_at_once(rom):
+    # system.march runs the same compiled loop for one case; a march of 1500 s (1.2 x 10^6
+    # steps, 3.5-8 s) must stop within 1.5 s of a Ctrl-C sent 0.5 s into it, as a batch
+    # does, and the next march is unaffected: bit-identical to the same case in a batch.
+    # A march shorter than IN_PLACE_STEPS runs in place (at most about 0.1 s).
+    import os
+    import signal
+    import threading
+    import time
+
+    from aeroplate.aeroelastic.operators import IN_PLACE_STEPS
+
+    c = _long_cases(rom, 1500.0)[0]
+    assert count_steps(c.duration, rom.lattice.time_step(c.speed)) > 50 * IN_PLACE_STEPS
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    t0 = time.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        _single(rom, c)
+    elapsed = time.perf_counter() - t0
+    timer.join()
+    assert elapsed < 2.0, f"Ctrl-C took {elapsed - 0.5:.1f} s to stop the march"
+    # a march past the in-place limit, then one below it, each against the batch
+    for duration in (IN_PLACE_STEPS * 1.2 * rom.lattice.time_step(22.0), 0.05):
+        short = BatchCase(22.0, 1.0, duration, perturbation=c.perturbation)
+        _assert_identical(march_batch(rom, [short]).result(0), _single(rom, short))
+
+
 def test_a_second_ctrl_c_does_not_leave_the_march_running():
     # While _interruptible waits for the stopping call, a second Ctrl-C must not cut the
     # wait short: it had raised at once, with the helper thread (and the compiled call)

@@ -5,10 +5,10 @@ airspeeds, incidences, gusts and initial states.  :func:`march_batch` gathers th
 per-case :class:`~aeroplate.aeroelastic.operators.StepOperators` (different speeds give
 different operators; they are stacked along a case axis), starts every case
 exactly as :func:`~aeroplate.aeroelastic.march.march` does, and advances all of
-them in :func:`aeroplate.aeroelastic.kernel.march_batch_kernel`, one worker thread
-per group of cases.  Each case performs the single-case kernel's floating-point
-operations in the same order, so its history is bit-identical to
-``system.march(...)`` of the same case.
+them in :func:`aeroplate.aeroelastic.kernel.march_batch_kernel`, whose worker
+threads take the cases one at a time, longest first.  Each case performs the
+single-case kernel's floating-point operations in the same order, so its history is
+bit-identical to ``system.march(...)`` of the same case.
 
 A case that fails (Newton not converging, a non-finite state, a runaway) stops
 alone; its status and partial history are in the :class:`BatchMarch` result and
@@ -23,7 +23,6 @@ propagator; that equals the dense march to round-off, not bit for bit.
 from __future__ import annotations
 
 import os
-import threading
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
 
@@ -34,6 +33,7 @@ from .._arrays import readonly
 from ..conventions import incidence_normalwash, n_steps as count_steps
 from ..errors import CaseError, ConvergenceError
 from .blocks import speed_blocks
+from .interruptible import KERNEL_LOCK as _KERNEL_LOCK, interruptible as _interruptible
 from .march import STATUS_MESSAGES as MARCH_MESSAGES, MarchResult, MarchState, gust_array, \
     march_error, start_state
 from .operators import AERO_STEPS, _lattice_args, _no_lattice, lattice_step, step_operators
@@ -345,102 +345,9 @@ def _check_systems(system_or_systems, n_cases: int) -> list:
     return systems
 
 
-def _assign(cost: np.ndarray, workers: int) -> tuple[np.ndarray, np.ndarray]:
-    """Cases grouped per worker, longest first to the least-loaded worker (LPT)."""
-    workers = max(1, min(int(workers), cost.size))
-    groups = [[] for _ in range(workers)]
-    load = np.zeros(workers)
-    for c in np.argsort(-cost, kind="stable"):
-        w = int(np.argmin(load))
-        groups[w].append(int(c))
-        load[w] += cost[c]
-    order = np.array([c for g in groups for c in g], dtype=np.int64)
-    bounds = np.cumsum([0] + [len(g) for g in groups]).astype(np.int64)
-    return order, bounds
-
-
-_KERNEL_LOCK = threading.Lock()
-"""One batched kernel at a time per process: it already runs on every core, and numba's
-workqueue threading layer (its fallback where no OpenMP or TBB is found) aborts the
-process when two threads launch parallel kernels at once."""
-
-
-_RUNNER: dict = {"pid": None, "queue": None}
-
-
-def _in_helper_thread(job) -> None:
-    """Run ``job()`` on this process's helper thread, started at the first call and kept:
-    the OpenMP thread team of the kernel's parallel loop belongs to the thread that
-    launches it, and a new thread per batch made a new team each time (about 5 % of a
-    short batch's time).  A process forked meanwhile gets a helper of its own."""
-    import os
-    import queue
-    if _RUNNER["pid"] != os.getpid():
-        jobs = queue.SimpleQueue()
-
-        def serve():
-            while True:
-                jobs.get()()
-
-        threading.Thread(target=serve, name="aeroplate-march-batch", daemon=True).start()
-        _RUNNER.update(pid=os.getpid(), queue=jobs)
-    _RUNNER["queue"].put(job)
-
-
-def _interruptible(abort: np.ndarray, kernel, *args) -> None:
-    """``kernel(*args)`` (a nogil compiled call), stopped promptly by Ctrl-C.
-
-    A compiled call does not return to the interpreter, which therefore cannot raise
-    KeyboardInterrupt until it has finished: minutes, for a large batch.  From the main
-    thread the call runs in a helper thread while this one waits in short steps, which
-    take the signal; on KeyboardInterrupt it sets ``abort[0]``, which every case reads
-    before each step, waits for the call to stop (microseconds; a further Ctrl-C meanwhile
-    does not cut the wait short), and re-raises.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        with _KERNEL_LOCK:
-            kernel(*args)  # only the main thread receives Ctrl-C
-        return
-    failure = []
-    done, stopping = threading.Event(), threading.Event()
-
-    def run():
-        try:
-            # waiting for the turn, a Ctrl-C here ends the wait: the caller raises without
-            # this call having run, not after the other thread's batch (an abort flag set
-            # otherwise still runs the kernel, whose cases then report it)
-            while not _KERNEL_LOCK.acquire(timeout=0.05):
-                if stopping.is_set():
-                    return
-            try:
-                kernel(*args)
-            finally:
-                _KERNEL_LOCK.release()
-        except BaseException as err:  # re-raised in the caller's thread
-            failure.append(err)
-        finally:
-            done.set()
-
-    _in_helper_thread(run)
-    try:
-        # short waits: the signal may reach another thread than this one, and its Python
-        # handler runs only when this thread next runs Python code.  (An Event, not
-        # Thread.join: a join interrupted by KeyboardInterrupt marks the thread as stopped
-        # while it still runs, bpo-45274, and the next join would not wait.)
-        while not done.wait(0.05):
-            pass
-    except BaseException:
-        abort[0] = 1
-        stopping.set()
-        while True:  # the call stops within a step; it has returned before this raises
-            try:
-                if done.wait(0.05):
-                    break
-            except KeyboardInterrupt:  # a second Ctrl-C meanwhile: already stopping
-                pass
-        raise
-    if failure:
-        raise failure[0]
+def _order(cost: np.ndarray) -> np.ndarray:
+    """The cases longest first (stable): the order in which the threads take them."""
+    return np.argsort(-cost, kind="stable").astype(np.int64)
 
 
 def _check_memory(steps: np.ndarray, gust: np.ndarray, n: int, nw: int,
@@ -489,7 +396,7 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
         to ``system.march``); "structured" advances a full-order lattice by its wake
         shift and wing solve (equal to the dense step to round-off, much faster);
         "auto" is "structured" for the full order and "dense" for a ROM
-    workers : number of worker groups (default: numba's thread count)
+    workers : number of worker threads (default: numba's thread count)
 
     Returns
     -------
@@ -617,13 +524,13 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
     status, last = np.zeros(nc, dtype=np.int64), np.zeros(nc, dtype=np.int64)
     nonlinear = np.array([bool(sy.nonlinear) for sy in systems])
     cost = steps * np.where(nonlinear, 4.0, 1.0)
-    order, bounds = _assign(cost, numba.get_num_threads() if workers is None else workers)
+    n_workers = max(1, min(numba.get_num_threads() if workers is None else workers, nc))
     cubic = s.cubic
     tip = np.ascontiguousarray(ref.tip_shape)
     runaway = np.full(nc, float(runaway_over_thickness * s.thickness))
     abort = np.zeros(1, dtype=np.int64)
     _interruptible(
-        abort, march_batch_kernel, order, bounds, np.stack([x[0] for x in starts]),
+        abort, march_batch_kernel, _order(cost), n_workers, np.stack([x[0] for x in starts]),
         np.stack([x[1] for x in starts]), np.stack([x[2] for x in starts]), steps,
         np.array([o.dt for o in ops]),
         stack("H"), stack("Hinv"), stack("Rq"), stack("Rv"), stack("Ra"), Pa,

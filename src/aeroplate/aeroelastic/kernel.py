@@ -15,7 +15,9 @@ non-zero status the arrays are valid up to the returned step index.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 ABORTED = 4
 """Status of a batched case stopped by the abort flag (Ctrl-C); never returned to users."""
@@ -161,8 +163,8 @@ def march_kernel(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A
 # ----------------------------------------------------------------------------- batched march
 #
 # The batched march (:mod:`aeroplate.aeroelastic.batch`) runs many cases of one system in
-# a single compiled call, one group of cases per worker thread.  Its per-case loop,
-# ``_march_case``, is also the single-case march (``march_case_kernel``, which
+# a single compiled call, the worker threads taking the cases one at a time.  Its per-case
+# loop, ``_march_case``, is also the single-case march (``march_case_kernel``, which
 # ``system.march`` calls), so every case of a batch is bit-identical to its single march.
 # It is ``march_kernel``'s algorithm with the arithmetic reorganized for speed (equal to
 # ``march_kernel`` to round-off, not bit for bit):
@@ -469,44 +471,71 @@ def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_
     return status, last
 
 
+@intrinsic
+def _take_next(typingctx, counter):
+    """counter[0] += 1 as one atomic operation; returns the value before (int64).
+
+    What lets the batch's threads take the cases one at a time from a shared queue.
+    """
+    sig = types.int64(counter)
+
+    def codegen(context, builder, signature, args):
+        aryty = signature.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        ptr = cgutils.get_item_pointer(context, builder, aryty, ary,
+                                       [context.get_constant(types.intp, 0)])
+        return builder.atomic_rmw("add", ptr, context.get_constant(types.int64, 1), "seq_cst")
+
+    return sig, codegen
+
+
 @njit(parallel=True, cache=True, nogil=True)
-def march_batch_kernel(order, bounds, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn,
-                       A_qn, A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start,
+def march_batch_kernel(order, n_workers, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa,
+                       A_vn, A_qn, A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start,
                        has_gust, nonlinear, idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway,
                        structured, Ev, Eq, w_alpha, Winv, Kwk, first, strip, ns, nr, beta,
                        full_history, Q, V, TW, TV, iters, q_end, v_end, a_end, status, last,
                        abort):
-    """Many cases of one system, one worker thread per group of cases.
+    """Many cases of one system; ``n_workers`` worker threads take them one at a time.
 
     Per-case inputs are stacked along a leading case axis (Pa, Gn, Gc and the lattice
-    arrays are shared); worker w runs the cases order[bounds[w]:bounds[w + 1]] one after
-    another with :func:`_march_case`.  A case that fails (status != 0) stops alone.
-    Without the GIL (``nogil``), so that the caller's thread can take a Ctrl-C meanwhile
-    and set ``abort[0]``: every case then stops before its next step (status ABORTED).
+    arrays are shared).  Each worker takes the next case of ``order`` (longest predicted
+    first) when it has finished the last: cases that stop early (a runaway, a failed
+    Newton solve) then do not leave one thread idle while another still has a queue,
+    as a fixed split of the cases did.  Each case runs alone through
+    :func:`_march_case`, so which thread runs it does not change its arithmetic.  A case
+    that fails (status != 0) stops alone.  Without the GIL (``nogil``), so that the
+    caller's thread can take a Ctrl-C meanwhile and set ``abort[0]``: every case then
+    stops before its next step (status ABORTED).
     """
-    for w in prange(bounds.shape[0] - 1):
-        for j in range(bounds[w], bounds[w + 1]):
+    taken = np.zeros(1, dtype=np.int64)
+    for w in prange(n_workers):
+        while True:
+            j = _take_next(taken)
+            if j >= order.shape[0]:
+                break
             c = order[j]
             st, k = _march_case(
-                q0[c], v0[c], a0[c], n_steps[c], dt[c], H[c], Hinv[c], Rq[c], Rv[c], Ra[c], Pa,
-                A_vn[c], A_qn[c], A_vc[c], A_qc[c], a_const[c], f_const[c], Qn[c], Qc[c], Gn,
-                Gc, wg, wg_start[c], has_gust[c], nonlinear[c], idx3, Nc, idx2, JcP, tol,
+                q0[c], v0[c], a0[c], n_steps[c], dt[c], H[c], Hinv[c], Rq[c], Rv[c], Ra[c],
+                Pa, A_vn[c], A_qn[c], A_vc[c], A_qc[c], a_const[c], f_const[c], Qn[c], Qc[c],
+                Gn, Gc, wg, wg_start[c], has_gust[c], nonlinear[c], idx3, Nc, idx2, JcP, tol,
                 max_iter, tip, runaway[c], structured, Ev[c], Eq[c], w_alpha[c], Winv, Kwk,
-                first, strip, ns, nr, beta, full_history, Q[c], V[c], TW[c], TV[c], iters[c],
-                q_end[c], v_end[c], a_end[c], abort)
+                first, strip, ns, nr, beta, full_history, Q[c], V[c], TW[c], TV[c],
+                iters[c], q_end[c], v_end[c], a_end[c], abort)
             status[c] = st
             last[c] = k
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def march_case_kernel(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_vc, A_qc,
                       a_const, f_const, Qn, Qc, Gn, Gc, wg, has_gust, nonlinear, idx3, Nc, idx2,
                       JcP, tol, max_iter, tip, runaway, structured, Ev, Eq, w_alpha, Winv, Kwk,
-                      first, strip, ns, nr, beta):
+                      first, strip, ns, nr, beta, abort):
     """One case through :func:`_march_case`, returning what march_kernel returns.
 
     (Q, V, iterations, status, last step index, final aerodynamic state); with
-    ``structured`` this is the full-order march with the lattice's own step.
+    ``structured`` this is the full-order march with the lattice's own step.  Without
+    the GIL, stopped before its next step (status ABORTED) once ``abort[0]`` is set.
     """
     n = q0.shape[0]
     Q = np.full((n_steps + 1, n), np.nan)
@@ -520,5 +549,5 @@ def march_case_kernel(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_
                             A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, 0, has_gust, nonlinear,
                             idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway, structured, Ev, Eq,
                             w_alpha, Winv, Kwk, first, strip, ns, nr, beta, True, Q, V, tw, tw,
-                            iters, q_end, v_end, a_end, np.zeros(1, dtype=np.int64))
+                            iters, q_end, v_end, a_end, abort)
     return Q, V, iters, status, k, a_end

@@ -111,6 +111,13 @@ def _lattice_args(step: LatticeStep):
             step.n_strips, step.wake_rows, step.beta)
 
 
+IN_PLACE_STEPS = 20_000
+"""A march shorter than this runs in the calling thread (at most about 0.1 s for a ROM and
+0.35 s for the full order, the longest a Ctrl-C then waits); a longer one runs where
+Ctrl-C stops it at once (:func:`~aeroplate.aeroelastic.interruptible.interruptible`),
+which costs about 60 us a call."""
+
+
 def compiled_march(system, speed: float, alpha0_deg: float, q0, v0, a0, n_steps: int,
                    wg: np.ndarray | None, tol: float, max_iter: int, tip: np.ndarray,
                    runaway: float, aero_step: str = "auto"):
@@ -125,6 +132,7 @@ def compiled_march(system, speed: float, alpha0_deg: float, q0, v0, a0, n_steps:
     docs/batched-march.md); "structured" (the default for the full-order lattice)
     advances the lattice by its own step, equal to the dense march to round-off.
     """
+    from .interruptible import interruptible
     from .kernel import jacobian_pairs, march_case_kernel
 
     if aero_step not in AERO_STEPS:
@@ -150,10 +158,16 @@ def compiled_march(system, speed: float, alpha0_deg: float, q0, v0, a0, n_steps:
         lat = _no_lattice(nw)
     wg_arr = np.zeros((1, nw)) if wg is None else np.ascontiguousarray(wg, dtype=float)
     c = np.ascontiguousarray
-    return march_case_kernel(
-        c(q0, dtype=float), c(v0, dtype=float), c(a0, dtype=float), int(n_steps), ops.dt, ops.H,
-        ops.Hinv, ops.Rq, ops.Rv, ops.Ra, *dense, ops.f_const, ops.Qn, ops.Qc, Gn, Gc, wg_arr,
-        wg is not None, bool(system.nonlinear), c(cubic.cubic_index), c(cubic.coefficients),
-        c(cubic.quadratic_index), jacobian_pairs(cubic.jacobian_coefficients), float(tol),
-        int(max_iter), c(tip), float(runaway), structured, c(b.Ev), c(b.Eq),
-        incidence_normalwash(alpha0_deg, nw), *lat)
+    abort = np.zeros(1, dtype=np.int64)
+    args = (c(q0, dtype=float), c(v0, dtype=float), c(a0, dtype=float), int(n_steps), ops.dt,
+            ops.H, ops.Hinv, ops.Rq, ops.Rv, ops.Ra, *dense, ops.f_const, ops.Qn, ops.Qc, Gn,
+            Gc, wg_arr, wg is not None, bool(system.nonlinear), c(cubic.cubic_index),
+            c(cubic.coefficients), c(cubic.quadratic_index),
+            jacobian_pairs(cubic.jacobian_coefficients), float(tol), int(max_iter), c(tip),
+            float(runaway), structured, c(b.Ev), c(b.Eq), incidence_normalwash(alpha0_deg, nw),
+            *lat, abort)
+    if int(n_steps) < IN_PLACE_STEPS:
+        return march_case_kernel(*args)
+    # a long march on the helper thread, which Ctrl-C stops at once (no turn to take: a
+    # single march may run beside others)
+    return interruptible(abort, march_case_kernel, *args, lock=None)

@@ -1,0 +1,103 @@
+"""Compiled marches that a Ctrl-C (or SIGTERM) stops at once.
+
+A compiled call does not return to the interpreter, which therefore cannot raise
+KeyboardInterrupt until the call has finished: minutes, for a large batch, and
+seconds for a long single march.  :func:`interruptible` runs such a call (compiled
+with ``nogil``, reading an abort flag before every step) on a helper thread while the
+main thread waits in short steps and takes the signal.
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import threading
+
+import numpy as np
+
+__all__ = ["KERNEL_LOCK", "interruptible"]
+
+KERNEL_LOCK = threading.Lock()
+"""One batched kernel at a time per process: it already runs on every core, and numba's
+workqueue threading layer (its fallback where no OpenMP or TBB is found) aborts the
+process when two threads launch parallel kernels at once."""
+
+
+_RUNNER: dict = {"pid": None, "queue": None}
+
+
+def _in_helper_thread(job) -> None:
+    """Run ``job()`` on this process's helper thread, started at the first call and kept:
+    the OpenMP thread team of the kernel's parallel loop belongs to the thread that
+    launches it, and a new thread per batch made a new team each time (about 5 % of a
+    short batch's time).  A process forked meanwhile gets a helper of its own."""
+    if _RUNNER["pid"] != os.getpid():
+        jobs = queue.SimpleQueue()
+
+        def serve():
+            while True:
+                jobs.get()()
+
+        threading.Thread(target=serve, name="aeroplate-march-batch", daemon=True).start()
+        _RUNNER.update(pid=os.getpid(), queue=jobs)
+    _RUNNER["queue"].put(job)
+
+
+def interruptible(abort: np.ndarray, kernel, *args, lock: threading.Lock | None = KERNEL_LOCK):
+    """``kernel(*args)`` (a nogil compiled call), stopped promptly by Ctrl-C; its value.
+
+    From the main thread the call runs in a helper thread while this one waits in short
+    steps, which take the signal; on KeyboardInterrupt it sets ``abort[0]``, which the
+    kernel reads before each step, waits for the call to stop (microseconds; a further
+    Ctrl-C meanwhile does not cut the wait short), and re-raises.  From another thread
+    (which never receives the signal) the call runs in place.  ``lock`` is the turn the
+    call takes (the batched kernel's; None for a call that may run beside others).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        if lock is None:
+            return kernel(*args)
+        with lock:
+            return kernel(*args)  # only the main thread receives Ctrl-C
+    failure, value = [], []
+    done, stopping = threading.Event(), threading.Event()
+
+    def run():
+        try:
+            # waiting for the turn, a Ctrl-C here ends the wait: the caller raises without
+            # this call having run, not after the other thread's batch (an abort flag set
+            # otherwise still runs the kernel, whose cases then report it)
+            if lock is not None:
+                while not lock.acquire(timeout=0.05):
+                    if stopping.is_set():
+                        return
+            try:
+                value.append(kernel(*args))
+            finally:
+                if lock is not None:
+                    lock.release()
+        except BaseException as err:  # re-raised in the caller's thread
+            failure.append(err)
+        finally:
+            done.set()
+
+    _in_helper_thread(run)
+    try:
+        # short waits: the signal may reach another thread than this one, and its Python
+        # handler runs only when this thread next runs Python code.  (An Event, not
+        # Thread.join: a join interrupted by KeyboardInterrupt marks the thread as stopped
+        # while it still runs, bpo-45274, and the next join would not wait.)
+        while not done.wait(0.05):
+            pass
+    except BaseException:
+        abort[0] = 1
+        stopping.set()
+        while True:  # the call stops within a step; it has returned before this raises
+            try:
+                if done.wait(0.05):
+                    break
+            except KeyboardInterrupt:  # a second Ctrl-C meanwhile: already stopping
+                pass
+        raise
+    if failure:
+        raise failure[0]
+    return value[0]
