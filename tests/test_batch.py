@@ -495,6 +495,47 @@ def test_ctrl_c_while_another_threads_batch_has_the_turn_stops_at_once():
     assert not batch_module._KERNEL_LOCK.locked()
 
 
+def test_a_process_forked_while_another_threads_batch_has_the_turn_can_march():
+    # A process forked (multiprocessing's default start on Linux) while another thread's
+    # batch held the turn (KERNEL_LOCK) inherits the lock held, by a thread it does not
+    # have: its first batch waited for ever (Ctrl-C still ended the wait of the main thread;
+    # a batch from another thread hung).  The child must find the turn free.  The child
+    # runs a stand-in call (no numba: a child of a process that used GNU OpenMP may not
+    # launch a parallel kernel); SIGALRM ends a child that hangs.
+    import os
+    import signal
+    import threading
+
+    from aeroplate.aeroelastic import interruptible
+
+    if not hasattr(os, "fork"):
+        pytest.skip("no os.fork on this platform")
+    held, release = threading.Event(), threading.Event()
+
+    def other_batch():
+        with interruptible.KERNEL_LOCK:
+            held.set()
+            release.wait(30)
+
+    other = threading.Thread(target=other_batch)
+    other.start()
+    try:
+        assert held.wait(10)
+        pid = os.fork()
+        if pid == 0:  # the child: exit code 0 when the call ran, killed by SIGALRM if hung
+            try:
+                signal.alarm(10)
+                ran = interruptible.interruptible(np.zeros(1, dtype=np.int64), lambda: 7)
+                os._exit(0 if ran == 7 else 1)
+            finally:
+                os._exit(2)
+        _, status = os.waitpid(pid, 0)
+    finally:
+        release.set()
+        other.join()
+    assert os.waitstatus_to_exitcode(status) == 0, os.waitstatus_to_exitcode(status)
+
+
 def _long_cases(system, duration):
     """Two perturbed cases at 20 and 23 m/s, 1 deg, of ``duration`` s, statics computed."""
     p = np.zeros(system.n_modes)

@@ -23,6 +23,19 @@ workqueue threading layer (its fallback where no OpenMP or TBB is found) aborts 
 process when two threads launch parallel kernels at once."""
 
 
+def _free_the_turn_in_child() -> None:
+    """A process forked while a thread of its parent had the turn has no such thread (only
+    the forking one, which holds it only inside a compiled call): the turn would never be
+    freed, and the child's first batch would wait for ever.  (threading resets its own
+    locks in a child likewise.)"""
+    if KERNEL_LOCK.locked():
+        KERNEL_LOCK.release()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_free_the_turn_in_child)
+
+
 _RUNNER: dict = {"pid": None, "queue": None}
 
 
