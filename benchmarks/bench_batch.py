@@ -12,9 +12,9 @@ shared), per case-step.  Thread settings: numba threads = 2, BLAS threads = 1
 (OPENBLAS_NUM_THREADS / OMP_NUM_THREADS = 1); the numba threading layer used and the
 CPU / wall ratio of the batched call (about 2 when both cores ran it) are printed.
 
-A batch in which every other case stops at its first step is timed on two threads
-against one, and the busiest thread's share of its CPU time is read from /proc (the
-threads take the cases one at a time, so early stoppers do not idle one of them).
+A batch of equal-length cases in which every other one stops at its first step is
+timed on two threads against one (the threads take the cases one at a time, so early
+stoppers do not idle one of them).
 
 The full-order coupled step (645 vortices) is timed with the dense propagator
 and the structured lattice step (what ``system.march`` takes), next to the lattice step
@@ -99,46 +99,31 @@ def original_kernel(system, cases):
     return run
 
 
-def thread_cpu_ticks() -> dict:
-    """CPU clock ticks (user + system) of each thread of this process (Linux /proc)."""
-    out = {}
-    for tid in os.listdir("/proc/self/task"):
-        with open(f"/proc/self/task/{tid}/stat") as f:
-            fields = f.read().rsplit(")", 1)[1].split()
-        out[tid] = int(fields[11]) + int(fields[12])
-    return out
-
-
 def uneven_batch(rom, cases, repeat):
-    """How the work of a batch where every other case stops at its first step is shared.
+    """Two threads against one on equal-length cases of which every other one stops at once.
 
-    The even-numbered cases start 0.5 of modal coordinate 1 away from equilibrium, where
-    Newton's method fails at once (as a case past divergence stops early); the others are
-    the benchmark's cases.  A fixed split of equal-length cases put all the early stoppers
-    on one thread, which then idled while the other ran every long case.  Reported: the
-    busiest thread's share of the batch's CPU time (0.5 when the two threads share the
-    work evenly, whatever the load of the machine; about 1 with that fixed split), and
-    two threads' speedup over one (about 2 on two free cores).
+    The benchmark's first case, repeated (same speed, incidence and length), where every
+    even-numbered copy starts 0.5 of modal coordinate 1 away from equilibrium, so that
+    Newton's method fails at its first step (as a case past divergence stops early).  The
+    fixed split of the cases by predicted length used before dealt equal-length cases out
+    in turn, so all the early stoppers went to one thread, which then idled while the other
+    ran every long case: two threads took as long as one.  With the threads taking the
+    cases one at a time, two threads are about 2x one on two free cores.  (The threads'
+    CPU times do not tell: an OpenMP thread that has run out of cases spins at the loop's
+    end for a while, and that counts as CPU time.)
     """
     from aeroplate.aeroelastic.batch import BatchCase, march_batch
 
+    c = cases[0]
     kick = np.zeros(rom.n_modes)
     kick[0] = 0.5
-    uneven = [BatchCase(c.speed, c.alpha0_deg, c.duration, perturbation=kick,
-                        initial=c.initial) if i % 2 == 0 else c for i, c in enumerate(cases)]
+    uneven = [BatchCase(c.speed, c.alpha0_deg, c.duration, initial=c.initial,
+                        perturbation=kick if i % 2 == 0 else c.perturbation)
+              for i in range(len(cases))]
     t1, one = best(lambda: march_batch(rom, uneven, history="tip", workers=1), repeat)
     t2, two = best(lambda: march_batch(rom, uneven, history="tip", workers=2), repeat)
     assert np.array_equal(one.tip_deflection, two.tip_deflection, equal_nan=True)
-    share = None
-    if os.path.isdir("/proc/self/task"):
-        before = thread_cpu_ticks()
-        for _ in range(max(repeat, 3)):
-            march_batch(rom, uneven, history="tip", workers=2)
-        used = sorted((t - before.get(k, 0) for k, t in thread_cpu_ticks().items()),
-                      reverse=True)
-        share = used[0] / max(used[0] + used[1], 1)  # the two busiest: the batch's threads
     return {"uneven_early_stops": int(np.count_nonzero(two.status != 0)),
-            "uneven_busiest_thread_cpu_share": share,
             "uneven_two_over_one_thread_speedup": t1 / t2}
 
 
@@ -252,10 +237,8 @@ def main(argv=None) -> dict:
         print(f"batched, tip and final state   {tip_only:7.2f} us   "
               f"({out['speedup_tip_only']:.1f}x)")
         print(f"bit-identical per case         {identical}")
-        share = out["uneven_busiest_thread_cpu_share"]
         print(f"uneven batch, 2 threads over 1 {out['uneven_two_over_one_thread_speedup']:7.2f}x  "
-              f"({out['uneven_early_stops']} of {len(cases)} cases stop at their first step; "
-              f"busiest thread's CPU share {'n/a' if share is None else f'{share:.2f}'})")
+              f"({out['uneven_early_stops']} of {len(cases)} cases stop at their first step)")
         if not args.no_full_order:
             print(f"full-order step, march today   {out['full_order_march_us_per_step']:7.1f} us")
             dense = out["full_order_dense_kernel_us_per_step"]

@@ -424,6 +424,38 @@ def test_ctrl_c_stops_a_long_single_march_at_once(rom):
         _assert_identical(march_batch(rom, [short]).result(0), _single(rom, short))
 
 
+@pytest.mark.slow
+def test_ctrl_c_during_the_first_compilation_stops_at_once(tmp_path):
+    # With an empty numba cache (a first run, or the first after a source change) the long
+    # march's kernel is compiled at its first call, for several seconds; compiled on the
+    # helper thread, a Ctrl-C waited for the whole compilation (12.9 s measured).  It is
+    # compiled in the calling thread first, where the signal stops it: a fresh process
+    # with its own empty cache directory, Ctrl-C 1 s into the march, must raise within
+    # 1.5 s of the signal.
+    import os
+    import subprocess
+    import sys
+
+    script = (
+        "import os, signal, sys, threading, time\n"
+        "import aeroplate\n"
+        "rom = aeroplate.build(aeroplate.Case.default()).system('rom')\n"
+        "rom.static(20.0, 1.0)\n"
+        "threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGINT)).start()\n"
+        "t0 = time.perf_counter()\n"
+        "try:\n"
+        "    rom.march(20.0, 1.0, 1500.0)\n"
+        "    print('not interrupted')\n"
+        "except KeyboardInterrupt:\n"
+        "    print(f'stopped {time.perf_counter() - t0 - 1.0:.3f}')\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                         text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    word, late = out.stdout.split()
+    assert word == "stopped" and float(late) < 1.5, out.stdout
+
+
 def test_a_second_ctrl_c_does_not_leave_the_march_running():
     # While _interruptible waits for the stopping call, a second Ctrl-C must not cut the
     # wait short: it had raised at once, with the helper thread (and the compiled call)
@@ -454,6 +486,126 @@ def test_a_second_ctrl_c_does_not_leave_the_march_running():
     # no call still running: the kernel holds the turn (_KERNEL_LOCK) until it returns
     assert not batch_module._KERNEL_LOCK.locked()
     assert elapsed >= 0.6
+
+
+def _flag_reader(abort, seconds, log):
+    """A stand-in compiled call: runs ``seconds`` unless ``abort[0]`` is set, then stops
+    0.4 s later (as a march stops within its step; sleep releases the GIL as nogil does)."""
+    import time
+    log.append("started")
+    end = time.monotonic() + seconds
+    while time.monotonic() < end and abort[0] == 0:
+        time.sleep(0.01)
+    if abort[0]:
+        time.sleep(0.4)
+    log.append("returned")
+
+
+def test_a_ctrl_c_just_after_the_call_is_queued_stops_it(monkeypatch):
+    # The call was queued for the helper thread before the wait that takes the signal
+    # began; a Ctrl-C in between (CPython runs a handler as a call returns) raised without
+    # setting the abort flag, so the call ran on to its end (3 s here) and the next call
+    # waited behind it.  Now the flag is set and the raise waits until the call has
+    # stopped, or finds it not started (then it never runs).
+    import time
+
+    from aeroplate.aeroelastic import interruptible as module
+
+    queue_job = module._in_helper_thread
+    first = [True]
+
+    def queue_then_ctrl_c(job):
+        queue_job(job)
+        if first[0]:
+            first[0] = False
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(module, "_in_helper_thread", queue_then_ctrl_c)
+    abort, log = np.zeros(1, dtype=np.int64), []
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        module.interruptible(abort, _flag_reader, abort, 3.0, log)
+    assert abort[0] == 1
+    assert log in ([], ["started", "returned"]), "raised with the call still running"
+    nxt = []
+    module.interruptible(np.zeros(1, dtype=np.int64), nxt.append, "ran")
+    assert nxt == ["ran"] and time.monotonic() - t0 < 2.0, "the next call waited"
+
+
+def test_an_exception_while_stopping_is_raised_once_the_call_has_stopped():
+    # A SystemExit from a user's signal handler, arriving while a Ctrl-C waits for the call
+    # to stop, had been raised at once with the call still running; it is raised (it wins
+    # over the KeyboardInterrupt) once the call has returned.
+    import os
+    import signal
+    import threading
+
+    from aeroplate.aeroelastic.interruptible import interruptible
+
+    def leave(signum, frame):
+        raise SystemExit(3)
+
+    previous = signal.signal(signal.SIGUSR1, leave)
+    timers = [threading.Timer(0.1, os.kill, (os.getpid(), signal.SIGINT)),
+              threading.Timer(0.25, os.kill, (os.getpid(), signal.SIGUSR1))]
+    abort, log = np.zeros(1, dtype=np.int64), []
+    try:
+        for t in timers:
+            t.start()
+        with pytest.raises(SystemExit):
+            interruptible(abort, _flag_reader, abort, 3.0, log)
+        assert log == ["started", "returned"], "raised with the call still running"
+    finally:
+        for t in timers:
+            t.join()
+        signal.signal(signal.SIGUSR1, previous)
+
+
+def test_workers_are_at_most_the_callers_numba_threads(rom, monkeypatch):
+    # numba.set_num_threads holds for the thread that calls it; the batch runs on the
+    # helper thread, which kept numba's default: after set_num_threads(1), workers=2 still
+    # ran two threads.  The batch now takes the caller's count as its limit.
+    import numba
+
+    from aeroplate.aeroelastic import batch
+
+    seen = []
+
+    def record(abort, kernel, order, n_workers, *args):
+        seen.append(n_workers)
+        return kernel(order, n_workers, *args)
+
+    monkeypatch.setattr(batch, "_interruptible", record)
+    cases = [BatchCase(20.0, 1.0, 0.01), BatchCase(22.0, 1.0, 0.01), BatchCase(24.0, 1.0, 0.01)]
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        runs = march_batch(rom, cases, workers=2)
+    finally:
+        numba.set_num_threads(before)
+    march_batch(rom, cases, workers=8)
+    assert seen == [1, min(before, 3)]
+    for i, c in enumerate(cases):
+        _assert_identical(runs.result(i), _single(rom, c))
+
+
+def test_the_case_counter_takes_only_an_int64_array():
+    # The counter's atomic add is 8 bytes wide: on an int32 array it wrote past the end
+    # (and returned garbage), on a float64 one it corrupted the bits.  Refused in typing.
+    import numba
+    from numba.core.errors import TypingError
+
+    from aeroplate.aeroelastic.kernel import _take_next
+
+    @numba.njit
+    def take(counter):
+        return _take_next(counter)
+
+    c = np.zeros(1, dtype=np.int64)
+    assert [take(c), take(c), c[0]] == [0, 1, 2]
+    for bad in (np.zeros(2, dtype=np.int32), np.zeros(1), np.zeros((1, 1), dtype=np.int64)):
+        with pytest.raises(TypingError):
+            take(bad)
 
 
 def test_ctrl_c_while_another_threads_batch_has_the_turn_stops_at_once():

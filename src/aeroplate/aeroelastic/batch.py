@@ -396,7 +396,8 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
         to ``system.march``); "structured" advances a full-order lattice by its wake
         shift and wing solve (equal to the dense step to round-off, much faster);
         "auto" is "structured" for the full order and "dense" for a ROM
-    workers : number of worker threads (default: numba's thread count)
+    workers : number of worker threads, at most (and by default) numba's thread count in
+        the calling thread (``numba.set_num_threads``)
 
     Returns
     -------
@@ -524,15 +525,19 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
     status, last = np.zeros(nc, dtype=np.int64), np.zeros(nc, dtype=np.int64)
     nonlinear = np.array([bool(sy.nonlinear) for sy in systems])
     cost = steps * np.where(nonlinear, 4.0, 1.0)
-    n_workers = max(1, min(numba.get_num_threads() if workers is None else workers, nc))
+    # the caller's thread count (numba.set_num_threads is per thread; the kernel runs on
+    # the helper thread, which keeps numba's default)
+    threads = numba.get_num_threads()
+    n_workers = max(1, min(threads if workers is None else min(workers, threads), nc))
     cubic = s.cubic
     tip = np.ascontiguousarray(ref.tip_shape)
     runaway = np.full(nc, float(runaway_over_thickness * s.thickness))
     abort = np.zeros(1, dtype=np.int64)
+    taken = np.zeros(1, dtype=np.int64)  # the cases' shared counter
     _interruptible(
-        abort, march_batch_kernel, _order(cost), n_workers, np.stack([x[0] for x in starts]),
-        np.stack([x[1] for x in starts]), np.stack([x[2] for x in starts]), steps,
-        np.array([o.dt for o in ops]),
+        abort, march_batch_kernel, _order(cost), n_workers, taken,
+        np.stack([x[0] for x in starts]), np.stack([x[1] for x in starts]),
+        np.stack([x[2] for x in starts]), steps, np.array([o.dt for o in ops]),
         stack("H"), stack("Hinv"), stack("Rq"), stack("Rv"), stack("Ra"), Pa,
         stack("A_vn", False), stack("A_qn", False), stack("A_vc", False), stack("A_qc", False),
         stack("a_const") if not structured else np.zeros((nc, na)), stack("f_const"),

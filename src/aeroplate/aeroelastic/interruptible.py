@@ -56,26 +56,45 @@ def _in_helper_thread(job) -> None:
     _RUNNER["queue"].put(job)
 
 
+def _compiled(kernel, args) -> None:
+    """Compile (or load from numba's cache) ``kernel`` for ``args`` in the calling thread.
+
+    Compiling takes seconds on a first run; on the helper thread a Ctrl-C would wait for
+    it (12.9 s measured), here it stops it at once.
+    """
+    compile_for = getattr(kernel, "compile", None)
+    if compile_for is None:  # not a numba dispatcher (tests pass plain functions)
+        return
+    import numba
+    signature = tuple(numba.typeof(a) for a in args)
+    if signature not in kernel.overloads:
+        compile_for(signature)
+
+
 def interruptible(abort: np.ndarray, kernel, *args, lock: threading.Lock | None = KERNEL_LOCK):
     """``kernel(*args)`` (a nogil compiled call), stopped promptly by Ctrl-C; its value.
 
     From the main thread the call runs in a helper thread while this one waits in short
-    steps, which take the signal; on KeyboardInterrupt it sets ``abort[0]``, which the
-    kernel reads before each step, waits for the call to stop (microseconds; a further
-    Ctrl-C meanwhile does not cut the wait short), and re-raises.  From another thread
-    (which never receives the signal) the call runs in place.  ``lock`` is the turn the
-    call takes (the batched kernel's; None for a call that may run beside others).
+    steps, which take the signal; on KeyboardInterrupt (or any exception there) it sets
+    ``abort[0]``, which the kernel reads before each step, waits for the call to stop
+    (microseconds; a further Ctrl-C meanwhile does not cut the wait short), and re-raises.
+    From another thread (which never receives the signal) the call runs in place.
+    ``lock`` is the turn the call takes (the batched kernel's; None for a call that may
+    run beside others).  The kernel is compiled first, in the calling thread.
     """
     if threading.current_thread() is not threading.main_thread():
         if lock is None:
             return kernel(*args)
         with lock:
             return kernel(*args)  # only the main thread receives Ctrl-C
+    _compiled(kernel, args)
     failure, value = [], []
     done, stopping = threading.Event(), threading.Event()
 
     def run():
         try:
+            if stopping.is_set():  # stopped before its turn came: not run at all
+                return
             # waiting for the turn, a Ctrl-C here ends the wait: the caller raises without
             # this call having run, not after the other thread's batch (an abort flag set
             # otherwise still runs the kernel, whose cases then report it)
@@ -93,8 +112,8 @@ def interruptible(abort: np.ndarray, kernel, *args, lock: threading.Lock | None 
         finally:
             done.set()
 
-    _in_helper_thread(run)
     try:
+        _in_helper_thread(run)
         # short waits: the signal may reach another thread than this one, and its Python
         # handler runs only when this thread next runs Python code.  (An Event, not
         # Thread.join: a join interrupted by KeyboardInterrupt marks the thread as stopped
@@ -104,13 +123,33 @@ def interruptible(abort: np.ndarray, kernel, *args, lock: threading.Lock | None 
     except BaseException:
         abort[0] = 1
         stopping.set()
-        while True:  # the call stops within a step; it has returned before this raises
-            try:
-                if done.wait(0.05):
-                    break
-            except KeyboardInterrupt:  # a second Ctrl-C meanwhile: already stopping
-                pass
+        _wait_for_the_helper()
         raise
     if failure:
         raise failure[0]
     return value[0]
+
+
+def _wait_for_the_helper() -> None:
+    """Wait until the helper thread has finished every job queued so far, a further
+    Ctrl-C (or any exception) meanwhile notwithstanding.
+
+    It runs its jobs in order, so a marker job queued now runs after the call being
+    stopped, whether the stop came before that call was queued, just after (before the
+    wait began) or during it.  An exception other than KeyboardInterrupt that came
+    meanwhile (a SystemExit from a signal handler) is raised once the call has stopped.
+    """
+    fence, later = threading.Event(), []
+    queued = False
+    while not fence.is_set():
+        try:
+            if not queued:
+                _in_helper_thread(fence.set)
+                queued = True
+            fence.wait(0.05)
+        except KeyboardInterrupt:  # a second Ctrl-C meanwhile: already stopping
+            pass
+        except BaseException as err:  # noqa: BLE001 - raised once the call has stopped
+            later.append(err)
+    if later:
+        raise later[0]

@@ -477,6 +477,9 @@ def _take_next(typingctx, counter):
 
     What lets the batch's threads take the cases one at a time from a shared queue.
     """
+    if not (isinstance(counter, types.Array) and counter.dtype == types.int64
+            and counter.ndim == 1):
+        return None  # an 8-byte add on anything else would write out of bounds
     sig = types.int64(counter)
 
     def codegen(context, builder, signature, args):
@@ -490,8 +493,8 @@ def _take_next(typingctx, counter):
 
 
 @njit(parallel=True, cache=True, nogil=True)
-def march_batch_kernel(order, n_workers, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa,
-                       A_vn, A_qn, A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start,
+def march_batch_kernel(order, n_workers, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra,
+                       Pa, A_vn, A_qn, A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start,
                        has_gust, nonlinear, idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway,
                        structured, Ev, Eq, w_alpha, Winv, Kwk, first, strip, ns, nr, beta,
                        full_history, Q, V, TW, TV, iters, q_end, v_end, a_end, status, last,
@@ -506,9 +509,10 @@ def march_batch_kernel(order, n_workers, q0, v0, a0, n_steps, dt, H, Hinv, Rq, R
     :func:`_march_case`, so which thread runs it does not change its arithmetic.  A case
     that fails (status != 0) stops alone.  Without the GIL (``nogil``), so that the
     caller's thread can take a Ctrl-C meanwhile and set ``abort[0]``: every case then
-    stops before its next step (status ABORTED).
+    stops before its next step (status ABORTED).  ``taken`` is the shared counter, an
+    int64 array of one zero (made by the caller: made here, it would be one more parallel
+    launch).
     """
-    taken = np.zeros(1, dtype=np.int64)
     for w in prange(n_workers):
         while True:
             j = _take_next(taken)
