@@ -67,6 +67,16 @@ def rom_linear(default_model):
     return default_model.system("rom", rule=EXCLUDING, nonlinear=False)
 
 
+@pytest.fixture
+def ctrl_c():
+    """SIGINT raises KeyboardInterrupt during the test, also when the test run inherited
+    it ignored (a job started in the background by a non-interactive shell)."""
+    import signal
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 def _mixed_cases(system):
     n = system.n_modes
     p = np.zeros(n)
@@ -366,7 +376,7 @@ def test_a_non_finite_case_has_valid_json(rom_linear):
         assert d["max_abs_tip_deflection_m"] == pytest.approx(np.max(np.abs(w[:-1])), rel=1e-13)
 
 
-def test_ctrl_c_stops_a_long_batch_at_once(rom):
+def test_ctrl_c_stops_a_long_batch_at_once(rom, ctrl_c):
     # A compiled call returns to the interpreter only at its end, so a Ctrl-C would wait for
     # the whole batch (here two cases of 1500 s, 1.2-1.3 x 10^6 steps each: 3.5-8 s per case
     # alone at the 3-6 us per case-step of docs/batched-march.md).  The interrupt, sent 0.5 s
@@ -396,7 +406,7 @@ def test_ctrl_c_stops_a_long_batch_at_once(rom):
     _assert_identical(march_batch(rom, [c]).result(0), _single(rom, c))
 
 
-def test_ctrl_c_stops_a_long_single_march_at_once(rom):
+def test_ctrl_c_stops_a_long_single_march_at_once(rom, ctrl_c):
     # system.march runs the same compiled loop for one case; a march of 1500 s (1.2 x 10^6
     # steps, 3.5-8 s) must stop within 1.5 s of a Ctrl-C sent 0.5 s into it, as a batch
     # does, and the next march is unaffected: bit-identical to the same case in a batch.
@@ -438,6 +448,7 @@ def test_ctrl_c_during_the_first_compilation_stops_at_once(tmp_path):
 
     script = (
         "import os, signal, sys, threading, time\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "import aeroplate\n"
         "rom = aeroplate.build(aeroplate.Case.default()).system('rom')\n"
         "rom.static(20.0, 1.0)\n"
@@ -456,7 +467,7 @@ def test_ctrl_c_during_the_first_compilation_stops_at_once(tmp_path):
     assert word == "stopped" and float(late) < 1.5, out.stdout
 
 
-def test_a_second_ctrl_c_does_not_leave_the_march_running():
+def test_a_second_ctrl_c_does_not_leave_the_march_running(ctrl_c):
     # While _interruptible waits for the stopping call, a second Ctrl-C must not cut the
     # wait short: it had raised at once, with the helper thread (and the compiled call)
     # still running.  A stand-in call that takes 0.6 s to stop (time.sleep releases the GIL
@@ -532,7 +543,7 @@ def test_a_ctrl_c_just_after_the_call_is_queued_stops_it(monkeypatch):
     assert nxt == ["ran"] and time.monotonic() - t0 < 2.0, "the next call waited"
 
 
-def test_an_exception_while_stopping_is_raised_once_the_call_has_stopped():
+def test_an_exception_while_stopping_is_raised_once_the_call_has_stopped(ctrl_c):
     # A SystemExit from a user's signal handler, arriving while a Ctrl-C waits for the call
     # to stop, had been raised at once with the call still running; it is raised (it wins
     # over the KeyboardInterrupt) once the call has returned.
@@ -608,7 +619,7 @@ def test_the_case_counter_takes_only_an_int64_array():
             take(bad)
 
 
-def test_ctrl_c_while_another_threads_batch_has_the_turn_stops_at_once():
+def test_ctrl_c_while_another_threads_batch_has_the_turn_stops_at_once(ctrl_c):
     # Batches of several threads take turns (_KERNEL_LOCK).  A Ctrl-C while this thread's
     # call waited for its turn had waited for the other thread's whole batch (minutes for
     # a large one); it is raised at once, the call not run.  The other batch: the lock
