@@ -699,6 +699,34 @@ def test_a_process_forked_while_another_threads_batch_has_the_turn_can_march():
     assert os.waitstatus_to_exitcode(status) == 0, os.waitstatus_to_exitcode(status)
 
 
+def test_a_process_forked_after_a_batch_marches_its_own_batches(rom):
+    # Under numba's OpenMP layer a process forked after its parent launched the parallel
+    # kernel is terminated by numba at its own first parallel launch ("fork() called from
+    # a process already using GNU OpenMP"); a multiprocessing pool (fork: Linux's default
+    # start) restarted such workers for ever.  The child now runs the one-thread form of
+    # the kernel: the same per-case loop, so bit-identical to the parent's batch.
+    import os
+    import signal
+
+    if not hasattr(os, "fork"):
+        pytest.skip("no os.fork on this platform")
+    cases = [BatchCase(20.0, 1.0, 0.05), BatchCase(23.0, 0.5, 0.04)]
+    parent = march_batch(rom, cases)  # the parallel kernel in this process
+    pid = os.fork()
+    if pid == 0:  # the child: 0 when its batch equals the parent's, killed if it hangs
+        code = 2
+        try:
+            signal.alarm(60)
+            child = march_batch(rom, cases)
+            code = 0 if all(np.array_equal(child.result(i).q, parent.result(i).q)
+                            for i in range(2)) else 1
+        finally:
+            os._exit(code)
+    _, status = os.waitpid(pid, 0)
+    code = os.waitstatus_to_exitcode(status)
+    assert code == 0, f"the forked child's batch: exit code {code}"
+
+
 def _long_cases(system, duration):
     """Two perturbed cases at 20 and 23 m/s, 1 deg, of ``duration`` s, statics computed."""
     p = np.zeros(system.n_modes)

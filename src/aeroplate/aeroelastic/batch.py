@@ -350,6 +350,32 @@ def _order(cost: np.ndarray) -> np.ndarray:
     return np.argsort(-cost, kind="stable").astype(np.int64)
 
 
+_OPENMP_USED_IN: dict = {"pid": None}
+"""The process that launched the parallel kernel under numba's OpenMP layer, if any."""
+
+
+def _batch_kernel():
+    """The parallel kernel, or its one-thread form in a process forked from one that had
+    launched it under OpenMP: there numba terminates the process at a parallel launch
+    ("fork() called from a process already using GNU OpenMP"), and a multiprocessing pool
+    of such children restarted them for ever.  Spawned processes start afresh."""
+    from .kernel import march_batch_kernel, march_batch_serial
+    used_in = _OPENMP_USED_IN["pid"]
+    return march_batch_serial if used_in not in (None, os.getpid()) else march_batch_kernel
+
+
+def _record_openmp(kernel) -> None:
+    from .kernel import march_batch_kernel
+    if kernel is march_batch_kernel and _OPENMP_USED_IN["pid"] is None:
+        import numba
+        try:
+            layer = numba.threading_layer()
+        except ValueError:  # no parallel launch yet (a call stopped before its start)
+            return
+        if layer == "omp":
+            _OPENMP_USED_IN["pid"] = os.getpid()
+
+
 def _check_memory(steps: np.ndarray, gust: np.ndarray, n: int, nw: int,
                   full_history: bool) -> None:
     """Refuse a batch larger than the machine's memory before building or allocating it.
@@ -416,7 +442,7 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
     """
     import numba
 
-    from .kernel import jacobian_pairs, march_batch_kernel
+    from .kernel import jacobian_pairs
 
     if isinstance(cases, (BatchCase, Mapping, str, bytes)) or not isinstance(cases, Iterable):
         raise CaseError(f"cases must be a sequence of BatchCase (or mappings of their fields); "
@@ -534,18 +560,22 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
     runaway = np.full(nc, float(runaway_over_thickness * s.thickness))
     abort = np.zeros(1, dtype=np.int64)
     taken = np.zeros(1, dtype=np.int64)  # the cases' shared counter
-    _interruptible(
-        abort, march_batch_kernel, _order(cost), n_workers, taken,
-        np.stack([x[0] for x in starts]), np.stack([x[1] for x in starts]),
-        np.stack([x[2] for x in starts]), steps, np.array([o.dt for o in ops]),
-        stack("H"), stack("Hinv"), stack("Rq"), stack("Rv"), stack("Ra"), Pa,
-        stack("A_vn", False), stack("A_qn", False), stack("A_vc", False), stack("A_qc", False),
-        stack("a_const") if not structured else np.zeros((nc, na)), stack("f_const"),
-        stack("Qn"), stack("Qc"), Gn, Gc, wg_all, wg_start, has_gust, nonlinear,
-        np.ascontiguousarray(cubic.cubic_index), np.ascontiguousarray(cubic.coefficients),
-        np.ascontiguousarray(cubic.quadratic_index), jacobian_pairs(cubic.jacobian_coefficients),
-        tol, max_iter, tip, runaway, structured, Ev, Eq, w_alpha, *lat,
-        full_history, Q, V, TW, TV, iters, q_end, v_end, a_end, status, last, abort)
+    kernel = _batch_kernel()
+    try:
+        _interruptible(
+            abort, kernel, _order(cost), n_workers, taken,
+            np.stack([x[0] for x in starts]), np.stack([x[1] for x in starts]),
+            np.stack([x[2] for x in starts]), steps, np.array([o.dt for o in ops]),
+            stack("H"), stack("Hinv"), stack("Rq"), stack("Rv"), stack("Ra"), Pa,
+            stack("A_vn", False), stack("A_qn", False), stack("A_vc", False), stack("A_qc", False),
+            stack("a_const") if not structured else np.zeros((nc, na)), stack("f_const"),
+            stack("Qn"), stack("Qc"), Gn, Gc, wg_all, wg_start, has_gust, nonlinear,
+            np.ascontiguousarray(cubic.cubic_index), np.ascontiguousarray(cubic.coefficients),
+            np.ascontiguousarray(cubic.quadratic_index),
+            jacobian_pairs(cubic.jacobian_coefficients), tol, max_iter, tip, runaway,
+            structured, Ev, Eq, w_alpha, *lat, full_history, Q, V, TW, TV, iters, q_end, v_end, a_end, status, last, abort)
+    finally:
+        _record_openmp(kernel)
     unmarched = np.array([e is not None for e in static_errors])
     if unmarched.any():
         status[unmarched], last[unmarched] = NO_STATIC, 0

@@ -492,6 +492,30 @@ def _take_next(typingctx, counter):
     return sig, codegen
 
 
+@njit(cache=True, nogil=True)
+def _take_cases(order, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn,
+                A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start, has_gust, nonlinear,
+                idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway, structured, Ev, Eq, w_alpha,
+                Winv, Kwk, first, strip, ns, nr, beta, full_history, Q, V, TW, TV, iters, q_end,
+                v_end, a_end, status, last, abort):
+    """One worker: takes the next case of ``order`` from the shared counter ``taken`` and
+    marches it with :func:`_march_case`, until none is left."""
+    while True:
+        j = _take_next(taken)
+        if j >= order.shape[0]:
+            return
+        c = order[j]
+        st, k = _march_case(
+            q0[c], v0[c], a0[c], n_steps[c], dt[c], H[c], Hinv[c], Rq[c], Rv[c], Ra[c], Pa,
+            A_vn[c], A_qn[c], A_vc[c], A_qc[c], a_const[c], f_const[c], Qn[c], Qc[c], Gn, Gc,
+            wg, wg_start[c], has_gust[c], nonlinear[c], idx3, Nc, idx2, JcP, tol, max_iter,
+            tip, runaway[c], structured, Ev[c], Eq[c], w_alpha[c], Winv, Kwk, first, strip,
+            ns, nr, beta, full_history, Q[c], V[c], TW[c], TV[c], iters[c], q_end[c],
+            v_end[c], a_end[c], abort)
+        status[c] = st
+        last[c] = k
+
+
 @njit(parallel=True, cache=True, nogil=True)
 def march_batch_kernel(order, n_workers, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra,
                        Pa, A_vn, A_qn, A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start,
@@ -502,32 +526,40 @@ def march_batch_kernel(order, n_workers, taken, q0, v0, a0, n_steps, dt, H, Hinv
     """Many cases of one system; ``n_workers`` worker threads take them one at a time.
 
     Per-case inputs are stacked along a leading case axis (Pa, Gn, Gc and the lattice
-    arrays are shared).  Each worker takes the next case of ``order`` (longest predicted
-    first) when it has finished the last: cases that stop early (a runaway, a failed
-    Newton solve) then do not leave one thread idle while another still has a queue,
-    as a fixed split of the cases did.  Each case runs alone through
-    :func:`_march_case`, so which thread runs it does not change its arithmetic.  A case
-    that fails (status != 0) stops alone.  Without the GIL (``nogil``), so that the
-    caller's thread can take a Ctrl-C meanwhile and set ``abort[0]``: every case then
+    arrays are shared).  Each worker (:func:`_take_cases`) takes the next case of
+    ``order`` (longest predicted first) when it has finished the last: cases that stop
+    early (a runaway, a failed Newton solve) then do not leave one thread idle while
+    another still has a queue, as a fixed split of the cases did.  Each case runs alone
+    through :func:`_march_case`, so which thread runs it does not change its arithmetic.
+    A case that fails (status != 0) stops alone.  Without the GIL (``nogil``), so that
+    the caller's thread can take a Ctrl-C meanwhile and set ``abort[0]``: every case then
     stops before its next step (status ABORTED).  ``taken`` is the shared counter, an
     int64 array of one zero (made by the caller: made here, it would be one more parallel
     launch).
     """
     for w in prange(n_workers):
-        while True:
-            j = _take_next(taken)
-            if j >= order.shape[0]:
-                break
-            c = order[j]
-            st, k = _march_case(
-                q0[c], v0[c], a0[c], n_steps[c], dt[c], H[c], Hinv[c], Rq[c], Rv[c], Ra[c],
-                Pa, A_vn[c], A_qn[c], A_vc[c], A_qc[c], a_const[c], f_const[c], Qn[c], Qc[c],
-                Gn, Gc, wg, wg_start[c], has_gust[c], nonlinear[c], idx3, Nc, idx2, JcP, tol,
-                max_iter, tip, runaway[c], structured, Ev[c], Eq[c], w_alpha[c], Winv, Kwk,
-                first, strip, ns, nr, beta, full_history, Q[c], V[c], TW[c], TV[c],
-                iters[c], q_end[c], v_end[c], a_end[c], abort)
-            status[c] = st
-            last[c] = k
+        _take_cases(order, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn,
+                    A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start, has_gust,
+                    nonlinear, idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway, structured,
+                    Ev, Eq, w_alpha, Winv, Kwk, first, strip, ns, nr, beta, full_history, Q, V,
+                    TW, TV, iters, q_end, v_end, a_end, status, last, abort)
+
+
+@njit(cache=True, nogil=True)
+def march_batch_serial(order, n_workers, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra,
+                       Pa, A_vn, A_qn, A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start,
+                       has_gust, nonlinear, idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway,
+                       structured, Ev, Eq, w_alpha, Winv, Kwk, first, strip, ns, nr, beta,
+                       full_history, Q, V, TW, TV, iters, q_end, v_end, a_end, status, last,
+                       abort):
+    """:func:`march_batch_kernel` on the calling thread alone (``n_workers`` unused), for a
+    process forked from one that ran the parallel kernel under OpenMP, where a parallel
+    launch terminates the process.  The same per-case loop: bit-identical results."""
+    _take_cases(order, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn,
+                A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start, has_gust,
+                nonlinear, idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway, structured,
+                Ev, Eq, w_alpha, Winv, Kwk, first, strip, ns, nr, beta, full_history, Q, V,
+                TW, TV, iters, q_end, v_end, a_end, status, last, abort)
 
 
 @njit(cache=True, nogil=True)
