@@ -1025,3 +1025,207 @@ def test_the_lock_refusals_read_as_before_also_for_paths_with_braces(tmp_path):
     assert str(err.value) == (
         f"--out {str(out)!r} is being written by another reproduce run ({holder}); wait for "
         "it to end or stop it, or choose another --out")
+
+
+def _dask_process(tmp_path, *args, env=None):
+    """A real `dask scheduler` or `dask worker` process (as a user starts one), its output in
+    a file of tmp_path; killed by the caller."""
+    log = open(tmp_path / f"{args[0]}-{time.monotonic_ns()}.log", "w")
+    return subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_" + args[0],
+                             *args[1:]], stdout=log, stderr=subprocess.STDOUT,
+                            env=dict(os.environ, **(env or {})), start_new_session=True)
+
+
+def _scheduler_and_worker(tmp_path, worker_env=None):
+    """A real scheduler and one single-threaded worker: (scheduler address, processes)."""
+    import json
+    sched_file = tmp_path / "scheduler.json"
+    procs = [_dask_process(tmp_path, "scheduler", "--port", "0", "--host", "127.0.0.1",
+                           "--no-dashboard", "--scheduler-file", str(sched_file))]
+    deadline = time.monotonic() + 60
+    while not sched_file.exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    address = json.loads(sched_file.read_text())["address"]
+    procs.append(_dask_process(tmp_path, "worker", address, "--nworkers", "1", "--nthreads",
+                               "1", "--no-dashboard", env=worker_env))
+    from distributed import Client
+    with Client(address, timeout="60s") as client:
+        client.wait_for_workers(1, timeout=60)
+    return address, procs
+
+
+def _kill_all(procs):
+    for p in procs:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+        p.wait(timeout=30)
+
+
+@pytest.mark.slow
+def test_a_lost_scheduler_stops_the_run_and_leaves_the_rest_pending(default_model, tmp_path):
+    """A real `dask scheduler` SIGKILLed once a point is written: the run stops at once with
+    one ClusterError (an AeroplateError: exit 2) saying so and how many points are kept;
+    the points not computed stay pending (dask cancels every future when the scheduler
+    goes, and they had been recorded as failed, "FutureCancelledError: ...", in a run that
+    ended with code 0), and the store resumes to the uninterrupted run's."""
+    from aeroplate.errors import AeroplateError, ClusterError
+    spec = tmp_path / "SPEC.toml"
+    spec.write_text(SIMULATE_SPEC)
+    address, procs = _scheduler_and_worker(tmp_path)
+    try:
+        def progress(i, n, label):
+            if i >= 1 and procs[0].poll() is None:
+                os.kill(procs[0].pid, signal.SIGKILL)
+
+        t0 = time.monotonic()
+        with pytest.raises(ClusterError, match=rf"^--scheduler {address}: lost the connection "
+                           r"to the scheduler; \d+ of 12 points are done in .* and kept: "
+                           r"restart the scheduler and its workers, then run the same "
+                           r"command with --resume$") as err:
+            run_sweep(spec, tmp_path / "s.zarr", scheduler=address, progress=progress)
+        assert time.monotonic() - t0 < 60
+    finally:
+        _kill_all(procs)
+    assert isinstance(err.value, AeroplateError)
+    stored = _open(tmp_path / "s.zarr")
+    status = stored.status.values
+    done = int((status == 1).sum())
+    assert 1 <= done < 12, done
+    assert set(np.unique(status)) == {0, 1}, stored.error.values[status == 2]  # none failed
+    resumed = run_sweep(spec, tmp_path / "s.zarr", scheduler="synchronous", resume=True)
+    assert resumed.done == 12 and resumed.skipped_done == done
+    run_sweep(spec, tmp_path / "whole.zarr", scheduler="synchronous")
+    ds, ref = _open(tmp_path / "s.zarr"), _open(tmp_path / "whole.zarr")
+    for name in ref.data_vars:  # computed in other processes: to the tolerance of _close
+        if ref[name].dtype.kind == "f":
+            np.testing.assert_allclose(ds[name].values, ref[name].values, rtol=1e-10)
+        else:
+            np.testing.assert_array_equal(ds[name].values, ref[name].values)
+
+
+@pytest.mark.slow
+def test_a_worker_running_another_aeroplate_is_refused_before_the_store(tmp_path):
+    """A real worker started with a PYTHONPATH holding another aeroplate (a copy of these
+    sources with another version number, as a stale checkout or environment is): refused
+    before the store is created, naming the worker's version and folder and this one's.
+    The points had been computed by the worker's code into a store labelled with this
+    version, with no word, and a worker without aeroplate had died on its first point."""
+    import shutil
+
+    from aeroplate.errors import ClusterError
+    other = tmp_path / "other"
+    shutil.copytree(Path(runner.__file__).parents[1], other / "aeroplate",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    (other / "aeroplate" / "_version.py").write_text('__version__ = "0.0.1"\n')
+    address, procs = _scheduler_and_worker(tmp_path, worker_env={"PYTHONPATH": str(other)})
+    try:
+        with pytest.raises(ClusterError, match=rf"^--scheduler {address}: worker tcp://\S+ "
+                           rf"\(host .*\) runs aeroplate 0\.0\.1 from {other}/aeroplate, but "
+                           r"this sweep runs aeroplate .* its points could differ; start "
+                           r"every worker in the sweep's Python environment"):
+            run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler=address)
+    finally:
+        _kill_all(procs)
+    assert not (tmp_path / "x.zarr").exists()
+
+
+def test_the_worker_check_runs_where_aeroplate_is_another_or_missing(tmp_path):
+    """The functions the workers run are pickled by value, so that a Python that imports
+    another aeroplate, or none, runs them: one that cannot import it says why; a point
+    sent with another identity is not computed but answered with the worker's identity,
+    which the run reports (a worker that joined after the check at the start)."""
+    import cloudpickle
+    check, run_point = (runner._WORKER_NAMESPACE[k] for k in ("identity", "checked_evaluate"))
+    blob = cloudpickle.dumps(check)
+    assert b"aeroplate.sweeps" not in blob
+    broken = tmp_path / "broken" / "aeroplate"
+    broken.mkdir(parents=True)
+    (broken / "__init__.py").write_text("raise ImportError('no such install (test)')\n")
+    code = "import pickle, sys; print(pickle.loads(sys.stdin.buffer.read())())"
+    env = dict(os.environ, PYTHONPATH=f"{broken.parent}{os.pathsep}"
+               f"{os.environ.get('PYTHONPATH', '')}")
+    out = subprocess.run([sys.executable, "-c", code], input=blob, env=env,
+                         capture_output=True, check=True).stdout.decode()
+    assert "'error': 'ImportError: no such install (test)'" in out
+    me = run_point(("0.0.1", "0" * 16), "static", "", {}, {})
+    assert set(me) == {"environment"} and me["environment"]["version"] != "0.0.1"
+    me = dict(me["environment"], version="0.0.1", worker="tcp://10.0.0.9:4242")
+    assert runner._foreign_worker(me).startswith("worker tcp://10.0.0.9:4242 (host ")
+    assert " runs aeroplate 0.0.1 from " in runner._foreign_worker(me)
+    assert runner._foreign_worker({"error": "ModuleNotFoundError: No module named "
+                                   "'aeroplate'"}).startswith(
+        "worker ? (host ?, Python ?) cannot import aeroplate (ModuleNotFoundError")
+
+
+def test_an_address_where_no_dask_scheduler_answers_is_refused_in_time(tmp_path,
+                                                                      monkeypatch):
+    """What listens at the address is not a dask scheduler: one that says nothing (the
+    dashboard's HTTP server: dask's handshake waits for it without a time limit, and the run
+    had waited for good) is refused after CONNECT_TIMEOUT_S; one that speaks first (an SSH
+    banner, read by dask as a frame length: an internal MemoryError, exit 1) at once.
+    Neither leaves a store."""
+    import socket
+    import threading
+    monkeypatch.setattr(runner, "CONNECT_TIMEOUT_S", 1)
+    for banner, match in ((None, r"no dask scheduler answered there within 1 s \(is it "
+                                 r"another server, such as the scheduler's dashboard\?\)"),
+                          (b"SSH-2.0-OpenSSH_9.6p1 Ubuntu-3ubuntu13\r\n",
+                           r"what answered there is not a dask scheduler \(")):
+        server = socket.create_server(("127.0.0.1", 0))
+        held = []
+
+        def serve(server=server, banner=banner, held=held):
+            while True:
+                try:
+                    conn, _ = server.accept()
+                except OSError:
+                    return
+                held.append(conn)
+                if banner:
+                    conn.sendall(banner * 4)
+
+        threading.Thread(target=serve, daemon=True).start()
+        address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
+        t0 = time.monotonic()
+        try:
+            with pytest.raises(CaseError, match=rf"^--scheduler {address}: {match}.*expected "
+                               r"the address of a dask scheduler"):
+                run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler=address)
+        finally:
+            server.close()
+            for conn in held:
+                conn.close()
+        assert time.monotonic() - t0 < 10
+        assert not (tmp_path / "x.zarr").exists()
+
+
+def test_dasks_cancelled_reconnect_record_is_dropped_and_nothing_else():
+    # Closing the client after a lost scheduler cancels its reconnect, which dask logged as
+    # an ERROR with the CancelledError's traceback below the sweep's one-line error.
+    import asyncio
+    import logging
+
+    from aeroplate.sweeps.runner import _cancelled_reconnect
+
+    async def _reconnect():
+        raise asyncio.CancelledError()
+
+    def record(exc_func):
+        try:
+            asyncio.run(exc_func())
+        except BaseException as exc:  # noqa: BLE001
+            info = (type(exc), exc, exc.__traceback__)
+        return logging.LogRecord("distributed.client", logging.ERROR, __file__, 1, "", (),
+                                 info)
+
+    async def other():
+        raise asyncio.CancelledError()
+
+    async def failing():
+        raise RuntimeError("kept")
+
+    assert _cancelled_reconnect(record(_reconnect)) is False
+    assert _cancelled_reconnect(record(other)) is True
+    assert _cancelled_reconnect(record(failing)) is True
+    assert _cancelled_reconnect(logging.LogRecord("distributed.client", logging.ERROR,
+                                                  __file__, 1, "plain", (), None)) is True

@@ -41,3 +41,8 @@ class DivergenceError(AeroplateError, RuntimeError):
     def __init__(self, message: str, partial=None):
         super().__init__(message)
         self.partial = partial
+
+
+class ClusterError(AeroplateError, RuntimeError):
+    """A sweep's dask cluster cannot run it: a worker runs other aeroplate code (another
+    version, other sources, or none), or the connection to the scheduler was lost."""

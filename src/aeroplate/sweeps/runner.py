@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .._interrupts import sigint_ignored
-from ..errors import CaseError
+from ..errors import CaseError, ClusterError
 from . import store as _store
 from .analyses import STATUS_DONE, STATUS_FAILED, evaluate
 from .spec import StudySet, load_spec
@@ -213,6 +213,8 @@ def run_sweep(spec, store, scheduler: str = "local", workers: int | None = None,
         session = None if scheduler == "synchronous" or idle else _connect(scheduler, workers)
         tornado_log = logging.getLogger("tornado.application")
         tornado_log.addFilter(_sync_cancel_noise)
+        client_log = logging.getLogger("distributed.client")
+        client_log.addFilter(_cancelled_reconnect)
         try:
             if parts is None:
                 (_store.create_set if multi else _store.create)(store, sweep)
@@ -222,6 +224,7 @@ def run_sweep(spec, store, scheduler: str = "local", workers: int | None = None,
             if session is not None:
                 session.close()
             tornado_log.removeFilter(_sync_cancel_noise)
+            client_log.removeFilter(_cancelled_reconnect)
 
 
 def _sync_cancel_noise(record: logging.LogRecord) -> bool:
@@ -233,6 +236,23 @@ def _sync_cancel_noise(record: logging.LogRecord) -> bool:
     exc = record.exc_info[1] if record.exc_info else None
     return not (isinstance(exc, NameError) and "future" in str(exc)
                 and "sync.<locals>.cancel" in record.getMessage())
+
+
+def _cancelled_reconnect(record: logging.LogRecord) -> bool:
+    """False for the record dask's client logs, with a CancelledError traceback, when it is
+    closed while it tries to reconnect to a lost scheduler: the sweep closes it once it has
+    said that the scheduler was lost (one line), and the traceback said nothing more.  Any
+    other record passes."""
+    import asyncio
+    exc = record.exc_info[1] if record.exc_info else None
+    if not isinstance(exc, asyncio.CancelledError):
+        return True
+    tb = exc.__traceback__
+    while tb is not None:
+        if tb.tb_frame.f_code.co_name == "_reconnect":
+            return False
+        tb = tb.tb_next
+    return True
 
 
 def _lost_scheduler_heartbeat(record: logging.LogRecord) -> bool:
@@ -299,7 +319,15 @@ def _run(sweep, store, multi: bool, parts, session, scheduler: str, progress, t0
         n_workers = None
     else:
         n_workers = session.n_workers
-        _run_distributed(tasks, session.client, write)
+        try:
+            _run_distributed(tasks, session.client, write)
+        except _Stop as stop:  # the points written are kept; the others stay pending
+            done = sum(int(np.count_nonzero(_store.read_status(g) == STATUS_DONE))
+                       for g, _ in groups.values())
+            raise ClusterError(
+                f"--scheduler {scheduler}: {stop.why}; {done} of {sweep.n_points} points are "
+                f"done in {store} and kept: {stop.then}, then run the same command with "
+                "--resume") from None
     done = failed = 0
     variables = []
     for name, (group, outputs) in groups.items():
@@ -390,7 +418,123 @@ def _connect(scheduler: str, workers: int | None) -> _Session:
         client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
     except OSError as exc:
         raise CaseError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
+    try:
+        _check_workers(client, scheduler)
+    except BaseException:
+        client.close()
+        raise
     return _Session(client, None, len(client.scheduler_info().get("workers", {})))
+
+
+#: Run on the workers, pickled by value: defined from this text in a namespace that is no
+#: importable module, so that a worker whose Python imports another aeroplate (another
+#: version, other sources: a PYTHONPATH or an environment the worker was started without),
+#: or none, runs these functions and says so.  The task of a point had been aeroplate's
+#: ``evaluate``, pickled by reference: a worker without aeroplate died on it (the sweep
+#: then waited for ever), and one with another version computed the point with its code
+#: into a store labelled with this version.
+_WORKER_SOURCE = '''
+def identity():
+    import os, socket, sys
+    me = {"python": sys.executable, "host": socket.gethostname()}
+    try:
+        from distributed import get_worker
+        me["worker"] = get_worker().address
+    except Exception:
+        pass
+    try:
+        import aeroplate
+        from aeroplate.cache import source_fingerprint
+        me.update(version=aeroplate.__version__, fingerprint=source_fingerprint(),
+                  path=os.path.dirname(aeroplate.__file__))
+    except Exception as exc:
+        me["error"] = f"{type(exc).__name__}: {exc}"
+    return me
+
+
+def checked_evaluate(expected, analysis, case_toml, parameters, settings):
+    me = identity()
+    if (me.get("version"), me.get("fingerprint")) != tuple(expected):
+        return {"environment": me}
+    from aeroplate.sweeps.analyses import evaluate
+    return evaluate(analysis, case_toml, parameters, settings)
+'''
+_WORKER_NAMESPACE: dict = {"__name__": "aeroplate_sweep_worker_check"}
+exec(compile(_WORKER_SOURCE, "<aeroplate sweep worker check>", "exec"), _WORKER_NAMESPACE)
+
+
+def _expected_identity() -> tuple[str, str]:
+    """(version, source fingerprint) of this process's aeroplate: what a worker must run."""
+    from .._version import __version__
+    from ..cache import source_fingerprint
+    return __version__, source_fingerprint()
+
+
+def _foreign_worker(me: dict) -> str:
+    """What is wrong with a worker whose identity differs from this process's."""
+    import os
+
+    import aeroplate
+    version, fingerprint = _expected_identity()
+    here = os.path.dirname(aeroplate.__file__)
+    who = f"worker {me.get('worker', '?')} (host {me.get('host', '?')}, Python " \
+          f"{me.get('python', '?')})"
+    if "error" in me:
+        return (f"{who} cannot import aeroplate ({me['error']}); this sweep runs aeroplate "
+                f"{version} from {here}")
+    if me.get("version") != version:
+        what = f"runs aeroplate {me.get('version')} from {me.get('path')}"
+    elif me.get("path") == here:  # the sources were edited after the worker imported them
+        what = (f"runs aeroplate {version} from {here} as it was when the worker started "
+                f"(source fingerprint {me.get('fingerprint')}, here {fingerprint}: edited "
+                "since? restart the workers)")
+    else:
+        what = (f"runs aeroplate {version} from other sources ({me.get('path')}, source "
+                f"fingerprint {me.get('fingerprint')}; here {fingerprint})")
+    return (f"{who} {what}, but this sweep runs aeroplate {version} from {here}: its points "
+            "could differ")
+
+
+_FIX_WORKERS = ("start every worker in the sweep's Python environment (the same aeroplate "
+                "install; PYTHONPATH too)")
+
+
+def _check_workers(client, scheduler: str) -> None:
+    """ClusterError if a worker of the scheduler runs other aeroplate code (or none),
+    before anything is created."""
+    expected = _expected_identity()
+    identities = client.run(_WORKER_NAMESPACE["identity"], on_error="return")
+    for address, me in sorted(identities.items()):
+        if isinstance(me, BaseException):
+            raise ClusterError(f"--scheduler {scheduler}: worker {address} did not answer "
+                               f"({type(me).__name__}: {me})")
+        me.setdefault("worker", address)
+        if (me.get("version"), me.get("fingerprint")) != expected:
+            raise ClusterError(f"--scheduler {scheduler}: {_foreign_worker(me)}; "
+                               f"{_FIX_WORKERS}")
+
+
+def _scheduler_lost(client, exc: Exception, settle_s: float = 5.0) -> bool:
+    """Whether a point's future failed because the client lost its scheduler: cancelled for
+    that reason, or a connection error (its result could not be fetched) after which the
+    client, within ``settle_s``, finds itself no longer connected."""
+    from distributed.client import FutureCancelledError
+    if isinstance(exc, FutureCancelledError):
+        return exc.reason == "scheduler-connection-lost"
+    if not isinstance(exc, OSError):  # CommClosedError is an OSError
+        return False
+    deadline = time.monotonic() + settle_s
+    while client.status == "running" and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return client.status != "running"
+
+
+class _Stop(Exception):
+    """The distributed run cannot go on: why, and what the user is to do."""
+
+    def __init__(self, why: str, then: str):
+        super().__init__(why)
+        self.why, self.then = why, then
 
 
 def _probe(scheduler: str) -> None:
@@ -407,6 +551,37 @@ def _probe(scheduler: str) -> None:
     except OSError as exc:
         raise CaseError(f"--scheduler {scheduler}: cannot connect: "
                         f"{exc.strerror or exc}") from None
+    _handshake(scheduler)
+
+
+def _handshake(scheduler: str) -> None:
+    """dask's handshake with what listens at the address, within CONNECT_TIMEOUT_S:
+    dask's own connect waits for the other side's handshake without a time limit, so a
+    server that is not a dask scheduler and says nothing (the scheduler's dashboard, an
+    HTTP server) had held the run for good, and one that speaks first (an SSH server)
+    had ended it with an internal MemoryError (its banner read as a frame length)."""
+    import asyncio
+
+    from distributed.comm import connect
+    from distributed.security import Security
+
+    async def hello():
+        comm = await connect(scheduler, timeout=CONNECT_TIMEOUT_S,
+                             **Security().get_connection_args("client"))
+        await comm.close()
+
+    expected = "expected the address of a dask scheduler, such as tcp://127.0.0.1:8786"
+    try:
+        asyncio.run(asyncio.wait_for(hello(), CONNECT_TIMEOUT_S))
+    except (asyncio.TimeoutError, TimeoutError):
+        raise CaseError(f"--scheduler {scheduler}: no dask scheduler answered there within "
+                        f"{CONNECT_TIMEOUT_S} s (is it another server, such as the "
+                        f"scheduler's dashboard?); {expected}") from None
+    except OSError as exc:
+        raise CaseError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - what answered speaks another protocol
+        raise CaseError(f"--scheduler {scheduler}: what answered there is not a dask "
+                        f"scheduler ({type(exc).__name__}: {exc}); {expected}") from None
 
 
 def _run_distributed(tasks, client, write) -> None:
@@ -416,13 +591,15 @@ def _run_distributed(tasks, client, write) -> None:
     pending = iter(tasks)
     where = {}
     ac = as_completed()
+    expected = _expected_identity()
+    run_point = _WORKER_NAMESPACE["checked_evaluate"]
 
     def submit_next() -> bool:
         t = next(pending, None)
         if t is None:
             return False
-        fut = client.submit(evaluate, t.analysis, t.case_toml, t.parameters, t.settings,
-                            pure=False)
+        fut = client.submit(run_point, expected, t.analysis, t.case_toml, t.parameters,
+                            t.settings, pure=False)
         where[fut.key] = t
         ac.add(fut)
         return True
@@ -435,8 +612,16 @@ def _run_distributed(tasks, client, write) -> None:
         try:
             result = fut.result()
         except Exception as exc:  # noqa: BLE001 - a lost worker fails its point only
+            if _scheduler_lost(client, exc):
+                # dask cancels every future when the scheduler goes, and the result of a
+                # point computed just before cannot be fetched: these points are not failed
+                # (they had been recorded so, and the run ended with code 0)
+                raise _Stop("lost the connection to the scheduler",
+                            "restart the scheduler and its workers") from None
             result = {"values": {}, "status": STATUS_FAILED,
                       "error": f"{type(exc).__name__}: {exc}"}
+        if "environment" in result:  # a worker that joined after the check of _connect
+            raise _Stop(_foreign_worker(result["environment"]), _FIX_WORKERS)
         write(task, result)
         fut.release()
         submit_next()
