@@ -16,6 +16,7 @@ import random
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -1101,6 +1102,45 @@ def test_a_lost_scheduler_stops_the_run_and_leaves_the_rest_pending(default_mode
             np.testing.assert_allclose(ds[name].values, ref[name].values, rtol=1e-10)
         else:
             np.testing.assert_array_equal(ds[name].values, ref[name].values)
+
+
+@pytest.mark.slow
+def test_a_run_whose_last_worker_leaves_says_so_and_goes_on_when_one_joins(
+        default_model, tmp_path, monkeypatch):
+    """The only worker of a real scheduler SIGKILLed once a point is written (a batch job's
+    walltime, a lost node): dask waits for a worker without a word, and the run looked
+    hung (40 s of silence measured).  The progress now says that no worker is left; a new
+    worker started then is said to have joined, and the run completes the store."""
+    monkeypatch.setattr(runner, "WORKER_WATCH_S", 0.5, raising=False)
+    spec = tmp_path / "SPEC.toml"
+    spec.write_text(SIMULATE_SPEC)
+    address, procs = _scheduler_and_worker(tmp_path)
+    labels, lock = [], threading.Lock()
+
+    def new_worker():  # once: on the note, or 30 s after the kill without it
+        with lock:
+            if len(procs) == 2:
+                procs.append(_dask_process(tmp_path, "worker", address, "--nworkers", "1",
+                                           "--nthreads", "1", "--no-dashboard"))
+
+    fallback = threading.Timer(30.0, new_worker)
+    try:
+        def progress(i, n, label):
+            labels.append(label)
+            if i >= 1 and len(procs) == 2 and procs[1].poll() is None:
+                os.killpg(procs[1].pid, signal.SIGKILL)
+                fallback.start()
+            if "no workers left" in label:
+                new_worker()
+
+        result = run_sweep(spec, tmp_path / "s.zarr", scheduler=address, progress=progress)
+    finally:
+        fallback.cancel()
+        _kill_all(procs)
+    left = [i for i, t in enumerate(labels) if "no workers left: waiting for workers" in t]
+    back = [i for i, t in enumerate(labels) if "joined: running again" in t]
+    assert left and back and left[0] < back[0], labels
+    assert result.done == 12 and result.failed == 0
 
 
 @pytest.mark.slow

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import itertools
 import logging
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -320,7 +321,7 @@ def _run(sweep, store, multi: bool, parts, session, scheduler: str, progress, t0
     else:
         n_workers = session.n_workers
         try:
-            _run_distributed(tasks, session.client, write)
+            _run_distributed(tasks, session.client, write, prog.note, session.n_workers == 0)
         except _Stop as stop:  # the points written are kept; the others stay pending
             done = sum(int(np.count_nonzero(_store.read_status(g) == STATUS_DONE))
                        for g, _ in groups.values())
@@ -584,9 +585,42 @@ def _handshake(scheduler: str) -> None:
                         f"scheduler ({type(exc).__name__}: {exc}); {expected}") from None
 
 
-def _run_distributed(tasks, client, write) -> None:
+WORKER_WATCH_S = 5.0
+"""How often a run on a cluster looks whether its scheduler still has workers, s."""
+
+
+def _watch_workers(client, note, stop: threading.Event, alone: bool) -> None:
+    """Say when the scheduler has no workers left (a batch job's walltime, a lost node) and
+    when workers are back: dask then waits without a word, and the run looked hung.
+    ``alone``: it had none at the start (which the run has said)."""
+    while not stop.wait(WORKER_WATCH_S):
+        try:
+            n = len(client.scheduler_info().get("workers", {}))
+        except Exception:  # noqa: BLE001 - a closing client: the run says why it ends
+            return
+        if n == 0 and not alone:
+            note("the scheduler has no workers left: waiting for workers to join "
+                 "(Ctrl-C stops)")
+        elif n and alone:
+            note(f"{n} worker(s) joined: running again")
+        alone = n == 0
+
+
+def _run_distributed(tasks, client, write, note=None, alone: bool = False) -> None:
     """Run the tasks on the client's workers, at most MAX_IN_FLIGHT at a time, writing each
-    point as it comes back."""
+    point as it comes back; ``note(text)`` is told when no worker is left and when workers
+    are back."""
+    stop = threading.Event()
+    if note is not None:
+        threading.Thread(target=_watch_workers, args=(client, note, stop, alone),
+                         daemon=True, name="aeroplate-sweep-workers").start()
+    try:
+        _collect(tasks, client, write)
+    finally:
+        stop.set()
+
+
+def _collect(tasks, client, write) -> None:
     from distributed import as_completed
     pending = iter(tasks)
     where = {}
