@@ -65,10 +65,10 @@ def _compiled(kernel, args) -> None:
     compile_for = getattr(kernel, "compile", None)
     if compile_for is None:  # not a numba dispatcher (tests pass plain functions)
         return
+    if kernel.overloads:  # compiled once in this process: the calls share their types (the
+        return            # check of the exact signature, typeof of 60 arguments, took 0.2 ms)
     import numba
-    signature = tuple(numba.typeof(a) for a in args)
-    if signature not in kernel.overloads:
-        compile_for(signature)
+    compile_for(tuple(numba.typeof(a) for a in args))
 
 
 def interruptible(abort: np.ndarray, kernel, *args, lock: threading.Lock | None = KERNEL_LOCK):

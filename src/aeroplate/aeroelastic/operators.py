@@ -112,10 +112,10 @@ def _lattice_args(step: LatticeStep):
 
 
 IN_PLACE_STEPS = 20_000
-"""A march shorter than this runs in the calling thread (at most about 0.1 s for a ROM and
-0.35 s for the full order, the longest a Ctrl-C then waits); a longer one runs where
-Ctrl-C stops it at once (:func:`~aeroplate.aeroelastic.interruptible.interruptible`),
-which costs about 60 us a call."""
+"""A march shorter than this runs in the calling thread (about 0.12 s for a ROM and 0.3-0.4 s
+for the full order, the longest a Ctrl-C then waits); a longer one runs where Ctrl-C stops
+it at once (:func:`~aeroplate.aeroelastic.interruptible.interruptible`), which costs about
+0.15 ms a call."""
 
 
 def compiled_march(system, speed: float, alpha0_deg: float, q0, v0, a0, n_steps: int,
