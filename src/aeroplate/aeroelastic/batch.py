@@ -573,7 +573,8 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
             np.ascontiguousarray(cubic.cubic_index), np.ascontiguousarray(cubic.coefficients),
             np.ascontiguousarray(cubic.quadratic_index),
             jacobian_pairs(cubic.jacobian_coefficients), tol, max_iter, tip, runaway,
-            structured, Ev, Eq, w_alpha, *lat, full_history, Q, V, TW, TV, iters, q_end, v_end, a_end, status, last, abort)
+            structured, Ev, Eq, w_alpha, *lat, full_history, Q, V, TW, TV, iters, q_end,
+            v_end, a_end, status, last, abort)
     finally:
         _record_openmp(kernel)
     unmarched = np.array([e is not None for e in static_errors])
