@@ -582,9 +582,9 @@ def test_workers_are_at_most_the_callers_numba_threads(rom, monkeypatch):
 
     seen = []
 
-    def record(abort, kernel, order, n_workers, *args):
+    def record(abort, kernel, n_workers, *args):
         seen.append(n_workers)
-        return kernel(order, n_workers, *args)
+        return kernel(n_workers, *args)
 
     monkeypatch.setattr(batch, "_interruptible", record)
     cases = [BatchCase(20.0, 1.0, 0.01), BatchCase(22.0, 1.0, 0.01), BatchCase(24.0, 1.0, 0.01)]
@@ -658,6 +658,25 @@ def test_ctrl_c_while_another_threads_batch_has_the_turn_stops_at_once(ctrl_c):
     assert not batch_module._KERNEL_LOCK.locked()
 
 
+def _exit_code_of_forked(check, alarm_s: int) -> int:
+    """Fork; the child exits 0 if ``check()`` is true, 1 if false, 2 if it raised, and is
+    ended by SIGALRM (-14) if it hangs past ``alarm_s``.  The child's exit code."""
+    import os
+    import signal
+
+    if not hasattr(os, "fork"):
+        pytest.skip("no os.fork on this platform")
+    pid = os.fork()
+    if pid == 0:
+        code = 2
+        try:
+            signal.alarm(alarm_s)
+            code = 0 if check() else 1
+        finally:
+            os._exit(code)
+    return os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1])
+
+
 def test_a_process_forked_while_another_threads_batch_has_the_turn_can_march():
     # A process forked (multiprocessing's default start on Linux) while another thread's
     # batch held the turn (KERNEL_LOCK) inherits the lock held, by a thread it does not
@@ -665,14 +684,10 @@ def test_a_process_forked_while_another_threads_batch_has_the_turn_can_march():
     # a batch from another thread hung).  The child must find the turn free.  The child
     # runs a stand-in call (no numba: a child of a process that used GNU OpenMP may not
     # launch a parallel kernel); SIGALRM ends a child that hangs.
-    import os
-    import signal
     import threading
 
     from aeroplate.aeroelastic import interruptible
 
-    if not hasattr(os, "fork"):
-        pytest.skip("no os.fork on this platform")
     held, release = threading.Event(), threading.Event()
 
     def other_batch():
@@ -684,19 +699,13 @@ def test_a_process_forked_while_another_threads_batch_has_the_turn_can_march():
     other.start()
     try:
         assert held.wait(10)
-        pid = os.fork()
-        if pid == 0:  # the child: exit code 0 when the call ran, killed by SIGALRM if hung
-            try:
-                signal.alarm(10)
-                ran = interruptible.interruptible(np.zeros(1, dtype=np.int64), lambda: 7)
-                os._exit(0 if ran == 7 else 1)
-            finally:
-                os._exit(2)
-        _, status = os.waitpid(pid, 0)
+        code = _exit_code_of_forked(
+            lambda: interruptible.interruptible(np.zeros(1, dtype=np.int64), lambda: 7) == 7,
+            alarm_s=10)
     finally:
         release.set()
         other.join()
-    assert os.waitstatus_to_exitcode(status) == 0, os.waitstatus_to_exitcode(status)
+    assert code == 0, code
 
 
 def test_a_process_forked_after_a_batch_marches_its_own_batches(rom):
@@ -705,25 +714,14 @@ def test_a_process_forked_after_a_batch_marches_its_own_batches(rom):
     # a process already using GNU OpenMP"); a multiprocessing pool (fork: Linux's default
     # start) restarted such workers for ever.  The child now runs the one-thread form of
     # the kernel: the same per-case loop, so bit-identical to the parent's batch.
-    import os
-    import signal
-
-    if not hasattr(os, "fork"):
-        pytest.skip("no os.fork on this platform")
     cases = [BatchCase(20.0, 1.0, 0.05), BatchCase(23.0, 0.5, 0.04)]
     parent = march_batch(rom, cases)  # the parallel kernel in this process
-    pid = os.fork()
-    if pid == 0:  # the child: 0 when its batch equals the parent's, killed if it hangs
-        code = 2
-        try:
-            signal.alarm(60)
-            child = march_batch(rom, cases)
-            code = 0 if all(np.array_equal(child.result(i).q, parent.result(i).q)
-                            for i in range(2)) else 1
-        finally:
-            os._exit(code)
-    _, status = os.waitpid(pid, 0)
-    code = os.waitstatus_to_exitcode(status)
+
+    def same_batch():
+        child = march_batch(rom, cases)
+        return all(np.array_equal(child.result(i).q, parent.result(i).q) for i in range(2))
+
+    code = _exit_code_of_forked(same_batch, alarm_s=60)
     assert code == 0, f"the forked child's batch: exit code {code}"
 
 

@@ -354,14 +354,16 @@ _OPENMP_USED_IN: dict = {"pid": None}
 """The process that launched the parallel kernel under numba's OpenMP layer, if any."""
 
 
-def _batch_kernel():
-    """The parallel kernel, or its one-thread form in a process forked from one that had
-    launched it under OpenMP: there numba terminates the process at a parallel launch
+def _batch_kernel(n_workers: int):
+    """(kernel, its leading arguments): the parallel kernel on ``n_workers`` threads, or in
+    a process forked from one that had launched it under OpenMP the per-worker loop
+    alone, on the calling thread.  There numba terminates the process at a parallel launch
     ("fork() called from a process already using GNU OpenMP"), and a multiprocessing pool
     of such children restarted them for ever.  Spawned processes start afresh."""
-    from .kernel import march_batch_kernel, march_batch_serial
-    used_in = _OPENMP_USED_IN["pid"]
-    return march_batch_serial if used_in not in (None, os.getpid()) else march_batch_kernel
+    from .kernel import march_batch_kernel, march_cases
+    if _OPENMP_USED_IN["pid"] not in (None, os.getpid()):
+        return march_cases, ()
+    return march_batch_kernel, (n_workers,)
 
 
 def _record_openmp(kernel) -> None:
@@ -554,16 +556,16 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
     # the caller's thread count (numba.set_num_threads is per thread; the kernel runs on
     # the helper thread, which keeps numba's default)
     threads = numba.get_num_threads()
-    n_workers = max(1, min(threads if workers is None else min(workers, threads), nc))
+    n_workers = min(threads, nc, threads if workers is None else workers)
     cubic = s.cubic
     tip = np.ascontiguousarray(ref.tip_shape)
     runaway = np.full(nc, float(runaway_over_thickness * s.thickness))
     abort = np.zeros(1, dtype=np.int64)
     taken = np.zeros(1, dtype=np.int64)  # the cases' shared counter
-    kernel = _batch_kernel()
+    kernel, lead = _batch_kernel(n_workers)
     try:
         _interruptible(
-            abort, kernel, _order(cost), n_workers, taken,
+            abort, kernel, *lead, _order(cost), taken,
             np.stack([x[0] for x in starts]), np.stack([x[1] for x in starts]),
             np.stack([x[2] for x in starts]), steps, np.array([o.dt for o in ops]),
             stack("H"), stack("Hinv"), stack("Rq"), stack("Rv"), stack("Ra"), Pa,

@@ -493,13 +493,18 @@ def _take_next(typingctx, counter):
 
 
 @njit(cache=True, nogil=True)
-def _take_cases(order, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn,
+def march_cases(order, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn,
                 A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start, has_gust, nonlinear,
                 idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway, structured, Ev, Eq, w_alpha,
                 Winv, Kwk, first, strip, ns, nr, beta, full_history, Q, V, TW, TV, iters, q_end,
                 v_end, a_end, status, last, abort):
     """One worker: takes the next case of ``order`` from the shared counter ``taken`` and
-    marches it with :func:`_march_case`, until none is left."""
+    marches it with :func:`_march_case`, until none is left.
+
+    Called alone it is the batch on the calling thread: what a process forked from one
+    that ran :func:`march_batch_kernel` under OpenMP runs, since a parallel launch there
+    terminates the process (the same per-case loop: bit-identical results).
+    """
     while True:
         j = _take_next(taken)
         if j >= order.shape[0]:
@@ -517,7 +522,7 @@ def _take_cases(order, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, 
 
 
 @njit(parallel=True, cache=True, nogil=True)
-def march_batch_kernel(order, n_workers, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra,
+def march_batch_kernel(n_workers, order, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra,
                        Pa, A_vn, A_qn, A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start,
                        has_gust, nonlinear, idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway,
                        structured, Ev, Eq, w_alpha, Winv, Kwk, first, strip, ns, nr, beta,
@@ -526,7 +531,7 @@ def march_batch_kernel(order, n_workers, taken, q0, v0, a0, n_steps, dt, H, Hinv
     """Many cases of one system; ``n_workers`` worker threads take them one at a time.
 
     Per-case inputs are stacked along a leading case axis (Pa, Gn, Gc and the lattice
-    arrays are shared).  Each worker (:func:`_take_cases`) takes the next case of
+    arrays are shared).  Each worker (:func:`march_cases`) takes the next case of
     ``order`` (longest predicted first) when it has finished the last: cases that stop
     early (a runaway, a failed Newton solve) then do not leave one thread idle while
     another still has a queue, as a fixed split of the cases did.  Each case runs alone
@@ -538,28 +543,11 @@ def march_batch_kernel(order, n_workers, taken, q0, v0, a0, n_steps, dt, H, Hinv
     launch).
     """
     for w in prange(n_workers):
-        _take_cases(order, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn,
+        march_cases(order, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn,
                     A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start, has_gust,
                     nonlinear, idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway, structured,
                     Ev, Eq, w_alpha, Winv, Kwk, first, strip, ns, nr, beta, full_history, Q, V,
                     TW, TV, iters, q_end, v_end, a_end, status, last, abort)
-
-
-@njit(cache=True, nogil=True)
-def march_batch_serial(order, n_workers, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra,
-                       Pa, A_vn, A_qn, A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start,
-                       has_gust, nonlinear, idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway,
-                       structured, Ev, Eq, w_alpha, Winv, Kwk, first, strip, ns, nr, beta,
-                       full_history, Q, V, TW, TV, iters, q_end, v_end, a_end, status, last,
-                       abort):
-    """:func:`march_batch_kernel` on the calling thread alone (``n_workers`` unused), for a
-    process forked from one that ran the parallel kernel under OpenMP, where a parallel
-    launch terminates the process.  The same per-case loop: bit-identical results."""
-    _take_cases(order, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn,
-                A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start, has_gust,
-                nonlinear, idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway, structured,
-                Ev, Eq, w_alpha, Winv, Kwk, first, strip, ns, nr, beta, full_history, Q, V,
-                TW, TV, iters, q_end, v_end, a_end, status, last, abort)
 
 
 @njit(cache=True, nogil=True)
