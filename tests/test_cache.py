@@ -78,3 +78,23 @@ def test_an_entry_built_by_other_code_is_not_read(monkeypatch, tmp_path):
     assert cache.load("probe", "key") is not None
     monkeypatch.setattr(cache, "source_fingerprint", lambda: "other-code")
     assert cache.load("probe", "key") is None
+
+
+def test_a_rom_system_from_the_cache_reads_only_the_static_map_of_the_spectrum():
+    # The coupled system takes S = (A + B)^-1 T of the lattice's spectrum; with the ROM in
+    # the cache that is all it needs of it, and the whole entry of the refined lattice (its
+    # Schur vectors) is 124 MB: read whole, it took 1.8 s of a cold F2.  The map read alone
+    # must be the spectrum's own, bit for bit (a model built anew computes what the cached
+    # one does: the test above).
+    model = build(Case.default())  # a new Model: nothing memoized on it yet
+    system = model.system("rom")
+    assert "aero_spectrum" not in model.__dict__
+    assert np.array_equal(system.static_map, model.aero_spectrum.S)
+
+
+def test_a_partial_read_of_an_entry_misses_when_a_field_is_absent(monkeypatch, tmp_path):
+    from aeroplate import cache
+    monkeypatch.setenv("AEROPLATE_CACHE_DIR", str(tmp_path))
+    cache.store("probe", "key", {"a": np.arange(3.0), "b": np.ones(2)})
+    assert list(cache.load("probe", "key", fields=("b",))) == ["b"]
+    assert cache.load("probe", "key", fields=("b", "c")) is None

@@ -52,8 +52,13 @@ def entry_key(kind: str, key: str) -> str:
     return f"{kind}-{digest}"
 
 
-def load(kind: str, key: str) -> dict[str, np.ndarray] | None:
-    """The stored arrays of an entry, or None if absent or unreadable."""
+def load(kind: str, key: str, fields: tuple[str, ...] | None = None,
+         ) -> dict[str, np.ndarray] | None:
+    """The stored arrays of an entry, or None if absent or unreadable.
+
+    ``fields`` reads only those arrays (the others stay on disk: an ``.npz`` is read
+    member by member); None if one of them is not in the entry.
+    """
     root = cache_dir()
     if root is None:
         return None
@@ -62,7 +67,10 @@ def load(kind: str, key: str) -> dict[str, np.ndarray] | None:
         return None
     try:
         with np.load(path, allow_pickle=False) as data:
-            return {k: data[k] for k in data.files}
+            names = data.files if fields is None else fields
+            if not set(names) <= set(data.files):
+                return None
+            return {k: data[k] for k in names}
     except (OSError, ValueError):
         return None
 

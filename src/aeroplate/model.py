@@ -76,6 +76,20 @@ class Model:
         return AeroSpectrum(**{k: readonly(a[k]) for k in SPECTRUM_FIELDS})
 
     @functools.cached_property
+    def static_map(self) -> np.ndarray:
+        """S = (A + B)^-1 T (n_unknowns, n_wing), the steady circulation per unit wing
+        normal-wash: the aero-spectrum entry's ``S``, read alone from the disk cache.
+
+        The coupled system needs only this of the spectrum when its ROM is in the cache;
+        the whole entry of a refined lattice is 124 MB (its Schur vectors), ``S`` 10 MB.
+        """
+        if "aero_spectrum" not in self.__dict__ and self.use_cache:
+            a = cache.load("aero-spectrum", self._key("geometry", "lattice"), fields=("S",))
+            if a is not None:
+                return readonly(a["S"])
+        return self.aero_spectrum.S
+
+    @functools.cached_property
     def sensor_shapes(self) -> dict[str, np.ndarray]:
         """Mode values (n,) at each named sensor point (disk-cached)."""
         sensors = self.case.geometry.sensors
@@ -203,7 +217,7 @@ def _aero(model: Model, aero: str, n_aero_modes: int, rule: str):
 def _system(model: Model, aero: str, n_aero_modes: int, rule: str,
             nonlinear: bool) -> CoupledSystem:
     return CoupledSystem(model.case, model.structure, model.lattice, model.coupling,
-                         model.aero_spectrum.S, _aero(model, aero, n_aero_modes, rule),
+                         model.static_map, _aero(model, aero, n_aero_modes, rule),
                          model.sensor_shapes, nonlinear)
 
 
