@@ -423,6 +423,18 @@ def test_bad_spec_is_refused_before_anything_runs(tmp_path, text, match):
     assert not (tmp_path / "never.zarr").exists()
 
 
+@pytest.mark.parametrize("analysis", ['["static"]', '{name = "static"}'])
+def test_an_analysis_that_is_not_a_text_is_refused_naming_it(tmp_path, analysis):
+    # a list or a table is unhashable: `in ANALYSES` had raised TypeError (exit 1, "internal
+    # error") instead of the CaseError that names the key and the value
+    for text in (f"analysis = {analysis}\n[axes]\nU = [10.0]",
+                 f"[studies.a]\nanalysis = {analysis}\n[studies.a.axes]\nU = [10.0]"):
+        with pytest.raises(CaseError, match=r"analysis must be one of 'static', .*; got "):
+            run_sweep(text, tmp_path / "never.zarr", scheduler="synchronous")
+    assert not (tmp_path / "never.zarr").exists()
+
+
+
 def test_bad_scheduler_store_and_resume_mismatch(default_model, tmp_path):
     with pytest.raises(CaseError, match="--scheduler must be one of"):
         run_sweep(STATIC_SPEC, tmp_path / "x.zarr", scheduler="threads")

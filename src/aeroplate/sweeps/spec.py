@@ -409,7 +409,7 @@ def _from_dict(data: dict, text: str, source: str, base_dir: Path | None,
         raise CaseError(f"the sweep spec must name its analysis: analysis = one of "
                         f"{', '.join(map(repr, ANALYSES))}")
     analysis = data["analysis"]
-    if analysis not in ANALYSES:
+    if not isinstance(analysis, str) or analysis not in ANALYSES:  # a list is unhashable
         raise CaseError(f"analysis must be one of {', '.join(map(repr, ANALYSES))}; got "
                         f"{_show(analysis)}")
     kind = ANALYSES[analysis]
