@@ -434,6 +434,31 @@ def test_an_analysis_that_is_not_a_text_is_refused_naming_it(tmp_path, analysis)
     assert not (tmp_path / "never.zarr").exists()
 
 
+def test_a_resume_refused_says_why_for_studies_too(tmp_path):
+    # no point is computed: the stores are made empty (every point pending)
+    from aeroplate.sweeps import store
+    one = 'analysis = "static"\n[axes]\nU = [10.0]\n[case]\npath = "wing.toml"\n'
+    many = '[case]\npath = "wing.toml"\n[studies.a]\nanalysis = "static"\n' \
+        '[studies.a.axes]\nU = [10.0]\n'
+    (tmp_path / "wing.toml").write_text("[air]\ndensity = 1.2\n")
+    for name, text in (("one", one), ("many", many)):
+        (tmp_path / f"{name}.toml").write_text(text)
+    store.create(tmp_path / "one.zarr", load_spec(tmp_path / "one.toml"))
+    store.create_set(tmp_path / "many.zarr", load_spec(tmp_path / "many.toml"))
+    # one sweep against [studies] and back: it had said "the base case differs, line 1:
+    # '(nothing)' in the store", though neither case had changed
+    with pytest.raises(CaseError, match=r"made by another sweep .*: the store holds one "
+                                        r"sweep, this spec has \[studies\]\)"):
+        run_sweep(tmp_path / "many.toml", tmp_path / "one.zarr", resume=True)
+    with pytest.raises(CaseError, match=r"made by another sweep .*: the store holds the "
+                                        r"\[studies\] a, this spec has no \[studies\]\)"):
+        run_sweep(tmp_path / "one.toml", tmp_path / "many.zarr", resume=True)
+    # a case file edited since: a [studies] store had said nothing of why
+    (tmp_path / "wing.toml").write_text("[air]\ndensity = 1.0\n")
+    with pytest.raises(CaseError, match=r"the base case differs, line \d+: 'density = 1.2.*' "
+                                        r"in the store, 'density = 1.0.*' now\)"):
+        run_sweep(tmp_path / "many.toml", tmp_path / "many.zarr", resume=True)
+
 
 def test_bad_scheduler_store_and_resume_mismatch(default_model, tmp_path):
     with pytest.raises(CaseError, match="--scheduler must be one of"):

@@ -257,7 +257,7 @@ def open_group(path: str | Path, spec: SweepSpec | StudySet | None = None):
         want = set_key(spec) if isinstance(spec, StudySet) else sweep_key(spec)
         if key != want:
             raise CaseError(f"store {str(path)!r} was made by another sweep (sweep_key "
-                            f"{key!r}, this spec {want!r}{_what_differs(g.attrs, spec)}); "
+                            f"{key!r}, this spec {want!r}{_what_differs(g, spec)}); "
                             "resume it with the spec that made it, or choose a new --out")
         made_by = g.attrs.get("package_version")
         if made_by != __version__:  # a resumed store holds the results of one version
@@ -267,11 +267,25 @@ def open_group(path: str | Path, spec: SweepSpec | StudySet | None = None):
     return g
 
 
-def _what_differs(attrs, spec) -> str:
-    """Where a store's sweep and this spec part: the spec text, or the base case (a case
-    file edited since), with the first line that differs."""
-    if isinstance(spec, StudySet):
+def _what_differs(group, spec) -> str:
+    """Where a store's sweep and this spec part: [studies] in one and not the other, the
+    spec text, or the base case (a case file edited since), with the first line that
+    differs."""
+    attrs = group.attrs
+    held = attrs.get("studies")
+    if (held is not None) != isinstance(spec, StudySet):
+        return (f": the store holds the [studies] {', '.join(map(str, held))}, this spec has "
+                "no [studies]" if held is not None else
+                ": the store holds one sweep, this spec has [studies]")
+    if isinstance(spec, StudySet):  # the base case is in each study's group
         pairs = [("the spec text", attrs.get("spec_toml", ""), spec.text)]
+        name, sp = next(((n, sp) for n, sp in spec.studies if n in held), (None, None))
+        try:
+            case = group[name].attrs.get("case_toml", "") if name is not None else None
+        except (KeyError, ValueError, OSError):
+            case = None
+        if case is not None:
+            pairs.insert(0, ("the base case", case, sp.case.to_toml()))
     else:
         pairs = [("the base case", attrs.get("case_toml", ""), spec.case.to_toml()),
                  ("the spec text", attrs.get("spec_toml", ""), spec.text)]
