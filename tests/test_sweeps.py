@@ -434,6 +434,19 @@ def test_an_analysis_that_is_not_a_text_is_refused_naming_it(tmp_path, analysis)
     assert not (tmp_path / "never.zarr").exists()
 
 
+def test_a_rom_axis_with_the_full_aerodynamics_is_refused(tmp_path):
+    # aero = "full" does not use the ROM: a rom.* axis had run, every point bit for bit the
+    # same (measured: static tip deflection at R_a = 5 and 9)
+    text = ('analysis = "static"\n[axes]\nU = [20.0]\n"rom.n_aero_modes" = [5, 9]\n'
+            '[settings]\naero = "full"\n')
+    with pytest.raises(CaseError, match=r"axes.rom.n_aero_modes applies to the ROM "
+                                        r"aerodynamics; settings.aero is 'full'"):
+        run_sweep(text, tmp_path / "never.zarr", scheduler="synchronous")
+    assert not (tmp_path / "never.zarr").exists()
+    rom = load_spec(text.replace('"full"', '"rom"'))  # with the ROM, the axis is swept
+    assert rom.shape == (1, 2)
+
+
 def test_a_resume_refused_says_why_for_studies_too(tmp_path):
     # no point is computed: the stores are made empty (every point pending)
     from aeroplate.sweeps import store

@@ -443,6 +443,7 @@ def _from_dict(data: dict, text: str, source: str, base_dir: Path | None,
         axes.insert(0, Axis(VARIANT_AXIS, tuple(n for n, _ in variants), "variant"))
     settings = kind.check_settings(data.get("settings", {}))
     _check_applies(analysis, axes_table, data.get("settings", {}), settings)
+    _check_rom_axes(axes_table, settings)
     _check_variants_against_axes(data.get("variants", {}), axes_table)
     spec = SweepSpec(analysis, tuple(axes), base, variants, tuple(settings.items()), text, source)
     if spec.n_points > MAX_POINTS:
@@ -490,6 +491,18 @@ def _check_applies(analysis: str, axes_table: dict, raw: Any, settings: dict) ->
         raise CaseError(f"settings.transient_s must be shorter than settings.duration "
                         f"({settings['duration']:g} s): the response after it is what is "
                         f"measured; got {transient:g}")
+
+
+def _check_rom_axes(axes_table: dict, settings: dict) -> None:
+    """Refuse a rom.* axis with the full-order aerodynamics, which do not use the ROM: every
+    point would be the same."""
+    if settings.get("aero") != "full":
+        return
+    for name in axes_table:
+        if name.startswith("rom."):
+            raise CaseError(f"axes.{name} applies to the ROM aerodynamics; settings.aero is "
+                            f"'full', which does not use the ROM, so every point would be the "
+                            f"same (remove it, or set aero = \"rom\")")
 
 
 def _check_variants_against_axes(variants: Any, axes_table: dict) -> None:
