@@ -434,17 +434,33 @@ def test_an_analysis_that_is_not_a_text_is_refused_naming_it(tmp_path, analysis)
     assert not (tmp_path / "never.zarr").exists()
 
 
-def test_a_rom_axis_with_the_full_aerodynamics_is_refused(tmp_path):
-    # aero = "full" does not use the ROM: a rom.* axis had run, every point bit for bit the
-    # same (measured: static tip deflection at R_a = 5 and 9)
-    text = ('analysis = "static"\n[axes]\nU = [20.0]\n"rom.n_aero_modes" = [5, 9]\n'
-            '[settings]\naero = "full"\n')
-    with pytest.raises(CaseError, match=r"axes.rom.n_aero_modes applies to the ROM "
-                                        r"aerodynamics; settings.aero is 'full'"):
-        run_sweep(text, tmp_path / "never.zarr", scheduler="synchronous")
-    assert not (tmp_path / "never.zarr").exists()
-    rom = load_spec(text.replace('"full"', '"rom"'))  # with the ROM, the axis is swept
-    assert rom.shape == (1, 2)
+def test_a_case_axis_the_settings_leave_unused_is_refused(tmp_path):
+    # aero = "full" does not use the ROM, nor a linear run (nonlinear = false) the in-plane
+    # condensation: such axes had run, every point bit for bit the same (measured: the static
+    # tip deflection at R_a = 5 and 9; at n_inplane 5 and 10 x both condensations)
+    base = 'analysis = "static"\n[axes]\nU = [20.0]\n{axis}\n[settings]\n{setting}\n'
+    for axis, setting, match in (
+            ('"rom.n_aero_modes" = [5, 9]', 'aero = "full"',
+             r'axes.rom.n_aero_modes applies to the ROM aerodynamics; settings.aero is "full"'),
+            ('"rom.selection" = ["slowest", "participation"]', 'aero = "full"',
+             r"axes.rom.selection applies to the ROM"),
+            ('"modes.n_inplane" = [5, 10]', "nonlinear = false",
+             r"axes.modes.n_inplane applies to the von Karman condensation; "
+             r"settings.nonlinear is false"),
+            ('"modes.condensation" = ["full", "inplane-modes"]', "nonlinear = false",
+             r"axes.modes.condensation applies to the von Karman condensation")):
+        text = base.format(axis=axis, setting=setting)
+        with pytest.raises(CaseError, match=match):
+            run_sweep(text, tmp_path / "never.zarr", scheduler="synchronous")
+        assert not (tmp_path / "never.zarr").exists()
+        # with the ROM, or nonlinear, the axis is swept
+        used = text.replace('"full"', '"rom"') if "aero" in setting else \
+            text.replace("false", "true")
+        assert load_spec(used).shape == (1, 2)
+    # the other case fields stay axes of a linear full-order run
+    other = base.format(axis='"modes.n_bending" = [5, 10]',
+                        setting='nonlinear = false\naero = "full"')
+    assert load_spec(other).shape == (1, 2)
 
 
 def test_a_resume_refused_says_why_for_studies_too(tmp_path):

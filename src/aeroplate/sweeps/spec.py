@@ -443,7 +443,7 @@ def _from_dict(data: dict, text: str, source: str, base_dir: Path | None,
         axes.insert(0, Axis(VARIANT_AXIS, tuple(n for n, _ in variants), "variant"))
     settings = kind.check_settings(data.get("settings", {}))
     _check_applies(analysis, axes_table, data.get("settings", {}), settings)
-    _check_rom_axes(axes_table, settings)
+    _check_unused_axes(axes_table, settings)
     _check_variants_against_axes(data.get("variants", {}), axes_table)
     spec = SweepSpec(analysis, tuple(axes), base, variants, tuple(settings.items()), text, source)
     if spec.n_points > MAX_POINTS:
@@ -493,16 +493,24 @@ def _check_applies(analysis: str, axes_table: dict, raw: Any, settings: dict) ->
                         f"measured; got {transient:g}")
 
 
-def _check_rom_axes(axes_table: dict, settings: dict) -> None:
-    """Refuse a rom.* axis with the full-order aerodynamics, which do not use the ROM: every
-    point would be the same."""
-    if settings.get("aero") != "full":
-        return
-    for name in axes_table:
-        if name.startswith("rom."):
-            raise CaseError(f"axes.{name} applies to the ROM aerodynamics; settings.aero is "
-                            f"'full', which does not use the ROM, so every point would be the "
-                            f"same (remove it, or set aero = \"rom\")")
+# case fields a setting leaves unused: (setting, its value, what the fields are, the fields)
+_UNUSED_BY = (("aero", "full", "the ROM aerodynamics", ("rom.",)),
+              ("nonlinear", False, "the von Karman condensation",
+               ("modes.n_inplane", "modes.condensation")))
+
+
+def _check_unused_axes(axes_table: dict, settings: dict) -> None:
+    """Refuse a case-field axis that the settings leave unused, every point the same: a rom.*
+    axis with the full-order aerodynamics, an in-plane condensation axis of a linear run."""
+    for key, value, what, fields in _UNUSED_BY:
+        if key not in settings or settings[key] != value:
+            continue
+        for name in axes_table:
+            if any(name == f or f.endswith(".") and name.startswith(f) for f in fields):
+                shown = "true" if value is True else "false" if value is False else f'"{value}"'
+                raise CaseError(f"axes.{name} applies to {what}; settings.{key} is {shown}, "
+                                f"which does not use it, so every point would be the same "
+                                f"(remove the axis, or change settings.{key})")
 
 
 def _check_variants_against_axes(variants: Any, axes_table: dict) -> None:
