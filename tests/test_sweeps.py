@@ -457,6 +457,16 @@ def test_a_case_axis_the_settings_leave_unused_is_refused(tmp_path):
         used = text.replace('"full"', '"rom"') if "aero" in setting else \
             text.replace("false", "true")
         assert load_spec(used).shape == (1, 2)
+    # nor does the full in-plane condensation use in-plane modes (measured: the same static
+    # tip deflection at n_inplane 5 and 10); a variant that uses them makes the axis count
+    full = base.format(axis='"modes.n_inplane" = [5, 10]', setting="") + \
+        '[case]\nmodes = {condensation = "full"}\n'
+    with pytest.raises(CaseError, match=r'axes.modes.n_inplane applies to modes.condensation '
+                                        r'= "inplane-modes"; the case has .* = "full"'):
+        run_sweep(full, tmp_path / "never.zarr", scheduler="synchronous")
+    assert not (tmp_path / "never.zarr").exists()
+    mixed = full + '[variants]\nfull = {}\nmodal = {modes = {condensation = "inplane-modes"}}\n'
+    assert load_spec(mixed).shape == (2, 1, 2)
     # the other case fields stay axes of a linear full-order run
     other = base.format(axis='"modes.n_bending" = [5, 10]',
                         setting='nonlinear = false\naero = "full"')

@@ -444,6 +444,7 @@ def _from_dict(data: dict, text: str, source: str, base_dir: Path | None,
     settings = kind.check_settings(data.get("settings", {}))
     _check_applies(analysis, axes_table, data.get("settings", {}), settings)
     _check_unused_axes(axes_table, settings)
+    _check_inplane_axis(axes_table, base, variants)
     _check_variants_against_axes(data.get("variants", {}), axes_table)
     spec = SweepSpec(analysis, tuple(axes), base, variants, tuple(settings.items()), text, source)
     if spec.n_points > MAX_POINTS:
@@ -511,6 +512,19 @@ def _check_unused_axes(axes_table: dict, settings: dict) -> None:
                 raise CaseError(f"axes.{name} applies to {what}; settings.{key} is {shown}, "
                                 f"which does not use it, so every point would be the same "
                                 f"(remove the axis, or change settings.{key})")
+
+
+def _check_inplane_axis(axes_table: dict, base: Case, variants) -> None:
+    """Refuse a modes.n_inplane axis where every case condenses with the full in-plane
+    stiffness (modes.condensation = "full" uses no in-plane modes): every point the same."""
+    if "modes.n_inplane" not in axes_table or "modes.condensation" in axes_table:
+        return
+    cases = [Case.from_toml_string(t) for _, t in variants] or [base]
+    if all(c.modes.condensation == "full" for c in cases):
+        raise CaseError('axes.modes.n_inplane applies to modes.condensation = "inplane-modes"; '
+                        'the case has modes.condensation = "full" (the full in-plane '
+                        'stiffness, no in-plane modes), so every point would be the same '
+                        '(remove the axis, or sweep modes.condensation too)')
 
 
 def _check_variants_against_axes(variants: Any, axes_table: dict) -> None:
