@@ -296,6 +296,17 @@ def test_bad_case_files_are_case_errors_naming_the_file(tmp_path, make, words):
         assert w in message, message
 
 
+def test_a_case_file_with_a_byte_order_mark_reads_as_without(tmp_path):
+    # Some Windows editors save UTF-8 with a byte-order mark; tomllib refuses it.
+    plain, marked = tmp_path / "plain.toml", tmp_path / "marked.toml"
+    text = "[modes]\nn_bending = 8\n"
+    plain.write_text(text, encoding="utf-8")
+    marked.write_text(text, encoding="utf-8-sig")
+    assert marked.read_bytes()[:3] == b"\xef\xbb\xbf"
+    assert Case.from_toml(marked) == Case.from_toml(plain)
+    assert Case.from_toml(marked).modes.n_bending == 8
+
+
 def test_validate_file_returns_the_case(tmp_path):
     path = tmp_path / "wing.toml"
     path.write_text(Case.default().to_toml())

@@ -564,6 +564,18 @@ def test_a_scheduler_that_cannot_be_reached_leaves_no_store(tmp_path, monkeypatc
     assert not (tmp_path / "x.zarr").exists()  # so the same command can be run again
 
 
+def test_a_spec_file_with_a_byte_order_mark_reads_as_without(tmp_path):
+    # Some Windows editors save UTF-8 with a byte-order mark; tomllib refuses it, and the
+    # spec was refused as "Invalid statement (at line 1, column 1)".
+    from aeroplate.sweeps.store import sweep_key
+    plain, marked = tmp_path / "plain.toml", tmp_path / "marked.toml"
+    plain.write_text(example_spec(), encoding="utf-8")
+    marked.write_text(example_spec(), encoding="utf-8-sig")
+    assert marked.read_bytes()[:3] == b"\xef\xbb\xbf"
+    a, b = load_spec(plain), load_spec(marked)
+    assert b.text == a.text and sweep_key(b) == sweep_key(a)
+
+
 def test_example_spec_is_the_shipped_file_and_valid():
     assert (ROOT / "examples" / "sweeps" / "example.toml").read_text() == example_spec()
     spec = load_spec(example_spec())

@@ -1011,7 +1011,7 @@ class Case:
             raise CaseError(f"case file {str(p)!r} is larger than {MAX_CASE_FILE_BYTES} bytes; "
                             f"a case file is a few kB of TOML")
         try:
-            text = raw.decode("utf-8")
+            text = raw.decode("utf-8-sig")  # a byte-order mark (some Windows editors) dropped
         except UnicodeDecodeError as exc:
             raise CaseError(f"case file {str(p)!r} is not UTF-8 text: byte "
                             f"0x{raw[exc.start]:02x} at offset {exc.start}") from None

@@ -636,7 +636,7 @@ def load_spec(spec: "SweepSpec | StudySet | str | Path") -> "SweepSpec | StudySe
         if len(raw) > MAX_SPEC_BYTES:
             raise CaseError(f"sweep spec {str(p)!r} is larger than {MAX_SPEC_BYTES} bytes")
         try:
-            text = raw.decode("utf-8")
+            text = raw.decode("utf-8-sig")  # a byte-order mark (some Windows editors) dropped
         except UnicodeDecodeError:
             raise CaseError(f"sweep spec {str(p)!r} is not UTF-8 text") from None
         return parse_spec(text, f"sweep spec {str(p)!r}", p.parent)
