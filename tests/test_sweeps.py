@@ -1078,6 +1078,21 @@ def test_a_local_workers_heartbeat_into_the_closed_scheduler_is_dropped_and_noth
         assert _lost_scheduler_heartbeat(record(kept)) is True
 
 
+def test_a_lock_that_cannot_be_opened_is_refused_with_what_it_needs(tmp_path):
+    # The refusal had said "its directory must be writable" whatever the cause: also for a
+    # folder where the lock file belongs, and for a parent folder that does not exist.
+    from aeroplate.sweeps.store import lock_path, writer_lock
+    store = tmp_path / "s.zarr"
+    lock_path(store).mkdir()
+    with pytest.raises(CaseError, match=r"Is a directory .*; it must be a file: remove that "
+                       r"folder$"):
+        with writer_lock(store):
+            pass
+    with pytest.raises(CaseError, match=r"; its directory must exist$"):
+        with writer_lock(tmp_path / "none" / "s.zarr"):
+            pass
+
+
 @pytest.mark.skipif(sys.platform == "win32", reason="flock: two opens in one process")
 def test_the_lock_refusals_read_as_before_also_for_paths_with_braces(tmp_path):
     # The texts of the store's writer lock are those it had before aeroplate._locks (tests
@@ -1105,7 +1120,7 @@ def test_the_lock_refusals_read_as_before_also_for_paths_with_braces(tmp_path):
             pass
     assert str(err.value) == (
         f"cannot take the writer lock of store {str(missing)!r}: No such file or directory "
-        f"({str(lock_path(missing))!r}); its directory must be writable")
+        f"({str(lock_path(missing))!r}); its directory must exist")
     out = tmp_path / "out{x}"
     out.mkdir()
     with exclusive_lock(out / LOCK_NAME, "cannot", "busy"):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import socket
 from pathlib import Path
@@ -24,6 +25,15 @@ def _lock_nowait(fd: int) -> None:
     fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
 
 
+# what the lock file needs, by the error that opening it gave
+_LOCK_HINTS = {errno.EACCES: "its directory must be writable",
+               errno.EPERM: "its directory must be writable",
+               errno.EROFS: "its directory must be writable (the file system is read-only)",
+               errno.ENOENT: "its directory must exist",
+               errno.EISDIR: "it must be a file: remove that folder",
+               errno.ENOTDIR: "a part of its path is not a folder"}
+
+
 @contextlib.contextmanager
 def exclusive_lock(lock: str | Path, cannot: str, busy: str):
     """Hold an advisory lock (``flock``; ``msvcrt.locking`` on Windows) on the file ``lock``
@@ -41,8 +51,8 @@ def exclusive_lock(lock: str | Path, cannot: str, busy: str):
     try:
         fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
     except OSError as exc:
-        raise CaseError(f"{cannot}: {exc.strerror} ({str(lock)!r}); its directory must be "
-                        "writable") from None
+        hint = _LOCK_HINTS.get(exc.errno, "it must be a file that can be opened for writing")
+        raise CaseError(f"{cannot}: {exc.strerror} ({str(lock)!r}); {hint}") from None
     try:
         try:
             _lock_nowait(fd)
