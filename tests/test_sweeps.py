@@ -1078,6 +1078,19 @@ def test_a_local_workers_heartbeat_into_the_closed_scheduler_is_dropped_and_noth
         assert _lost_scheduler_heartbeat(record(kept)) is True
 
 
+def test_a_new_store_inside_a_store_is_refused_naming_the_outer_one(tmp_path):
+    # zarr reads a store made inside another as one of its groups; it had been created there.
+    from aeroplate.sweeps.store import check_path
+    outer = tmp_path / "s.zarr"
+    (outer / "status").mkdir(parents=True)
+    for folder in (outer, outer / "status"):  # a store and one of its arrays
+        (folder / "zarr.json").write_text("{}")
+    for inner in (outer / "inner.zarr", outer / "status" / "deeper.zarr"):
+        with pytest.raises(CaseError, match=f"inside the zarr store {str(outer.resolve())!r}"):
+            check_path(inner, resume=False)
+    assert check_path(tmp_path / "beside.zarr", resume=False) is False
+
+
 def test_a_lock_that_cannot_be_opened_is_refused_with_what_it_needs(tmp_path):
     # The refusal had said "its directory must be writable" whatever the cause: also for a
     # folder where the lock file belongs, and for a parent folder that does not exist.

@@ -233,6 +233,13 @@ def check_path(path: str | Path, resume: bool) -> bool:
     if not parent.is_dir() or not os.access(parent, os.W_OK):
         raise CaseError(f"--out {str(path)!r}: its parent directory {str(parent)!r} must exist "
                         f"and be writable")
+    # a new store inside a store (zarr would read it as a group of that one): name the
+    # outermost (its arrays and groups hold a zarr.json too)
+    stores = [f for f in (parent.resolve(), *parent.resolve().parents) if (f / "zarr.json")
+              .is_file()]
+    if stores:
+        raise CaseError(f"--out {str(path)!r} is inside the zarr store {str(stores[-1])!r}; "
+                        "choose a path outside it")
     return False
 
 
