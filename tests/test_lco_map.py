@@ -123,6 +123,9 @@ def test_bad_input_is_rejected(study):
     # than one time step)
     with pytest.raises(CaseError, match="window_periods must be at least 1"):
         lco_map(study, 0.0, [40.0], window_periods=0.001)
+    # no settling window after the period probe (every speed had been 'not settled')
+    with pytest.raises(CaseError, match=r"max_duration must exceed probe_s \(0.3 s"):
+        lco_map(study, 0.0, [40.0], max_duration=0.3)
 
 
 def test_lco_plots_are_written(both_ways, tmp_path):

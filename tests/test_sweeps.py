@@ -416,6 +416,9 @@ def test_a_simulate_point_that_stops_early_keeps_what_it_computed(default_model,
      r"lattice.chordwise_elements = 10\)"),
     ('analysis = "lco-map"\n[axes]\nalpha0_deg = [0.0]\n[settings]\nspeeds = [40.0]\n'
      'window_periods = 0.001', r"settings.window_periods must be at least 1"),
+    # no settling window after the period probe: every speed had been 'not settled'
+    ('analysis = "lco-map"\n[axes]\nalpha0_deg = [0.0]\n[settings]\nspeeds = [40.0]\n'
+     'max_duration = 0.2', r"settings.max_duration must exceed the 0.3 s marched first"),
 ])
 def test_bad_spec_is_refused_before_anything_runs(tmp_path, text, match):
     with pytest.raises(CaseError, match=match):

@@ -43,6 +43,7 @@ from ..signals import dominant_frequency, rms_about_mean
 from .branches import DOMINANT_SHARE
 
 DIRECTIONS = ("up", "down", "both")
+PROBE_S = 0.3  # s marched first at each speed to estimate the response period
 
 
 @dataclass(frozen=True)
@@ -155,7 +156,7 @@ def _equilibrium_aero_state(system, speed, alpha0_deg, eq) -> np.ndarray:
 def lco_map(system, alpha0_deg: float, speeds, direction: str = "up", *,
             perturbation_over_thickness: float = 0.05, window_periods: float = 10.0,
             settle_tol: float = 0.01, floor_over_thickness: float = 1e-4,
-            probe_s: float = 0.3, max_duration: float = 8.0,
+            probe_s: float = PROBE_S, max_duration: float = 8.0,
             runaway_over_thickness: float = 1e3, progress=None) -> LcoMap:
     """March the free response over speeds, each from the previous end state.
 
@@ -194,6 +195,10 @@ def lco_map(system, alpha0_deg: float, speeds, direction: str = "up", *,
                       ("max_duration", max_duration)):
         if not (np.isfinite(val) and val > 0):
             raise CaseError(f"{name} must be positive; got {val!r}")
+    if not max_duration > probe_s:  # the probe only estimates the period: no window after it
+        raise CaseError(f"max_duration must exceed probe_s ({probe_s:g} s, marched first to "
+                        f"estimate the response period; the settling windows follow it); got "
+                        f"max_duration {max_duration!r} s")
     if not window_periods >= 1:  # an RMS over a fraction of a period measures the phase
         raise CaseError(f"window_periods must be at least 1 (a settling window holds whole "
                         f"periods of the response); got {window_periods!r}")

@@ -127,6 +127,18 @@ def _at_least_one(value, name):
     return v
 
 
+def _past_the_probe(value, name):
+    """lco-map's time per speed (s): a duration longer than the period probe before the
+    settling windows (:data:`aeroplate.analyses.lco_map.PROBE_S`)."""
+    from ..analyses.lco_map import PROBE_S
+    v = validation.duration(value, name)
+    if not v > PROBE_S:
+        raise CaseError(f"{name} must exceed the {PROBE_S:g} s marched first at each speed to "
+                        f"estimate the response period (the settling windows follow it); got "
+                        f"{value!r} s")
+    return v
+
+
 def _optional(check):
     def run(value, name):
         return None if value is None else check(value, name)
@@ -518,7 +530,7 @@ ANALYSES: dict[str, AnalysisKind] = {
         "lco-map", ("alpha0_deg",),
         (_AERO, ("speeds", _REQUIRED, _GRID_SPEEDS),
          ("direction", "up", _choice(("up", "down"))),
-         ("max_duration", 8.0, validation.duration),
+         ("max_duration", 8.0, _past_the_probe),
          ("window_periods", 10.0, _at_least_one), ("settle_tol", 0.01, _positive)),
         _lco_out, lambda st: {"lco_speed_m_s": list(st["speeds"])}, _run_lco_map),
 }
