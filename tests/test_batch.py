@@ -322,6 +322,26 @@ def test_bad_input_is_refused_before_any_work(default_model, rom, monkeypatch):
         runs.result(0)
 
 
+def test_a_later_cases_bad_gust_is_refused_before_any_static_solve(rom, monkeypatch):
+    # batched-march.md: every case is checked before any static solve.  The gust (an
+    # array's shape, a callable's return) was checked only when the loop reached its case,
+    # after the static solves and step operators of every case before it.
+    from aeroplate.aeroelastic import statics
+
+    def no_static(*args, **kwargs):
+        raise AssertionError("a static solve ran before the gusts were checked")
+
+    monkeypatch.setattr(statics, "static_equilibrium", no_static)
+    monkeypatch.setattr(batch_module, "step_operators", no_static)
+    nw = rom.lattice.n_wing
+    steps = count_steps(0.05, rom.lattice.time_step(20.0))
+    good = [BatchCase(20.0 + i, 1.0, 0.05) for i in range(3)]
+    for bad, got in ((np.zeros((3, nw)), r"\(3, 120\)"), (lambda k: np.zeros(3), r"\(40, 3\)")):
+        with pytest.raises(CaseError, match=rf"cases\[3\]\.gust_normalwash must have shape "
+                                            rf"\({steps + 1}, {nw}\); got {got}"):
+            march_batch(rom, good + [BatchCase(20.0, 1.0, 0.05, gust_normalwash=bad)])
+
+
 def test_a_case_without_static_equilibrium_stops_alone(rom_linear):
     # 70 m/s is beyond the linear static divergence of the default plate (statics.py refuses
     # an equilibrium whose aeroelastic stiffness lost definiteness): that case is not

@@ -477,13 +477,16 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
     _check_memory(np.array([k for _, k in checked], dtype=np.int64),
                   np.array([c.gust_normalwash is not None for c, _ in checked]), n, nw,
                   history == "full")
+    # every gust (an array's shape and values, a callable's return) is checked with the
+    # other fields, before the first static solve
+    wgs = [None if c.gust_normalwash is None else gust_array(
+        c.gust_normalwash, k, nw, f"cases[{i}].gust_normalwash")
+        for i, (c, k) in enumerate(checked)]
     statics, ops, starts, steps, gusts, ev, eq_ = [], [], [], [], [], [], []
     requested = np.array([k for _, k in checked], dtype=np.int64)
     static_errors = [None] * nc
     eq_memo, ops_memo = {}, {}
-    for i, (system, (c, k)) in enumerate(zip(systems, checked)):
-        wg = None if c.gust_normalwash is None else gust_array(
-            c.gust_normalwash, k, nw, f"cases[{i}].gust_normalwash")
+    for i, (system, (c, k), wg) in enumerate(zip(systems, checked, wgs)):
         initial = c.initial
         if initial is None:
             key = (bool(system.nonlinear), float(c.speed), float(c.alpha0_deg))
