@@ -370,6 +370,24 @@ def test_a_case_without_static_equilibrium_stops_alone(rom_linear):
     json.dumps(runs.to_dict(), allow_nan=False)
 
 
+def test_a_stepping_without_static_equilibrium_stops_alone_in_a_batch(rom):
+    # frequency_responses: "a chain whose run fails stops there; the others go on".  Its
+    # batched form took result(k) of every case, which raises for one not marched (status
+    # 5): a chain at 60 m/s, beyond static divergence, raised out of the whole study,
+    # where the chains run alone stop it with the static solve's reason.
+    from aeroplate.studies.response import frequency_responses
+    conditions = [(20.0, 1.0, "up"), (60.0, 0.0, "up")]
+    kw = {"frequencies": [5.0, 10.0], "duration": 0.1}
+    batched = frequency_responses(rom, conditions, **kw)
+    alone = frequency_responses(rom, conditions, batched=False, **kw)
+    assert batched[1].stopped.startswith("stopped at 5 Hz: the equilibrium at U = 60.0 m/s")
+    for b, a in zip(batched, alone):
+        assert b.stopped == a.stopped
+        assert np.array_equal(b.rms_deflection_over_thickness, a.rms_deflection_over_thickness,
+                              equal_nan=True)
+    assert np.isfinite(batched[0].rms_deflection_over_thickness).all()
+
+
 def test_a_non_finite_case_has_valid_json(rom_linear):
     # A gust normal-wash of 1e308 (finite, so accepted) from step 2 overflows the linear
     # state to non-finite numbers at step 2 (status 2), as the single run says.  Its JSON

@@ -501,6 +501,7 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
                 f"cases[{i}] (U = {float(c.speed):g} m/s, alpha0 = {float(c.alpha0_deg):g} "
                 f"deg) was not marched: no static equilibrium to start from: {initial}",
                 last_iterate=initial.last_iterate, residual=initial.residual)
+            static_errors[i].__cause__ = initial  # the static solve's own error
             # a zero-step placeholder for the kernel; its outputs are set to NaN below
             eq, q, v, a, k, wg = None, np.zeros(n), np.zeros(n), np.zeros(na), 0, None
         else:

@@ -133,6 +133,21 @@ def frequency_response(system: CoupledSystem, speed: float, alpha0_deg: float,
                                batched=False)[0]
 
 
+def _batch_outcome(batch, k: int):
+    """(run, None) or (None, the error the run alone raises) of case k of a batched march.
+
+    A case not marched for want of a static equilibrium has no result (``result(k)`` raises
+    it); its error is the static solve's own, as the single march raises it.
+    """
+    from ..aeroelastic.batch import NO_STATIC
+    error = batch.error(k)
+    if error is None:
+        return batch.result(k), None
+    if int(batch.status[k]) == NO_STATIC and error.__cause__ is not None:
+        return None, error.__cause__
+    return None, error
+
+
 def frequency_responses(system: CoupledSystem, conditions, frequencies,
                         amplitude_deg: float = 0.75, duration: float = 3.0,
                         first_duration: float | None = None, progress: Callable | None = None,
@@ -194,7 +209,7 @@ def frequency_responses(system: CoupledSystem, conditions, frequencies,
             batch = march_batch(system, [BatchCase(c["speed"], c["alpha0_deg"], T,
                                                    state=c["state"], gust_normalwash=wg)
                                          for c, _, T, _, wg in runs])
-            outcomes = [(batch.result(k), batch.error(k)) for k in range(len(runs))]
+            outcomes = [_batch_outcome(batch, k) for k in range(len(runs))]
         else:
             outcomes = []
             for c, _, T, _, wg in runs:
