@@ -388,6 +388,19 @@ def test_a_stepping_without_static_equilibrium_stops_alone_in_a_batch(rom):
     assert np.isfinite(batched[0].rms_deflection_over_thickness).all()
 
 
+def test_a_run_too_short_for_statistics_fails_alone_in_simulate_batch(rom):
+    # simulate_batch returns per run the error simulate raises for it, and a failing run
+    # does not stop the others.  A run of 2 steps (3 samples, too few for the tip
+    # statistics) raised out of the whole batch from its statistics, losing every run.
+    from aeroplate.analyses.simulation import simulate, simulate_batch
+    runs = [(20.0, 1.0, None, 0.05), (20.0, 1.0, None, 0.003)]
+    out = simulate_batch(rom, runs)
+    with pytest.raises(CaseError) as alone:
+        simulate(rom, *runs[1][:2], duration=runs[1][3])
+    assert isinstance(out[1], CaseError) and str(out[1]) == str(alone.value)
+    assert np.array_equal(out[0].q, simulate(rom, 20.0, 1.0, duration=0.05).q)
+
+
 def test_a_non_finite_case_has_valid_json(rom_linear):
     # A gust normal-wash of 1e308 (finite, so accepted) from step 2 overflows the linear
     # state to non-finite numbers at step 2 (status 2), as the single run says.  Its JSON

@@ -369,5 +369,9 @@ def _march_chunk(system, runs, chunk, statics, out, transient_s, keep) -> None:
         if error is not None:
             out[k] = error
             continue
-        r = simulation_result(system, u, a, g, T, t, batch.result(j), transient_s)
+        try:  # e.g. a run too short for statistics: its error, as simulate raises it
+            r = simulation_result(system, u, a, g, T, t, batch.result(j), transient_s)
+        except AeroplateError as exc:
+            out[k] = exc
+            continue
         out[k] = r if keep is None else keep(k, r)
