@@ -342,6 +342,19 @@ def test_a_later_cases_bad_gust_is_refused_before_any_static_solve(rom, monkeypa
             march_batch(rom, good + [BatchCase(20.0, 1.0, 0.05, gust_normalwash=bad)])
 
 
+def test_the_memory_refusal_counts_each_cases_step_operators(rom, monkeypatch):
+    # Each case holds its stacked step operators (46 kB for this ROM) whatever its length:
+    # a study of very many short cases outgrew the memory in them while the refusal counted
+    # only the histories and gusts.  On a machine of 4 MB, 200 one-step cases (9 MB of
+    # operators, 66 kB of histories) are refused, 20 are marched.
+    monkeypatch.setattr(batch_module, "_physical_memory", lambda: 4 * 2**20)
+    one = BatchCase(20.0, 1.0, rom.lattice.time_step(20.0))
+    with pytest.raises(CaseError, match=r"need 0\.00[89]\d* GiB, more than this machine's "
+                                        r"0\.00391 GiB: 200 case\(s\) of 46\.8 kB"):
+        march_batch(rom, [one] * 200)
+    assert march_batch(rom, [one] * 20).completed.all()
+
+
 def test_a_case_without_static_equilibrium_stops_alone(rom_linear):
     # 70 m/s is beyond the linear static divergence of the default plate (statics.py refuses
     # an equilibrium whose aeroelastic stiffness lost definiteness): that case is not

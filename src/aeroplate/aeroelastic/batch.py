@@ -378,28 +378,41 @@ def _record_openmp(kernel) -> None:
             _OPENMP_USED_IN["pid"] = os.getpid()
 
 
-def _check_memory(steps: np.ndarray, gust: np.ndarray, n: int, nw: int,
-                  full_history: bool) -> None:
+def _physical_memory() -> int | None:
+    """The machine's physical memory in bytes, or None where the system does not say."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def _check_memory(steps: np.ndarray, gust: np.ndarray, n: int, nw: int, na: int,
+                  full_history: bool, structured: bool) -> None:
     """Refuse a batch larger than the machine's memory before building or allocating it.
 
     The histories are padded to the longest case: (n_cases, max_steps + 1) per stored
     quantity, q and v of n modes with ``history="full"``, the tip deflection and velocity
     otherwise, and the Newton iteration counts; a gust case holds its (n_steps + 1, n_wing)
-    normal-wash twice (its array and the batch's concatenation).
+    normal-wash twice (its array and the batch's concatenation).  Every case also holds its
+    stacked step operators (n x n, n x n_states, n_states x n unless ``structured``,
+    n x n_wing and n_wing x n blocks; 46 kB for the default ROM), whatever its length.
     """
     rows = int(steps.size) * (int(steps.max()) + 1)
     need = rows * ((2 * n * 8) if full_history else 16) + rows * 4
     need += int(np.sum((steps[gust] + 1).astype(float))) * nw * 8 * 2
-    try:
-        have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (AttributeError, ValueError, OSError):
+    per_case = 8 * (4 * n * n + n * na + (4 * n if structured else 4 * na * n) + 4 * na
+                    + 5 * n + 4 * n * nw + nw)
+    need += int(steps.size) * per_case
+    have = _physical_memory()
+    if have is None:
         return
     if need > have:
         i = int(np.argmax(steps))
         raise CaseError(
-            f"the histories and gusts of this batch need {need / 2**30:.3g} GiB, more than "
-            f"this machine's {have / 2**30:.3g} GiB: {steps.size} case(s) padded to the "
-            f"longest, cases[{i}] ({int(steps[i])} steps)"
+            f"the histories, gusts and step operators of this batch need "
+            f"{need / 2**30:.3g} GiB, more than this machine's {have / 2**30:.3g} GiB: "
+            f"{steps.size} case(s) of {per_case / 1e3:.3g} kB of operators each, padded to "
+            f"the longest, cases[{i}] ({int(steps[i])} steps)"
             + ("; history='tip' stores 16 bytes per case-step instead of " + str(16 * n)
                if full_history else "")
             + "; march fewer or shorter cases per call")
@@ -475,8 +488,8 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
 
     checked = [_check_case(i, c, system) for i, (system, c) in enumerate(zip(systems, cases))]
     _check_memory(np.array([k for _, k in checked], dtype=np.int64),
-                  np.array([c.gust_normalwash is not None for c, _ in checked]), n, nw,
-                  history == "full")
+                  np.array([c.gust_normalwash is not None for c, _ in checked]), n, nw, na,
+                  history == "full", structured)
     # every gust (an array's shape and values, a callable's return) is checked with the
     # other fields, before the first static solve
     wgs = [None if c.gust_normalwash is None else gust_array(
