@@ -355,6 +355,20 @@ def test_the_memory_refusal_counts_each_cases_step_operators(rom, monkeypatch):
     assert march_batch(rom, [one] * 20).completed.all()
 
 
+def test_a_gust_callables_own_error_names_its_case(rom):
+    # A callable gust that indexes a table too short for its case raises IndexError, which
+    # named neither the case nor the step in a batch of many; it now carries a note saying
+    # both (its type and text unchanged).
+    steps = count_steps(0.05, rom.lattice.time_step(20.0))
+    table = np.zeros((steps, rom.lattice.n_wing))  # one row short
+    cases = [BatchCase(20.0, 1.0, 0.05),
+             BatchCase(20.0, 1.0, 0.05, gust_normalwash=table.__getitem__)]
+    with pytest.raises(IndexError) as err:
+        march_batch(rom, cases)
+    assert err.value.__notes__ == [f"raised by cases[1].gust_normalwash at step index {steps} "
+                                   f"of 0-{steps}"]
+
+
 def test_a_case_without_static_equilibrium_stops_alone(rom_linear):
     # 70 m/s is beyond the linear static divergence of the default plate (statics.py refuses
     # an equilibrium whose aeroelastic stiffness lost definiteness): that case is not

@@ -161,7 +161,15 @@ def gust_array(gust_normalwash, n_steps: int, n_wing: int,
     """
     try:
         if callable(gust_normalwash):
-            arr = np.array([gust_normalwash(k) for k in range(n_steps + 1)], dtype=float)
+            rows = []
+            for k in range(n_steps + 1):
+                try:
+                    rows.append(gust_normalwash(k))
+                except Exception as err:  # the callable's own error: say which gust, where
+                    if not isinstance(err, (TypeError, ValueError)):
+                        err.add_note(f"raised by {name} at step index {k} of 0-{n_steps}")
+                    raise
+            arr = np.array(rows, dtype=float)
         else:
             arr = np.asarray(gust_normalwash, dtype=float)
     except (TypeError, ValueError) as err:
