@@ -369,6 +369,24 @@ def test_a_gust_callables_own_error_names_its_case(rom):
                                    f"of 0-{steps}"]
 
 
+def test_complex_inputs_are_refused_not_cast_to_their_real_part(rom):
+    # numpy casts a complex array to float dropping the imaginary part with only a
+    # ComplexWarning: a perturbation or gust left complex (a phasor without .real) was
+    # marched as its real part.  It is refused, naming the field; a gust of zero imaginary
+    # part is the real array, exactly.
+    n, nw = rom.n_modes, rom.lattice.n_wing
+    steps = count_steps(0.02, rom.lattice.time_step(20.0))
+    p = np.zeros(n) + 1e-6
+    g = np.full((steps + 1, nw), 1e-4)
+    for field, value in (("perturbation", p + 1e-7j), ("gust_normalwash", g * (1 + 1j))):
+        with pytest.raises(CaseError, match=rf"cases\[0\]\.{field} must be real; got complex"):
+            march_batch(rom, [BatchCase(20.0, 1.0, 0.02, **{field: value})])
+    real = march_batch(rom, [BatchCase(20.0, 1.0, 0.02, perturbation=p, gust_normalwash=g)])
+    zero = march_batch(rom, [BatchCase(20.0, 1.0, 0.02, perturbation=p,
+                                       gust_normalwash=g + 0j)])
+    assert np.array_equal(real.q, zero.q)
+
+
 def test_a_case_without_static_equilibrium_stops_alone(rom_linear):
     # 70 m/s is beyond the linear static divergence of the default plate (statics.py refuses
     # an equilibrium whose aeroelastic stiffness lost definiteness): that case is not

@@ -35,7 +35,7 @@ from ..errors import CaseError, ConvergenceError
 from .blocks import speed_blocks
 from .interruptible import KERNEL_LOCK as _KERNEL_LOCK, interruptible as _interruptible
 from .march import STATUS_MESSAGES as MARCH_MESSAGES, MarchResult, MarchState, gust_array, \
-    march_error, start_state
+    march_error, real_part, start_state
 from .operators import AERO_STEPS, _lattice_args, _no_lattice, lattice_step, step_operators
 from .statespace import FullOrderAero
 
@@ -102,7 +102,9 @@ def as_case(case, name: str = "a batch case") -> BatchCase:
 def _modal_vector(value, name: str, n: int) -> np.ndarray:
     """``value`` as a finite (n,) float array, or CaseError naming ``name``."""
     try:
-        arr = np.asarray(value, dtype=float)
+        arr = np.asarray(real_part(value, name), dtype=float)
+    except CaseError:
+        raise
     except (TypeError, ValueError):
         raise CaseError(f"{name} must be a finite array of shape ({n},); got "
                         f"{type(value).__name__}") from None

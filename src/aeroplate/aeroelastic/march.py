@@ -152,6 +152,18 @@ def reference_march(q0, v0, a0, n_steps, ops: StepOperators, wg, has_gust, cubic
     return Q, V, iters, 0, n_steps, a
 
 
+def real_part(value, name: str):
+    """``value`` itself, or its real part if it is complex with a zero imaginary part;
+    CaseError naming ``name`` if the imaginary part is not zero (numpy would discard it
+    with only a warning)."""
+    if not np.iscomplexobj(value):
+        return value
+    if np.any(np.imag(value) != 0):
+        raise CaseError(f"{name} must be real; got complex values with a non-zero "
+                        f"imaginary part")
+    return np.real(value)
+
+
 def gust_array(gust_normalwash, n_steps: int, n_wing: int,
                name: str = "gust normal-wash") -> np.ndarray:
     """The gust normal-wash at the integer steps as an (n_steps + 1, n_wing) array.
@@ -169,9 +181,12 @@ def gust_array(gust_normalwash, n_steps: int, n_wing: int,
                     if not isinstance(err, (TypeError, ValueError)):
                         err.add_note(f"raised by {name} at step index {k} of 0-{n_steps}")
                     raise
-            arr = np.array(rows, dtype=float)
+            raw = rows
         else:
-            arr = np.asarray(gust_normalwash, dtype=float)
+            raw = gust_normalwash
+        arr = np.asarray(real_part(raw, name), dtype=float)
+    except CaseError:
+        raise
     except (TypeError, ValueError) as err:
         raise CaseError(f"{name} must be an ({n_steps + 1}, {n_wing}) array of numbers or a "
                         f"callable(step index) -> ({n_wing},); got "
