@@ -446,6 +446,17 @@ def test_a_run_too_short_for_statistics_fails_alone_in_simulate_batch(rom):
     assert np.array_equal(out[0].q, simulate(rom, 20.0, 1.0, duration=0.05).q)
 
 
+def test_frequency_responses_refuses_no_or_malformed_conditions(rom):
+    # No conditions raised IndexError from the progress label, a pair without its direction
+    # a bare "not enough values to unpack": both are CaseErrors saying what is expected.
+    from aeroplate.studies.response import frequency_responses
+    with pytest.raises(CaseError, match=r"conditions must hold at least one .*got none"):
+        frequency_responses(rom, [], [5.0], duration=0.1)
+    with pytest.raises(CaseError, match=r"conditions\[1\] must be \(U m/s, alpha0 deg, 'up' or "
+                                        r"'down'\); got \(20\.0, 1\.0\)"):
+        frequency_responses(rom, [(20.0, 1.0, "up"), (20.0, 1.0)], [5.0], duration=0.1)
+
+
 def test_a_non_finite_case_has_valid_json(rom_linear):
     # A gust normal-wash of 1e308 (finite, so accepted) from step 2 overflows the linear
     # state to non-finite numbers at step 2 (status 2), as the single run says.  Its JSON

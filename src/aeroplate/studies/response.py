@@ -171,7 +171,15 @@ def frequency_responses(system: CoupledSystem, conditions, frequencies,
         raise CaseError(f"frequencies must be a non-empty list of values >= 0 Hz; "
                         f"got {f_sorted}")
     chains = []
-    for speed, alpha0_deg, direction in conditions:
+    conditions = list(conditions)
+    if not conditions:
+        raise CaseError("conditions must hold at least one (U, alpha0_deg, direction); got none")
+    for j, condition in enumerate(conditions):
+        try:
+            speed, alpha0_deg, direction = condition
+        except (TypeError, ValueError):
+            raise CaseError(f"conditions[{j}] must be (U m/s, alpha0 deg, 'up' or 'down'); "
+                            f"got {condition!r}") from None
         if direction not in DIRECTIONS:
             raise CaseError(f"direction must be 'up' or 'down'; got {direction!r}")
         # every frequency must be resolvable at this speed: refused up front, rather than
