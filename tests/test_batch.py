@@ -457,6 +457,24 @@ def test_frequency_responses_refuses_no_or_malformed_conditions(rom):
         frequency_responses(rom, [(20.0, 1.0, "up"), (20.0, 1.0)], [5.0], duration=0.1)
 
 
+def test_simulate_batch_refuses_each_bad_run_as_simulate_does(rom):
+    # simulate_batch converted every run with float() first: a speed given as the string
+    # '20' or an incidence True was marched (simulate refuses both), a None raised a bare
+    # TypeError out of the whole batch, and a run without its duration a bare ValueError.
+    from aeroplate.analyses.simulation import simulate, simulate_batch
+    runs = [("20", 1.0, None, 0.05), (20.0, True, None, 0.05), (None, 1.0, None, 0.05),
+            (20.0, 1.0, None, 0.05)]
+    out = simulate_batch(rom, runs)
+    for run, got in zip(runs[:3], out):
+        with pytest.raises(CaseError) as alone:
+            simulate(rom, *run[:3], duration=run[3])
+        assert isinstance(got, CaseError) and str(got) == str(alone.value)
+    assert np.array_equal(out[3].q, simulate(rom, 20.0, 1.0, duration=0.05).q)
+    with pytest.raises(CaseError, match=r"runs\[1\] must be \(speed m/s, alpha0 deg, gust or "
+                                        r"None, duration s\); got \(20\.0, 1\.0, None\)"):
+        simulate_batch(rom, [runs[3], (20.0, 1.0, None)])
+
+
 def test_a_non_finite_case_has_valid_json(rom_linear):
     # A gust normal-wash of 1e308 (finite, so accepted) from step 2 overflows the linear
     # state to non-finite numbers at step 2 (status 2), as the single run says.  Its JSON

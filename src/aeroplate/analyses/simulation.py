@@ -313,7 +313,16 @@ def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None
     """
     from ..errors import AeroplateError
 
-    runs = [(float(u), float(a), g, float(T)) for u, a, g, T in runs]
+    from ..validation import alpha0_deg as checked_alpha0
+
+    runs = list(runs)
+    for k, run in enumerate(runs):
+        try:
+            u, a, g, T = run
+        except (TypeError, ValueError):
+            raise CaseError(f"runs[{k}] must be (speed m/s, alpha0 deg, gust or None, "
+                            f"duration s); got {run!r}") from None
+        runs[k] = (u, a, g, T)
     for run in runs:
         check_transient(transient_s, run[3])
     out: list = [None] * len(runs)
@@ -324,8 +333,10 @@ def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None
 
     chunk, size = [], 0
     for k, run in enumerate(runs):
-        try:
+        try:  # the speed, duration and incidence refused as simulate refuses them
             n = steps(run)
+            u, a, g, T = run
+            runs[k] = (float(u), float(checked_alpha0(a)), g, float(T))
         except AeroplateError as exc:
             out[k] = exc
             continue
