@@ -455,6 +455,10 @@ def test_frequency_responses_refuses_no_or_malformed_conditions(rom):
     with pytest.raises(CaseError, match=r"conditions\[1\] must be \(U m/s, alpha0 deg, 'up' or "
                                         r"'down'\); got \(20\.0, 1\.0\)"):
         frequency_responses(rom, [(20.0, 1.0, "up"), (20.0, 1.0)], [5.0], duration=0.1)
+    # a NaN incidence was marched: its chain stopped at the first frequency instead
+    with pytest.raises(CaseError, match=r"conditions\[1\] alpha0_deg must be .*got nan"):
+        frequency_responses(rom, [(20.0, 1.0, "up"), (20.0, np.nan, "up")], [5.0],
+                            duration=0.1)
 
 
 def test_simulate_batch_refuses_each_bad_run_as_simulate_does(rom):

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..aeroelastic import CoupledSystem
 from ..analyses.simulation import simulate
+from .. import validation
 from ..errors import AeroplateError, CaseError
 from ..gusts import Harmonic, NoGust, Sweep
 from ..results import ModelLabels, model_labels, provenance
@@ -182,6 +183,8 @@ def frequency_responses(system: CoupledSystem, conditions, frequencies,
                             f"got {condition!r}") from None
         if direction not in DIRECTIONS:
             raise CaseError(f"direction must be 'up' or 'down'; got {direction!r}")
+        speed = validation.speed(speed, f"conditions[{j}] U")  # before its dt is asked for
+        alpha0_deg = validation.alpha0_deg(alpha0_deg, f"conditions[{j}] alpha0_deg")
         # every frequency must be resolvable at this speed: refused up front, rather than
         # a stepping down that stops at its first (highest) frequency
         check_resolved(Harmonic(frequency=float(f_sorted[-1])), float(speed),
