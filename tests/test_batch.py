@@ -446,6 +446,21 @@ def test_a_run_too_short_for_statistics_fails_alone_in_simulate_batch(rom):
     assert np.array_equal(out[0].q, simulate(rom, 20.0, 1.0, duration=0.05).q)
 
 
+def test_a_perturbation_given_with_a_state_is_refused(rom):
+    # The run starts from the state, and the perturbation had been dropped without a word,
+    # in march and in the batch alike.
+    start = rom.march(20.0, 1.0, 0.01).final_state
+    pert = np.full(rom.n_modes, 1e-4)
+    with pytest.raises(CaseError, match=r"^perturbation applies to a start from the static "
+                                        r"equilibrium; with state the run starts"):
+        rom.march(20.0, 1.0, 0.01, state=start, perturbation=pert)
+    cases = [BatchCase(20.0, 1.0, 0.01, state=start),
+             BatchCase(20.0, 1.0, 0.01, state=start, perturbation=pert)]
+    with pytest.raises(CaseError, match=r"^cases\[1\]\.perturbation applies .* with "
+                                        r"cases\[1\]\.state the run starts"):
+        march_batch(rom, cases)
+
+
 def test_frequency_responses_refuses_no_or_malformed_conditions(rom):
     # No conditions raised IndexError from the progress label, a pair without its direction
     # a bare "not enough values to unpack": both are CaseErrors saying what is expected.

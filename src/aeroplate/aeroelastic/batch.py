@@ -34,8 +34,8 @@ from ..conventions import incidence_normalwash, n_steps as count_steps
 from ..errors import CaseError, ConvergenceError
 from .blocks import speed_blocks
 from .interruptible import KERNEL_LOCK as _KERNEL_LOCK, interruptible as _interruptible
-from .march import STATUS_MESSAGES as MARCH_MESSAGES, MarchResult, MarchState, gust_array, \
-    march_error, real_part, start_state
+from .march import STATUS_MESSAGES as MARCH_MESSAGES, MarchResult, MarchState, both_starts, \
+    gust_array, march_error, real_part, start_state
 from .operators import AERO_STEPS, _lattice_args, _no_lattice, lattice_step, step_operators
 from .statespace import FullOrderAero
 
@@ -128,6 +128,7 @@ def _check_case(i: int, c: BatchCase, system) -> tuple[BatchCase, int]:
         raise CaseError(f"{name}.duration must be {expected}; got {validation._shown(c.duration)}")
     steps = count_steps(duration, system.lattice.time_step(speed), f"{name}.duration")
     n = system.n_modes
+    both_starts(c.state, c.perturbation, f"{name}.")
     if c.perturbation is not None:
         _modal_vector(c.perturbation, f"{name}.perturbation", n)
     if c.state is not None:

@@ -202,6 +202,15 @@ def gust_array(gust_normalwash, n_steps: int, n_wing: int,
     return arr
 
 
+def both_starts(state, perturbation, prefix: str) -> None:
+    """Refuse a ``perturbation`` given with a ``state``: the run starts from the state, and
+    the perturbation (of the static equilibrium) would be dropped without a word."""
+    if state is not None and perturbation is not None:
+        raise CaseError(f"{prefix}perturbation applies to a start from the static equilibrium; "
+                        f"with {prefix}state the run starts from that state: add the "
+                        f"perturbation to state.q instead, or give only one of them")
+
+
 def start_state(system, speed: float, alpha0_deg: float, steps: int, initial=None,
                 perturbation=None, state: MarchState | None = None,
                 wg: np.ndarray | None = None):
@@ -213,6 +222,7 @@ def start_state(system, speed: float, alpha0_deg: float, steps: int, initial=Non
     v = 0 and the aerodynamic state of the equilibrium's circulation.
     """
     alpha0_deg = checked_alpha0(alpha0_deg)
+    both_starts(state, perturbation, "")
     if state is not None and not isinstance(state, MarchState):
         raise CaseError(f"state must be a MarchState (a run's final_state); got "
                         f"{type(state).__name__}")
@@ -250,7 +260,7 @@ def march(system, speed: float, alpha0_deg: float, duration: float, initial=None
     speed, alpha0_deg : airspeed (m/s) and angle of attack (deg)
     duration : s
     initial : the static equilibrium to start from (computed if None)
-    perturbation : (n,) added to the static modal coordinates at t = 0
+    perturbation : (n,) added to the static modal coordinates at t = 0 (not with ``state``)
     state : start from this state (e.g. the end of a previous run at the same speed
         and incidence) instead of the static equilibrium
     gust_normalwash : (n_steps + 1, n_wing) array, or callable(step index) -> (n_wing,),
