@@ -446,6 +446,20 @@ def test_a_run_too_short_for_statistics_fails_alone_in_simulate_batch(rom):
     assert np.array_equal(out[0].q, simulate(rom, 20.0, 1.0, duration=0.05).q)
 
 
+@pytest.mark.parametrize("batched", [True, False])
+def test_a_stepping_too_short_for_statistics_stops_its_chain_not_the_study(rom, batched):
+    # 3 ms is 2 steps of 1.27 ms at 20 m/s, too few samples for the tip statistics, and 3
+    # steps of 1.02 ms at 25 m/s, enough: the first had raised out of the whole study,
+    # batched or not; the docstring promises that a chain whose run fails stops there.
+    from aeroplate.studies.response import frequency_responses
+    short, other = frequency_responses(rom, [(20.0, 1.0, "up"), (25.0, 1.0, "up")],
+                                       [5.0, 6.0], duration=0.003, first_duration=0.003,
+                                       batched=batched)
+    assert short.stopped.startswith("stopped at 5 Hz: ") and "samples" in short.stopped
+    assert np.isnan(short.rms_deflection_over_thickness).all()
+    assert other.stopped == "" and np.isfinite(other.rms_deflection_over_thickness).all()
+
+
 def test_a_perturbation_given_with_a_state_is_refused(rom):
     # The run starts from the state, and the perturbation had been dropped without a word,
     # in march and in the batch alike.

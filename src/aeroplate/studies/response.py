@@ -234,7 +234,11 @@ def frequency_responses(system: CoupledSystem, conditions, frequencies,
             if error is not None:  # keep what was computed
                 c["stopped"] = f"stopped at {fi:g} Hz: {error}"
                 continue
-            r = simulation_result(system, c["speed"], c["alpha0_deg"], g, T, t, run)
+            try:  # e.g. a run too short for its statistics: this chain stops, not the study
+                r = simulation_result(system, c["speed"], c["alpha0_deg"], g, T, t, run)
+            except AeroplateError as exc:
+                c["stopped"] = f"stopped at {fi:g} Hz: {exc}"
+                continue
             c["state"] = r.final_state
             if phase == "continuous" and fi > 0:
                 # the next run continues the gust where the apex saw it last, already over
