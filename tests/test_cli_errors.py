@@ -196,6 +196,23 @@ def test_bad_case_files_name_the_file(no_build, capsys, tmp_path):
                             capsys), "geometry.root_chord")
 
 
+@pytest.mark.parametrize("argv, option", [
+    (["simulate", "--duration", "0.003"], "--duration"),
+    (["frequency-response", "--run-duration", "0.001", "--frequencies", "5:6:1"],
+     "--run-duration"),
+])
+def test_a_run_too_short_for_its_statistics_names_the_option(default_model, capsys, argv,
+                                                               option):
+    # 2 steps of 1.27 ms at 20 m/s: 3 samples, where the tip statistics need 4.  simulate
+    # had failed with "a signal must be a 1-D array of at least 4 samples", frequency-response
+    # had exited 0 with "no frequency computed"; neither named the option.
+    code, out, err = run([*argv[:1], "--speed", "20", "--alpha0-deg", "1", *argv[1:],
+                          "--json"], capsys)
+    assert code == 2 and out == "", (code, err)
+    assert f"error: {option} must cover at least 3 time steps (4 samples for the tip " \
+           f"statistics): dt = dx / U = 0.00127 s at U = 20 m/s" in err, err
+
+
 def test_case_validate(capsys, tmp_path):
     good = tmp_path / "good.toml"
     assert main(["case", "show"]) == 0

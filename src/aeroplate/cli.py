@@ -716,6 +716,7 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
     with Progress("simulate") as progress:
         model = _model(c, progress)
         system = model.system(kind)
+        _covers_statistics(system, U, T, "--duration")
         transient = None
         if gust == "turbulence":
             from .analyses.random_response import transient_for
@@ -738,6 +739,18 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
         f"({r.n_steps} steps of {r.dt * 1e3:.3f} ms; {data['aero']})" +
         ("" if r.completed else f"; stopped early at t = {r.simulated_s:.4g} s of {T:g} s: "
          f"{r.message}"))
+
+
+def _covers_statistics(system, speed: float, duration: float, option: str) -> None:
+    """Refuse a run too short for the tip statistics (``option`` the CLI's name for it)."""
+    from .conventions import n_steps
+    from .errors import CaseError
+    from .signals import MIN_SAMPLES
+    dt = system.lattice.time_step(speed)
+    if n_steps(duration, dt, option) + 1 < MIN_SAMPLES:
+        raise CaseError(f"{option} must cover at least {MIN_SAMPLES - 1} time steps "
+                        f"({MIN_SAMPLES} samples for the tip statistics): dt = dx / U = "
+                        f"{dt:.3g} s at U = {speed:g} m/s; got {duration:g} s")
 
 
 @app.command("gust-envelope")
@@ -890,6 +903,7 @@ def frequency_response_cmd(
         return
     with Progress("frequency-response") as progress:
         system = _model(c, progress).system(kind)
+        _covers_statistics(system, U, T, "--run-duration")
         fr = frequency_response(system, U, a, f, direction, amp, T, progress=progress,
                                 phase=phase)
     data = {"method": "march", **fr.to_dict()}

@@ -10,10 +10,14 @@ import numpy as np
 from .errors import CaseError
 
 
+MIN_SAMPLES = 4  # the fewest samples a signal's statistics are taken of
+
+
 def _check(x, dt):
     x = np.asarray(x, dtype=float)
-    if x.ndim != 1 or x.size < 4:
-        raise CaseError(f"a signal must be a 1-D array of at least 4 samples; got shape {x.shape}")
+    if x.ndim != 1 or x.size < MIN_SAMPLES:
+        raise CaseError(f"a signal must be a 1-D array of at least {MIN_SAMPLES} samples; got "
+                        f"shape {x.shape}")
     if not dt > 0:
         raise CaseError(f"dt must be a positive sample interval in s; got {dt}")
     return x
