@@ -253,6 +253,8 @@ class BatchMarch:
                            completed=s == 0, message=STATUS_MESSAGES[s])
 
     def results(self) -> list[MarchResult]:
+        """:meth:`result` of every case; raises the error of the first case that was not
+        marched (status 5): take ``result(i)`` of the others, or ``error(i)`` of each."""
         return [self.result(i) for i in range(self.n_cases)]
 
     def error(self, i: int) -> Exception | None:
