@@ -80,12 +80,13 @@ def test_an_entry_built_by_other_code_is_not_read(monkeypatch, tmp_path):
     assert cache.load("probe", "key") is None
 
 
-def test_a_rom_system_from_the_cache_reads_only_the_static_map_of_the_spectrum():
+def test_a_rom_system_from_the_cache_reads_only_the_static_map_of_the_spectrum(default_model):
     # The coupled system takes S = (A + B)^-1 T of the lattice's spectrum; with the ROM in
     # the cache that is all it needs of it, and the whole entry of the refined lattice (its
     # Schur vectors) is 124 MB: read whole, it took 1.8 s of a cold F2.  The map read alone
     # must be the spectrum's own, bit for bit (a model built anew computes what the cached
     # one does: the test above).
+    default_model.system("rom")  # the ROM in the session's cache, whatever ran before
     model = build(Case.default())  # a new Model: nothing memoized on it yet
     system = model.system("rom")
     assert "aero_spectrum" not in model.__dict__
