@@ -490,6 +490,22 @@ def test_frequency_responses_refuses_no_or_malformed_conditions(rom):
                             duration=0.1)
 
 
+def test_frequency_response_refuses_under_its_own_argument_names(rom):
+    # frequency_response delegates to frequency_responses with one condition: its bad speed
+    # had been refused as "conditions[0] U", a name it does not take (before that check it
+    # had said "speed"); frequency_responses names the condition of a bad direction too.
+    from aeroplate.studies.response import frequency_response, frequency_responses
+    for speed, alpha, match in ((np.nan, 1.0, r"^speed must be .*got nan"),
+                                (20.0, 11.0, r"^alpha0_deg must be .*got 11")):
+        with pytest.raises(CaseError, match=match):
+            frequency_response(rom, speed, alpha, [5.0], duration=0.1)
+    with pytest.raises(CaseError, match=r"^direction must be 'up' or 'down'; got 'left'"):
+        frequency_response(rom, 20.0, 1.0, [5.0], "left", duration=0.1)
+    with pytest.raises(CaseError, match=r"^conditions\[1\] direction must be 'up' or 'down'"):
+        frequency_responses(rom, [(20.0, 1.0, "up"), (20.0, 1.0, "left")], [5.0],
+                            duration=0.1)
+
+
 def test_simulate_batch_refuses_each_bad_run_as_simulate_does(rom):
     # simulate_batch converted every run with float() first: a speed given as the string
     # '20' or an incidence True was marched (simulate refuses both), a None raised a bare

@@ -129,6 +129,10 @@ def frequency_response(system: CoupledSystem, speed: float, alpha0_deg: float,
     one ended (2 pi f T later), so the excitation never jumps; ``"restart"`` starts every
     run at phase zero (a jump of up to 360 deg between steps).
     """
+    # refused under this function's own names (frequency_responses names conditions[0])
+    speed, alpha0_deg = validation.speed(speed), validation.alpha0_deg(alpha0_deg)
+    if direction not in DIRECTIONS:
+        raise CaseError(f"direction must be 'up' or 'down'; got {direction!r}")
     return frequency_responses(system, [(speed, alpha0_deg, direction)], frequencies,
                                amplitude_deg, duration, first_duration, progress, phase,
                                batched=False)[0]
@@ -182,7 +186,8 @@ def frequency_responses(system: CoupledSystem, conditions, frequencies,
             raise CaseError(f"conditions[{j}] must be (U m/s, alpha0 deg, 'up' or 'down'); "
                             f"got {condition!r}") from None
         if direction not in DIRECTIONS:
-            raise CaseError(f"direction must be 'up' or 'down'; got {direction!r}")
+            raise CaseError(f"conditions[{j}] direction must be 'up' or 'down'; got "
+                            f"{direction!r}")
         speed = validation.speed(speed, f"conditions[{j}] U")  # before its dt is asked for
         alpha0_deg = validation.alpha0_deg(alpha0_deg, f"conditions[{j}] alpha0_deg")
         # every frequency must be resolvable at this speed: refused up front, rather than
