@@ -524,6 +524,21 @@ def test_simulate_batch_refuses_each_bad_run_as_simulate_does(rom):
         simulate_batch(rom, [runs[3], (20.0, 1.0, None)])
 
 
+def test_a_run_without_a_numeric_duration_fails_alone_also_with_a_transient(rom):
+    # With transient_s, the transient check formatted each run's duration with :g before
+    # any check of it: a None or '0.05' raised a bare TypeError or ValueError out of the
+    # whole batch (and out of simulate), where the run alone should fail with its CaseError.
+    from aeroplate.analyses.simulation import simulate, simulate_batch
+    runs = [(20.0, 1.0, None, None), (20.0, 1.0, None, "0.05"), (20.0, 1.0, None, 0.05)]
+    out = simulate_batch(rom, runs, transient_s=0.01)
+    for run, got in zip(runs[:2], out):
+        with pytest.raises(CaseError, match=r"^duration must be a finite time in s") as alone:
+            simulate(rom, *run[:3], duration=run[3], transient_s=0.01)
+        assert isinstance(got, CaseError) and str(got) == str(alone.value)
+    assert np.array_equal(out[2].q, simulate(rom, 20.0, 1.0, duration=0.05,
+                                             transient_s=0.01).q)
+
+
 def test_a_non_finite_case_has_valid_json(rom_linear):
     # A gust normal-wash of 1e308 (finite, so accepted) from step 2 overflows the linear
     # state to non-finite numbers at step 2 (status 2), as the single run says.  Its JSON

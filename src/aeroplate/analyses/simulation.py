@@ -170,6 +170,7 @@ def check_transient(transient_s, duration) -> None:
     if transient_s is None:
         return
     from ..validation import _real
+    duration = _real(duration, "duration", "a finite time in s")  # as n_steps refuses it
     tr = _real(transient_s, "transient_s", f"a finite time in [0, duration = {duration:g}) s")
     if not 0 <= tr < float(duration):
         raise CaseError(f"transient_s must be a finite time in [0, duration = {duration:g}) s "
@@ -313,7 +314,7 @@ def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None
     """
     from ..errors import AeroplateError
 
-    from ..validation import alpha0_deg as checked_alpha0
+    from ..validation import _real, alpha0_deg as checked_alpha0
 
     runs = list(runs)
     for k, run in enumerate(runs):
@@ -324,7 +325,11 @@ def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None
                             f"duration s); got {run!r}") from None
         runs[k] = (u, a, g, T)
     for run in runs:
-        check_transient(transient_s, run[3])
+        try:
+            duration = _real(run[3], "duration", "a finite time in s")
+        except CaseError:
+            continue  # that run's own error, in its entry (below)
+        check_transient(transient_s, duration)
     out: list = [None] * len(runs)
     statics: dict = {}
 
