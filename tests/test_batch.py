@@ -10,6 +10,7 @@ algorithm and is compared to round-off.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -385,6 +386,25 @@ def test_complex_inputs_are_refused_not_cast_to_their_real_part(rom):
     zero = march_batch(rom, [BatchCase(20.0, 1.0, 0.02, perturbation=p,
                                        gust_normalwash=g + 0j)])
     assert np.array_equal(real.q, zero.q)
+
+
+def test_the_single_march_refuses_complex_starts_as_the_batch_does(rom):
+    # A BatchCase holds what system.march takes, and the batch refuses a complex
+    # perturbation or state; system.march had cast them to their real part with only
+    # numpy's ComplexWarning.  A zero imaginary part is the real array, exactly.
+    import warnings
+    start = rom.march(20.0, 1.0, 0.01).final_state
+    p = np.zeros(rom.n_modes) + 1e-6
+    with pytest.raises(CaseError, match=r"^perturbation must be real; got complex"):
+        rom.march(20.0, 1.0, 0.02, perturbation=p + 1e-7j)
+    for field in ("q", "v", "aero"):
+        bad = dataclasses.replace(start, **{field: getattr(start, field) + 1e-7j})
+        with pytest.raises(CaseError, match=rf"^state\.{field} must be real; got complex"):
+            rom.march(20.0, 1.0, 0.02, state=bad)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no ComplexWarning either
+        zero = rom.march(20.0, 1.0, 0.02, perturbation=p + 0j)
+    assert np.array_equal(zero.q, rom.march(20.0, 1.0, 0.02, perturbation=p).q)
 
 
 def test_a_case_without_static_equilibrium_stops_alone(rom_linear):

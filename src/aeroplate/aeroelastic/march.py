@@ -234,7 +234,8 @@ def start_state(system, speed: float, alpha0_deg: float, steps: int, initial=Non
     w_alpha = incidence_normalwash(alpha0_deg, nw)
     wg0 = np.zeros(nw) if wg is None else wg[0]
     if state is not None:
-        q, v, a = (np.array(x, dtype=float) for x in (state.q, state.v, state.aero))
+        q, v, a = (np.array(real_part(x, f"state.{k}"), dtype=float)
+                   for k, x in (("q", state.q), ("v", state.v), ("aero", state.aero)))
         if a.shape != (a_s.n_states,) or q.shape != (n,) or v.shape != (n,):
             raise CaseError(f"state does not fit this system: aero state {a.shape}, "
                             f"expected ({a_s.n_states},); q {q.shape} and v {v.shape}, "
@@ -242,7 +243,8 @@ def start_state(system, speed: float, alpha0_deg: float, steps: int, initial=Non
     else:
         if perturbation is not None and np.shape(perturbation) != (n,):
             raise CaseError(f"perturbation must have shape ({n},); got {np.shape(perturbation)}")
-        q = eq.q + (0 if perturbation is None else np.asarray(perturbation, dtype=float))
+        q = eq.q + (0 if perturbation is None else
+                    np.asarray(real_part(perturbation, "perturbation"), dtype=float))
         v = np.zeros(n)
         w_eq = b.Eq @ eq.q + w_alpha
         a = a_s.initial_state(system.static_map, w_eq, b.Ev @ v + b.Eq @ q + w_alpha + wg0)
