@@ -1109,6 +1109,30 @@ def test_a_lock_that_cannot_be_opened_is_refused_with_what_it_needs(tmp_path):
             pass
 
 
+def test_a_lock_file_that_is_not_writable_is_named_not_its_directory(tmp_path, monkeypatch):
+    # EACCES also comes from an existing lock file this user may not write (a store made by
+    # another user): the refusal had said "its directory must be writable" of a folder that
+    # may well be.  (os.open is made to refuse: as root, permissions are not enforced.)
+    import errno
+    from aeroplate.sweeps.store import lock_path, writer_lock
+    store = tmp_path / "s.zarr"
+    lock_path(store).write_text("")
+
+    def refuse(*args, **kwargs):
+        raise PermissionError(errno.EACCES, "Permission denied")
+
+    monkeypatch.setattr(os, "open", refuse)
+    with pytest.raises(CaseError, match=r"Permission denied .*; the lock file exists: it "
+                                        r"must be writable$"):
+        with writer_lock(store):
+            pass
+    lock_path(store).unlink()
+    with pytest.raises(CaseError, match=r"Permission denied .*; its directory must be "
+                                        r"writable$"):
+        with writer_lock(store):
+            pass
+
+
 @pytest.mark.skipif(sys.platform == "win32", reason="flock: two opens in one process")
 def test_the_lock_refusals_read_as_before_also_for_paths_with_braces(tmp_path):
     # The texts of the store's writer lock are those it had before aeroplate._locks (tests

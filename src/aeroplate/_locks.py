@@ -52,6 +52,8 @@ def exclusive_lock(lock: str | Path, cannot: str, busy: str):
         fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
     except OSError as exc:
         hint = _LOCK_HINTS.get(exc.errno, "it must be a file that can be opened for writing")
+        if exc.errno in (errno.EACCES, errno.EPERM) and lock.is_file():
+            hint = "the lock file exists: it must be writable"  # its folder need not be
         raise CaseError(f"{cannot}: {exc.strerror} ({str(lock)!r}); {hint}") from None
     try:
         try:
