@@ -128,6 +128,18 @@ def test_bad_input_is_rejected(study):
         lco_map(study, 0.0, [40.0], max_duration=0.3)
 
 
+def test_a_last_window_shorter_than_half_a_step_ends_the_speed(default_model, monkeypatch):
+    # The last window is what max_duration leaves; less than half a time step left, its march
+    # was refused ("duration must cover at least one time step") out of the whole map,
+    # losing every speed computed.  The period is fixed at 25 Hz (windows of 0.4 s): after
+    # the 0.3 s probe and one window, 0.3 ms is left of 0.7003 s (dt 0.85 ms at 30 m/s).
+    from aeroplate.analyses import lco_map as module
+    monkeypatch.setattr(module, "dominant_frequency", lambda x, dt: 25.0)
+    system = default_model.system("rom")
+    p = lco_map(system, 0.0, [30.0], max_duration=0.3 + 0.4 + 3e-4).points[0]
+    assert p.status == "not settled" and p.duration_s == pytest.approx(0.7)
+
+
 def test_lco_plots_are_written(both_ways, tmp_path):
     from aeroplate.plots.branches import plot_lco_amplitude_map, plot_lco_map
 

@@ -255,6 +255,8 @@ def _point(system, U, alpha0_deg, leg, carry, q_prev, pert, window_periods, sett
         status = "not settled"
         while t < max_duration - 1e-12:
             dur = min(window, max_duration - t)
+            if int(round(dur / run.dt)) < 1:  # less than half a step left: the time is up
+                break
             run = system.march(U, alpha0_deg, dur, initial=eq, state=runs[-1].final_state,
                                runaway_over_thickness=runaway)
             runs.append(run)
