@@ -202,10 +202,17 @@ def test_bad_case_files_name_the_file(no_build, capsys, tmp_path):
      "--run-duration"),
 ])
 def test_a_run_too_short_for_its_statistics_names_the_option(default_model, capsys, argv,
-                                                               option):
+                                                               option, monkeypatch):
     # 2 steps of 1.27 ms at 20 m/s: 3 samples, where the tip statistics need 4.  simulate
     # had failed with "a signal must be a 1-D array of at least 4 samples", frequency-response
-    # had exited 0 with "no frequency computed"; neither named the option.
+    # had exited 0 with "no frequency computed"; neither named the option.  dt needs only
+    # the lattice: it is refused before the coupled system (a ROM build when not cached).
+    from aeroplate.model import Model
+
+    def no_system(*args, **kwargs):
+        raise AssertionError("the coupled system was built before the refusal")
+
+    monkeypatch.setattr(Model, "system", no_system)
     code, out, err = run([*argv[:1], "--speed", "20", "--alpha0-deg", "1", *argv[1:],
                           "--json"], capsys)
     assert code == 2 and out == "", (code, err)

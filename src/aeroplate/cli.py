@@ -715,8 +715,8 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
     c = _case(case)
     with Progress("simulate") as progress:
         model = _model(c, progress)
+        _covers_statistics(model.lattice, U, T, "--duration")  # before the system's build
         system = model.system(kind)
-        _covers_statistics(system, U, T, "--duration")
         transient = None
         if gust == "turbulence":
             from .analyses.random_response import transient_for
@@ -741,12 +741,13 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
          f"{r.message}"))
 
 
-def _covers_statistics(system, speed: float, duration: float, option: str) -> None:
-    """Refuse a run too short for the tip statistics (``option`` the CLI's name for it)."""
+def _covers_statistics(lattice, speed: float, duration: float, option: str) -> None:
+    """Refuse a run too short for the tip statistics (``option`` the CLI's name for it);
+    dt = dx / U needs only the lattice, not the coupled system (its aerodynamics built)."""
     from .conventions import n_steps
     from .errors import CaseError
     from .signals import MIN_SAMPLES
-    dt = system.lattice.time_step(speed)
+    dt = lattice.time_step(speed)
     if n_steps(duration, dt, option) + 1 < MIN_SAMPLES:
         raise CaseError(f"{option} must cover at least {MIN_SAMPLES - 1} time steps "
                         f"({MIN_SAMPLES} samples for the tip statistics): dt = dx / U = "
@@ -902,8 +903,9 @@ def frequency_response_cmd(
             f"{len(data['points'])} points); folds: {folds}")
         return
     with Progress("frequency-response") as progress:
-        system = _model(c, progress).system(kind)
-        _covers_statistics(system, U, T, "--run-duration")
+        model = _model(c, progress)
+        _covers_statistics(model.lattice, U, T, "--run-duration")  # before the system's build
+        system = model.system(kind)
         fr = frequency_response(system, U, a, f, direction, amp, T, progress=progress,
                                 phase=phase)
     data = {"method": "march", **fr.to_dict()}
