@@ -453,6 +453,19 @@ def test_a_stepping_without_static_equilibrium_stops_alone_in_a_batch(rom):
     assert np.isfinite(batched[0].rms_deflection_over_thickness).all()
 
 
+def test_simulate_batch_counts_each_runs_operators_in_its_chunks(rom, monkeypatch):
+    # A chunk of max_case_steps case-steps of very short runs had held any number of runs,
+    # each with its step operators (about 47 kB, 40 case-steps' worth): 100 000 case-steps
+    # of 3-step runs were 33 000 runs, 1.5 GB of operators in one batched march.
+    from aeroplate.analyses import simulation
+    sizes = []
+    monkeypatch.setattr(simulation, "_march_chunk", lambda system, runs, chunk, *a: sizes.append(
+        len(chunk)))
+    runs = [(20.0, 1.0, None, 0.0038)] * 25  # 3 steps of 1.27 ms
+    simulation.simulate_batch(rom, runs, max_case_steps=4 * simulation.OPERATOR_CASE_STEPS)
+    assert sizes == [4] * 6 + [1]
+
+
 def test_a_run_too_short_for_statistics_fails_alone_in_simulate_batch(rom):
     # simulate_batch returns per run the error simulate raises for it, and a failing run
     # does not stop the others.  A run of 2 steps (3 samples, too few for the tip

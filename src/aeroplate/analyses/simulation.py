@@ -287,6 +287,11 @@ def simulate(system: CoupledSystem, speed: float, alpha0_deg: float,
     return simulation_result(system, speed, alpha0_deg, gust, duration, t, run, transient_s)
 
 
+# a run's step operators in a batch (about 47 kB for the default ROM) hold as much memory
+# as this many case-steps of gust and history (about 1.2 kB each)
+OPERATOR_CASE_STEPS = 40
+
+
 def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None,
                    max_case_steps: int = 100_000, keep=None, progress=None) -> list:
     """Many independent :func:`simulate` runs from their static equilibria, in batched marches.
@@ -298,7 +303,9 @@ def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None
     max_case_steps : runs go to :func:`aeroplate.aeroelastic.batch.march_batch` in chunks
         of at most this many case-steps (and at least one run): a chunk holds its gust
         normal-wash (n_wing values per step) and full histories, about 1.2 kB per
-        case-step, so the default keeps a chunk near 120 MB however many runs there are
+        case-step, and each run's step operators (about 47 kB for the default ROM), counted
+        as :data:`OPERATOR_CASE_STEPS` case-steps for a shorter run, so the default keeps a
+        chunk near 120 MB however many runs there are and however short
     keep : ``keep(i, result)`` -> what to return for completed run i instead of its whole
         :class:`SimulationResult` (the histories are then freed chunk by chunk)
     progress : ``progress(runs_done, n_runs)`` after each chunk
@@ -345,13 +352,13 @@ def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None
         except AeroplateError as exc:
             out[k] = exc
             continue
-        if chunk and size + n > max_case_steps:
+        if chunk and size + max(n, OPERATOR_CASE_STEPS) > max_case_steps:
             _march_chunk(system, runs, chunk, statics, out, transient_s, keep)
             if progress is not None:
                 progress(k, len(runs))
             chunk, size = [], 0
         chunk.append(k)
-        size += n
+        size += max(n, OPERATOR_CASE_STEPS)
     if chunk:
         _march_chunk(system, runs, chunk, statics, out, transient_s, keep)
     if progress is not None:
