@@ -266,6 +266,23 @@ def test_campaign_loads_csv_and_netcdf_and_converts_units(tmp_path):
     assert np.allclose(c2.runs[0].velocity_m_s, r.velocity_m_s)
 
 
+def test_campaign_files_with_a_byte_order_mark_read_as_without(tmp_path):
+    # A spreadsheet's "CSV UTF-8" export starts with a byte-order mark: it had become part
+    # of the first column's name ('\ufefft', so channel 'time' was missing); the manifest
+    # was read in the locale's encoding.
+    plain = load_campaign(_write_campaign(tmp_path / "a"))
+    root = _write_campaign(tmp_path / "b")
+    for name in ("campaign.toml", "series/r1.csv"):
+        f = root / name
+        f.write_bytes(b"\xef\xbb\xbf" + f.read_bytes())
+    marked = load_campaign(root)
+    assert np.array_equal(marked.runs[0].velocity_m_s, plain.runs[0].velocity_m_s)
+    assert np.array_equal(marked.runs[0].time, plain.runs[0].time)
+    (root / "campaign.toml").write_bytes(b"\xff\xfe" + "[campaign]".encode("utf-16-le"))
+    with pytest.raises(CaseError, match=r"campaign manifest .* is not UTF-8 text: byte 0xff"):
+        load_campaign(root)
+
+
 def test_campaign_loads_uff58(tmp_path):
     pytest.importorskip("pyuff")
     from aeroplate.measured.campaign import write_uff58

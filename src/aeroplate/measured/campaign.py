@@ -365,11 +365,14 @@ def read_manifest(path: str | Path) -> dict[str, Any]:
     if p.is_dir():
         p = p / MANIFEST
     source = str(p)
-    try:
-        text = p.read_text()
+    try:  # UTF-8 whatever the locale; a byte-order mark (some Windows editors) dropped
+        text = p.read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise CaseError(f"cannot read the campaign manifest {source!r}: "
                         f"{exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise CaseError(f"the campaign manifest {source!r} is not UTF-8 text: byte "
+                        f"0x{exc.object[exc.start]:02x} at offset {exc.start}") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -421,8 +424,14 @@ def _is_number(text: str) -> bool:
 
 
 def _read_csv(path: Path, where: str) -> dict[str, np.ndarray]:
-    with open(path, newline="") as fh:
-        lines = [(k + 1, row) for k, row in enumerate(csv.reader(fh))]
+    # UTF-8 whatever the locale; the byte-order mark of a spreadsheet's "CSV UTF-8" export
+    # dropped (it had become part of the first column's name)
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as fh:
+            lines = [(k + 1, row) for k, row in enumerate(csv.reader(fh))]
+    except UnicodeDecodeError as exc:
+        raise CaseError(f"{where}: the file is not UTF-8 text: byte "
+                        f"0x{exc.object[exc.start]:02x} at offset {exc.start}") from None
     lines = [(k, row) for k, row in lines if row and not row[0].lstrip().startswith("#")]
     if not lines:
         raise CaseError(f"{where}: the file is empty (expected a header line and rows)")
