@@ -63,8 +63,9 @@ class SweepResult:
     computed : points computed by this run
     variables : the output variables in the store (``study/name`` for [studies])
     elapsed_s : wall time of the run, s
-    scheduler, workers : how it ran (workers: worker processes of the cluster, None for
-        the synchronous scheduler, 0 when nothing was left to compute)
+    scheduler, workers : how it ran (workers: worker processes of the local cluster, or
+        those an existing scheduler had when the run connected, 0 if none had joined yet;
+        None for the synchronous scheduler, 0 when nothing was left to compute)
     studies : the study names of a [studies] spec (empty otherwise)
     """
 
