@@ -407,6 +407,26 @@ def test_every_number_in_the_figures_data_has_units(one_process):
     assert f5["units"] == "1" and "thickness h" in f5["long_name"]
 
 
+def test_every_variable_in_the_figures_data_says_what_it_is(one_process):
+    # Only the ratios to h had a long_name: F4's histories, F6's velocities, F9's spectra,
+    # F10's frequencies and every coordinate said nothing of what they were.  (F2, F2L and
+    # F3, too long to run here, take theirs from the same table, LONG_NAMES.)
+    import xarray as xr
+
+    from aeroplate.studies.figures import FIGURES, LONG_NAMES, StudySettings
+    ref_dir, _ = one_process
+    sets = {name: xr.open_dataset(ref_dir / f"{name}.nc", engine="h5netcdf").load()
+            for name in NAMES}
+    settings = StudySettings.of(Case.default(), quick=True)
+    sets.update({name: FIGURES[name](settings).data for name in ("F5", "F6")})
+    missing = [f"{name}: {v}" for name, ds in sets.items() for v in ds.variables
+               if not ds[v].attrs.get("long_name")]
+    assert not missing, missing
+    assert "no gust" in sets["F4"]["tip_deflection_0hz"].attrs["long_name"]
+    assert sets["F5"]["speed"].attrs["long_name"] == "airspeed"
+    assert set(LONG_NAMES) == set(FIGURES)
+
+
 def test_f5_and_f6_headlines_name_their_quantity_and_units(default_model):
     # They read "max 2.122 at 35.0 m/s" and "max 0.3197 at 35.0 m/s": h or m/s, which?
     # (memoized with the units test above: the speed scans run once)

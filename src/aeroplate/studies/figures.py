@@ -127,8 +127,54 @@ RATIOS = {
 """The dimensionless variables (units "1"), with what they are the ratio of."""
 
 
-def _units(ds):
-    """Give every variable and coordinate named in UNITS or RATIOS its units attribute."""
+_SWEEP = "in the 0-40 Hz gust sweep over 2.8 s"
+_TIME_SERIES = {"time": "time from the start of the run",
+                "tip_deflection": "tip deflection (z at the tip)",
+                "instantaneous_frequency": "instantaneous frequency of the gust sweep",
+                "sweep": "the sweep: its direction, alpha0 (deg) and gust onset"}
+LONG_NAMES = {
+    "F2": {"alpha0": "steady angle of attack",
+           "alpha0_deg": "steady angle of attack of the boundary",
+           "speed": "airspeed of the boundary: an eigenvalue crossing |z| = 1 in the scan",
+           "frequency": "frequency of the eigenvalue crossing |z| = 1",
+           "kind": "onset (|z| rises through 1) or recovery (falls through 1)",
+           "branch": "mode group of the crossing eigenvalue",
+           "dominant_modes": "structural modes that dominate the crossing eigenvalue",
+           "resolved_by_time_step": "the time step resolves the dominant modes (1) or not (0)",
+           "first_physical_onset_speed":
+               "first onset of a physical tracked branch (NaN: none in 5-45 m/s)",
+           "first_physical_onset_frequency":
+               "frequency at the first onset of a physical tracked branch"},
+    "F2L": {"alpha0_deg": "steady angle of attack", "speed": "airspeed, marched up",
+            "frequency": "limit-cycle frequency",
+            "status": "settled, decayed, not settled, diverged or static lost"},
+    "F3": {"speed": "airspeed", "alpha0_deg": "steady angle of attack",
+           "frequency": "gust frequency"},
+    "F4": {"time": "time from the static state (gust on at t = 0)",
+           **{f"tip_deflection_{f}hz": f"tip deflection history, harmonic gust {f} Hz"
+              for f in (4, 10)},
+           "tip_deflection_0hz": "tip deflection history, no gust"},
+    "F5": {"gust_frequency": "harmonic gust frequency", "alpha0_deg": "steady angle of attack",
+           "speed": "airspeed"},
+    "F6": {"gust_frequency": "harmonic gust frequency", "alpha0_deg": "steady angle of attack",
+           "speed": "airspeed", "rms_velocity": "tip RMS velocity about the mean"},
+    "F7": {**_TIME_SERIES, "tip_velocity": "tip velocity",
+           "gust_angle_deg": "gust angle of attack"},
+    "F8": _TIME_SERIES,
+    "F9": {"alpha0_deg": "steady angle of attack", "speed": "airspeed",
+           "fft_frequency": "frequency of the spectrum",
+           "velocity_fft_amplitude": f"amplitude spectrum of the tip velocity {_SWEEP}"},
+    "F10": {"alpha0_deg": "steady angle of attack", "speed": "airspeed",
+            "dominant_frequency": f"peak above 1 Hz of the tip-velocity spectrum {_SWEEP}"},
+}
+"""What each variable and coordinate of each reference figure's data is (its
+``long_name``), by figure and name: the same name can mean different things in two
+figures (F2's ``speed`` is a boundary's, F3's ``frequency`` the gust's)."""
+
+
+def _units(ds, long_names=None):
+    """Give every variable and coordinate named in UNITS or RATIOS its units attribute, and
+    each named in ``long_names`` (or RATIOS) its ``long_name``."""
     for name in ds.variables:
         attrs = ds[name].attrs
         base = "tip_deflection" if str(name).startswith("tip_deflection_") else name
@@ -137,12 +183,14 @@ def _units(ds):
         elif base in RATIOS:
             attrs.setdefault("units", "1")
             attrs.setdefault("long_name", RATIOS[base])
+        if long_names and name in long_names:
+            attrs.setdefault("long_name", long_names[name])
     return ds
 
 
-def _dataset(settings: StudySettings, ds, description: str):
+def _dataset(settings: StudySettings, ds, description: str, figure: str | None = None):
     system = study_system(settings.case_toml)
-    ds = _units(ds)
+    ds = _units(ds, LONG_NAMES.get(figure))
     ds.attrs = provenance(settings.case, model_labels(system), description=description,
                           configuration=settings.configuration, quick=settings.quick)
     return ds
@@ -193,7 +241,7 @@ def figure_f2(settings: StudySettings) -> Figure:
             txt += (f"; UNSTABLE at {low[0].speed_m_s:g} m/s already ({len(low)} branch(es), "
                     f"modes {modes}): onsets below the scan")
         summary.append(("F2", f"alpha0 = {sc.alpha0_deg:g} deg", txt))
-    return Figure("F2", _dataset(settings, ds, "flutter boundaries vs alpha0"),
+    return Figure("F2", _dataset(settings, ds, "flutter boundaries vs alpha0", "F2"),
                   draw.draw_f2_branches(tracked, f"F2: {system.aero.describe()}"),
                   tuple(summary))
 
@@ -225,7 +273,8 @@ def figure_f2l(settings: StudySettings) -> Figure:
                f"{lco[0].frequency_hz:.1f} Hz) to {lco[-1].tip_rms_over_thickness:.3f} h at "
                f"{lco[-1].speed:.1f} m/s")
         summary.append(("F2L", f"alpha0 = {m.alpha0_deg:g} deg", txt))
-    return Figure("F2L", _dataset(settings, ds, "LCO amplitude over airspeed and alpha0"),
+    return Figure("F2L", _dataset(settings, ds, "LCO amplitude over airspeed and alpha0",
+                                    "F2L"),
                   draw.draw_lco_amplitude_map(maps), tuple(summary))
 
 
@@ -304,7 +353,8 @@ def figure_f3(settings: StudySettings) -> Figure:
                 "rms_down": ("frequency", dn.rms_deflection_over_thickness[::-1])},
                 coords={"frequency": freqs}).expand_dims(speed=[U], alpha0_deg=[a]))
     ds = xr.combine_by_coords(sets)
-    return Figure("F3", _dataset(settings, ds, "tip RMS / h vs gust frequency, up and down"),
+    return Figure("F3", _dataset(settings, ds, "tip RMS / h vs gust frequency, up and down",
+                                   "F3"),
                   draw.draw_f3(curves, speeds, ALPHAS, periodic), tuple(summary))
 
 
@@ -353,7 +403,7 @@ def figure_f4(settings: StudySettings) -> Figure:
                            "" if r.settled else " (not settled in the run: the statistics "
                            "are of a response still changing)")))
     ds = xr.Dataset(data, coords={"time": r.time})
-    return Figure("F4", _dataset(settings, ds, "tip histories at 30 m/s, 1 deg"),
+    return Figure("F4", _dataset(settings, ds, "tip histories at 30 m/s, 1 deg", "F4"),
                   draw.draw_f4(runs, h), tuple(summary))
 
 
@@ -386,7 +436,7 @@ def _vs_speed(settings: StudySettings, name: str, variable: str, label: str,
             sets.append(xr.Dataset({variable: ("speed", y)}, coords={"speed": r.speed})
                         .expand_dims(gust_frequency=[f], alpha0_deg=[a]))
     ds = xr.combine_by_coords(sets)
-    return Figure(name, _dataset(settings, ds, f"{label} vs airspeed"),
+    return Figure(name, _dataset(settings, ds, f"{label} vs airspeed", name),
                   draw.draw_vs_speed(name, responses, variable, label), tuple(summary))
 
 
@@ -444,7 +494,7 @@ def figure_f7(settings: StudySettings) -> Figure:
                         f"{r.instantaneous_frequency[i]:.1f} Hz)"))
     ds = _sweep_dataset(sw, ("tip_deflection", "tip_velocity", "gust_angle_deg",
                              "instantaneous_frequency"))
-    return Figure("F7", _dataset(settings, ds, "sweep responses at 20 m/s"), draw.draw_f7(sw),
+    return Figure("F7", _dataset(settings, ds, "sweep responses at 20 m/s", "F7"), draw.draw_f7(sw),
                   tuple(summary))
 
 
@@ -459,7 +509,8 @@ def figure_f8(settings: StudySettings) -> Figure:
         summary.append(("F8", f"sweep {k}", f"peak |w - mean| = {abs(w[i] - w.mean()) / h:.3f} h"
                         f" at gust {r.instantaneous_frequency[i]:.1f} Hz"))
     ds = _sweep_dataset(sw, ("tip_deflection", "instantaneous_frequency"))
-    return Figure("F8", _dataset(settings, ds, "sweep response vs instantaneous frequency"),
+    return Figure("F8", _dataset(settings, ds, "sweep response vs instantaneous frequency",
+                                   "F8"),
                   draw.draw_f8(sw, h), tuple(summary))
 
 
@@ -486,7 +537,7 @@ def figure_f9(settings: StudySettings) -> Figure:
                             "fft_frequency": res[(ALPHAS[0], speeds[0])].fft_frequency})
     summary = tuple(("F9", f"alpha0 = {a:g} deg", "spectra at " + ", ".join(
         f"{U:g} m/s" for U in shown)) for a in ALPHAS)
-    return Figure("F9", _dataset(settings, ds, "sweep response spectra"),
+    return Figure("F9", _dataset(settings, ds, "sweep response spectra", "F9"),
                   draw.draw_f9(res, ALPHAS, shown), summary)
 
 
@@ -500,7 +551,7 @@ def figure_f10(settings: StudySettings) -> Figure:
         for k, a in enumerate(ALPHAS))
     ds = xr.Dataset({"dominant_frequency": (("alpha0_deg", "speed"), dom)},
                     coords={"alpha0_deg": list(ALPHAS), "speed": speeds})
-    return Figure("F10", _dataset(settings, ds, "dominant sweep frequency vs airspeed"),
+    return Figure("F10", _dataset(settings, ds, "dominant sweep frequency vs airspeed", "F10"),
                   draw.draw_f10(speeds, dom, ALPHAS), summary)
 
 
