@@ -374,6 +374,27 @@ def test_a_table_wider_than_the_console_is_printed_whole():
     assert "grid-converged" in buf.getvalue()
 
 
+def test_the_grid_check_table_of_the_default_case_is_printed_whole():
+    # `aeroplate flutter --alpha0-deg 0 --grid-check` on the default case: alpha0 "0" and
+    # "onset" only.  The first column's least width was its widest cell (1), not the
+    # header's longest word ("alpha0", 6), so the table seemed to fit in 80 columns exactly:
+    # rich cropped it, and the grid-converged column was lost again
+    import io
+
+    from rich.console import Console
+
+    from aeroplate.cli import _table
+    buf = io.StringIO()
+    _table("t", ["alpha0 (deg)", "U (m/s)", "f (Hz)", "kind", "modes", "resolved by dt",
+                 "U on 2 km (m/s)", "shift", "grid-converged"],
+           [("0", "7.47", "92.9", "onset", "8", "NO", "gone", "", "NO"),
+            ("0", "20.19", "27.7", "onset", "2", "yes", "31.12", "+54.1 %", "NO")],
+           console=Console(file=buf, width=80))
+    rows = [line for line in buf.getvalue().splitlines() if "20.19" in line]
+    assert rows and rows[0].rstrip().endswith("NO │")
+    assert "grid-converged" in buf.getvalue()
+
+
 def test_a_stop_signal_swallowed_by_a_gc_callback_is_delivered_again(monkeypatch):
     # a SIGTERM whose KeyboardInterrupt landed in distributed.gc's garbage-collector
     # callback was swallowed as unraisable, and the sweep ran on to its end

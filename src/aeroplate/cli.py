@@ -230,10 +230,13 @@ def _table(title: str, columns, rows, console=None) -> None:
     table = Table(title=title)
     for i, col in enumerate(columns):
         # a column is never narrower than its longest word (so 'recovery' is not split)
-        # nor, for the first, than its widest cell
+        # nor, for the first, than its widest cell (and its header's longest word: "0"
+        # under "alpha0 (deg)" had made a table look one that fits, and rich cropped it)
         cells = [str(r[i]) for r in rows]
         words = [len(w) for text in [col, *cells] for w in text.split()]
-        widest = max((len(c) for c in cells), default=0) if i == 0 else max(words, default=0)
+        widest = max(words, default=0)
+        if i == 0:
+            widest = max([widest, *(len(c) for c in cells)])
         table.add_column(col, justify="right", overflow="fold", min_width=min(widest, 40))
     for row in rows:
         table.add_row(*row)
