@@ -395,6 +395,26 @@ def test_the_grid_check_table_of_the_default_case_is_printed_whole():
     assert "grid-converged" in buf.getvalue()
 
 
+def test_a_table_whose_least_widths_fit_but_rich_overshoots_is_printed_whole():
+    # `aeroplate correlate campaign` (the synthetic quick campaign) in an 80-column pipe:
+    # the columns' least widths fit (73), but rich's collapse drew the table 85 wide and
+    # cropped it, cutting the theory RMS column ("0.08671" as "0.08")
+    import io
+
+    from rich.console import Console
+
+    from aeroplate.cli import _table
+    buf = io.StringIO()
+    _table("theory beside test", ["run", "kind", "U (m/s)", "peak f test (Hz)",
+                                  "peak f theory (Hz)", "RMS test (m/s)", "RMS theory (m/s)"],
+           [("H-U15-f4-a0", "harmonic", "15.0", "8.01", "4.01", "0.2189", "0.08671"),
+            ("H-U12.5-f15-a2", "harmonic", "12.5", "15.03", "15.03", "0.1034", "0.1")],
+           console=Console(file=buf, width=80))
+    rows = [line.rstrip() for line in buf.getvalue().splitlines() if "H-U" in line]
+    assert len(rows) == 2 and all(row.endswith("│") for row in rows), rows
+    assert "0.08671 │" in rows[0]
+
+
 def test_a_stop_signal_swallowed_by_a_gc_callback_is_delivered_again(monkeypatch):
     # a SIGTERM whose KeyboardInterrupt landed in distributed.gc's garbage-collector
     # callback was swallowed as unraisable, and the sweep ran on to its end

@@ -222,7 +222,8 @@ def _table(title: str, columns, rows, console=None) -> None:
     fit is folded onto more lines, never cut short with an ellipsis: a run id or a status
     is printed whole.  The first column (what the row is) keeps the width of its widest
     cell.  A table whose columns need more than the console's width (flutter --grid-check's
-    nine columns in 80) is printed at its natural width: rich would crop its right-hand columns."""
+    nine columns in 80), or that rich would draw wider than it (correlate's seven), is
+    printed at its natural width: rich would crop its right-hand columns."""
     from rich.console import Console
     from rich.measure import Measurement
     from rich.table import Table
@@ -244,10 +245,23 @@ def _table(title: str, columns, rows, console=None) -> None:
     # each column's least width, its padding (2) and a rule (1), and the closing rule; when
     # that does not fit, rich's folding overshoots the width, so print the natural width
     need = sum(col.min_width for col in table.columns) + 3 * len(table.columns) + 1
-    if need > console.width:
+    if need > console.width or _drawn_width(console, table) > console.width:
         console.width = Measurement.get(console, console.options.update(max_width=10_000),
                                         table).maximum
     console.print(table)
+
+
+def _drawn_width(console, table) -> int:
+    """The widest line of ``table`` as rich draws it at ``console``'s width, uncropped: its
+    collapse of the columns can overshoot the width even when their least widths fit
+    (correlate's seven columns in 80 were drawn 85 wide, and cropped)."""
+    import io
+
+    from rich.cells import cell_len
+    from rich.console import Console
+    probe = Console(file=io.StringIO(), width=console.width, color_system=None)
+    probe.print(table, crop=False)
+    return max((cell_len(line) for line in probe.file.getvalue().splitlines()), default=0)
 
 
 @app.callback(invoke_without_command=True)
