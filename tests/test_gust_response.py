@@ -260,3 +260,15 @@ def test_batched_speed_scans_and_sweeps_equal_the_runs_alone(monkeypatch):
     apart = simulation.simulate_batch(system, runs, max_case_steps=1)
     for w, p in zip(whole, apart):
         assert np.array_equal(w.q, p.q) and np.array_equal(w.v, p.v)
+
+
+def test_the_progress_names_no_frequency_after_the_stepping_stopped(default_model):
+    # the README's frequency-response example on the default case stops at 5.5 Hz: the
+    # progress had then named 5 Hz ("50/57 5 Hz"), a frequency never marched
+    system = default_model.system("rom")
+    labels = []
+    r = frequency_response(system, 20.0, 1.0, np.arange(2.0, 30.01, 0.5), "down",
+                           progress=lambda i, n, label: labels.append(label))
+    assert r.stopped.startswith("stopped at 5.5 Hz"), r.stopped
+    assert labels[-1] == "done" and labels[-2] == "5.5 Hz", labels[-3:]
+    assert len(labels) == 1 + int(np.sum(r.frequency >= 5.5))

@@ -204,7 +204,6 @@ def frequency_responses(system: CoupledSystem, conditions, frequencies,
     first = 2 * duration if first_duration is None else first_duration
     n = f_sorted.size
     for i in range(n):
-        _progress(progress, i, n, f"{chains[0]['f'][i]:g} Hz")
         runs = []  # (chain, gust, duration, t, wg) of the active chains
         for c in chains:
             if c["stopped"]:
@@ -221,6 +220,8 @@ def frequency_responses(system: CoupledSystem, conditions, frequencies,
             runs.append((c, g, T, t, wg))
         if not runs:
             break
+        # named once a run at it is to be marched (not after every chain has stopped)
+        _progress(progress, i, n, f"{chains[0]['f'][i]:g} Hz")
         if batched and len(runs) > 1:
             batch = march_batch(system, [BatchCase(c["speed"], c["alpha0_deg"], T,
                                                    state=c["state"], gust_normalwash=wg)
