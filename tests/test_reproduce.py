@@ -385,9 +385,9 @@ def test_workers_that_cannot_start_leave_every_group_to_this_process(tmp_path, m
     assert done == ["A", "B", "C"]
 
 
-def test_every_number_in_the_figures_data_has_units(one_process):
-    # F3's frequencies and speeds, F4's tip histories, F6's velocities, F10's frequencies
-    # and every alpha0 coordinate had none; the ratios to h say so ("1" and a long name).
+@pytest.fixture(scope="module")
+def figure_sets(one_process):
+    """{figure: its dataset} of the quick run's F4, F7-F10 files and F5, F6 (computed)."""
     import xarray as xr
 
     from aeroplate.studies.figures import FIGURES, StudySettings
@@ -396,6 +396,13 @@ def test_every_number_in_the_figures_data_has_units(one_process):
             for name in NAMES}
     settings = StudySettings.of(Case.default(), quick=True)
     sets.update({name: FIGURES[name](settings).data for name in ("F5", "F6")})
+    return sets
+
+
+def test_every_number_in_the_figures_data_has_units(figure_sets):
+    # F3's frequencies and speeds, F4's tip histories, F6's velocities, F10's frequencies
+    # and every alpha0 coordinate had none; the ratios to h say so ("1" and a long name).
+    sets = figure_sets
     missing = [f"{name}: {v}" for name, ds in sets.items() for v in ds.variables
                if ds[v].dtype.kind == "f" and not ds[v].attrs.get("units")]
     assert not missing, missing
@@ -407,18 +414,12 @@ def test_every_number_in_the_figures_data_has_units(one_process):
     assert f5["units"] == "1" and "thickness h" in f5["long_name"]
 
 
-def test_every_variable_in_the_figures_data_says_what_it_is(one_process):
+def test_every_variable_in_the_figures_data_says_what_it_is(figure_sets):
     # Only the ratios to h had a long_name: F4's histories, F6's velocities, F9's spectra,
     # F10's frequencies and every coordinate said nothing of what they were.  (F2, F2L and
     # F3, too long to run here, take theirs from the same table, LONG_NAMES.)
-    import xarray as xr
-
-    from aeroplate.studies.figures import FIGURES, LONG_NAMES, StudySettings
-    ref_dir, _ = one_process
-    sets = {name: xr.open_dataset(ref_dir / f"{name}.nc", engine="h5netcdf").load()
-            for name in NAMES}
-    settings = StudySettings.of(Case.default(), quick=True)
-    sets.update({name: FIGURES[name](settings).data for name in ("F5", "F6")})
+    from aeroplate.studies.figures import FIGURES, LONG_NAMES
+    sets = figure_sets
     missing = [f"{name}: {v}" for name, ds in sets.items() for v in ds.variables
                if not ds[v].attrs.get("long_name")]
     assert not missing, missing
@@ -429,7 +430,7 @@ def test_every_variable_in_the_figures_data_says_what_it_is(one_process):
 
 def test_f5_and_f6_headlines_name_their_quantity_and_units(default_model):
     # They read "max 2.122 at 35.0 m/s" and "max 0.3197 at 35.0 m/s": h or m/s, which?
-    # (memoized with the units test above: the speed scans run once)
+    # (memoized with figure_sets above: the speed scans run once)
     from aeroplate.studies.figures import FIGURES, StudySettings
     settings = StudySettings.of(Case.default(), quick=True)
     f5, f6 = FIGURES["F5"](settings), FIGURES["F6"](settings)
