@@ -78,6 +78,17 @@ def _close(stored, reference):
     np.testing.assert_allclose(float(stored), reference, rtol=1e-10, atol=0.0)
 
 
+def _stores_agree(path, reference):
+    """Every variable of the store at ``path`` is the reference store's: numbers computed in
+    other processes to the tolerance of :func:`_close`, the rest (status, errors) exactly."""
+    ds, ref = _open(path), _open(reference)
+    for name in ref.data_vars:
+        if ref[name].dtype.kind == "f":
+            np.testing.assert_allclose(ds[name].values, ref[name].values, rtol=1e-10)
+        else:
+            np.testing.assert_array_equal(ds[name].values, ref[name].values)
+
+
 def test_static_sweep_equals_points_one_by_one(default_model, tmp_path):
     res = run_sweep(STATIC_SPEC, tmp_path / "s.zarr", scheduler="synchronous")
     assert res.to_dict()["n_points"] == 6 and res.done == 6 and res.failed == 0
@@ -802,12 +813,7 @@ def test_jobqueue_cluster_runs_the_sweep_as_documented(default_model, tmp_path):
         res = run_sweep(spec, tmp_path / "jq.zarr", scheduler=cluster.scheduler_address)
     assert res.done == 6 and res.failed == 0
     run_sweep(spec, tmp_path / "here.zarr", scheduler="synchronous")
-    ds, ref = _open(tmp_path / "jq.zarr"), _open(tmp_path / "here.zarr")
-    for name in ref.data_vars:  # computed in other processes: to the tolerance of _close
-        if ref[name].dtype.kind == "f":
-            np.testing.assert_allclose(ds[name].values, ref[name].values, rtol=1e-10)
-        else:
-            np.testing.assert_array_equal(ds[name].values, ref[name].values)
+    _stores_agree(tmp_path / "jq.zarr", tmp_path / "here.zarr")
 
 
 def _stop_a_local_cluster_sweep(tmp_path, signum):
@@ -1239,12 +1245,7 @@ def test_a_lost_scheduler_stops_the_run_and_leaves_the_rest_pending(default_mode
     resumed = run_sweep(spec, tmp_path / "s.zarr", scheduler="synchronous", resume=True)
     assert resumed.done == 12 and resumed.skipped_done == done
     run_sweep(spec, tmp_path / "whole.zarr", scheduler="synchronous")
-    ds, ref = _open(tmp_path / "s.zarr"), _open(tmp_path / "whole.zarr")
-    for name in ref.data_vars:  # computed in other processes: to the tolerance of _close
-        if ref[name].dtype.kind == "f":
-            np.testing.assert_allclose(ds[name].values, ref[name].values, rtol=1e-10)
-        else:
-            np.testing.assert_array_equal(ds[name].values, ref[name].values)
+    _stores_agree(tmp_path / "s.zarr", tmp_path / "whole.zarr")
 
 
 @pytest.mark.slow

@@ -172,7 +172,7 @@ LONG_NAMES = {
 figures (F2's ``speed`` is a boundary's, F3's ``frequency`` the gust's)."""
 
 
-def _units(ds, long_names=None):
+def _units(ds, long_names):
     """Give every variable and coordinate named in UNITS or RATIOS its units attribute, and
     each named in ``long_names`` (or RATIOS) its ``long_name``."""
     for name in ds.variables:
@@ -183,17 +183,20 @@ def _units(ds, long_names=None):
         elif base in RATIOS:
             attrs.setdefault("units", "1")
             attrs.setdefault("long_name", RATIOS[base])
-        if long_names and name in long_names:
+        if name in long_names:
             attrs.setdefault("long_name", long_names[name])
     return ds
 
 
-def _dataset(settings: StudySettings, ds, description: str, figure: str | None = None):
+def _figure(name: str, settings: StudySettings, ds, description: str, drawing,
+            rows) -> Figure:
+    """Figure ``name``: its dataset ``ds`` given the units and long names of LONG_NAMES[name]
+    and the run's provenance, its drawing and summary rows."""
     system = study_system(settings.case_toml)
-    ds = _units(ds, LONG_NAMES.get(figure))
+    ds = _units(ds, LONG_NAMES[name])
     ds.attrs = provenance(settings.case, model_labels(system), description=description,
                           configuration=settings.configuration, quick=settings.quick)
-    return ds
+    return Figure(name, ds, drawing, tuple(rows))
 
 
 # ----------------------------------------------------------------------------- F2
@@ -241,9 +244,8 @@ def figure_f2(settings: StudySettings) -> Figure:
             txt += (f"; UNSTABLE at {low[0].speed_m_s:g} m/s already ({len(low)} branch(es), "
                     f"modes {modes}): onsets below the scan")
         summary.append(("F2", f"alpha0 = {sc.alpha0_deg:g} deg", txt))
-    return Figure("F2", _dataset(settings, ds, "flutter boundaries vs alpha0", "F2"),
-                  draw.draw_f2_branches(tracked, f"F2: {system.aero.describe()}"),
-                  tuple(summary))
+    return _figure("F2", settings, ds, "flutter boundaries vs alpha0",
+                   draw.draw_f2_branches(tracked, f"F2: {system.aero.describe()}"), summary)
 
 
 def figure_f2l(settings: StudySettings) -> Figure:
@@ -273,9 +275,8 @@ def figure_f2l(settings: StudySettings) -> Figure:
                f"{lco[0].frequency_hz:.1f} Hz) to {lco[-1].tip_rms_over_thickness:.3f} h at "
                f"{lco[-1].speed:.1f} m/s")
         summary.append(("F2L", f"alpha0 = {m.alpha0_deg:g} deg", txt))
-    return Figure("F2L", _dataset(settings, ds, "LCO amplitude over airspeed and alpha0",
-                                    "F2L"),
-                  draw.draw_lco_amplitude_map(maps), tuple(summary))
+    return _figure("F2L", settings, ds, "LCO amplitude over airspeed and alpha0",
+                   draw.draw_lco_amplitude_map(maps), summary)
 
 
 # ----------------------------------------------------------------------------- F3
@@ -353,9 +354,8 @@ def figure_f3(settings: StudySettings) -> Figure:
                 "rms_down": ("frequency", dn.rms_deflection_over_thickness[::-1])},
                 coords={"frequency": freqs}).expand_dims(speed=[U], alpha0_deg=[a]))
     ds = xr.combine_by_coords(sets)
-    return Figure("F3", _dataset(settings, ds, "tip RMS / h vs gust frequency, up and down",
-                                   "F3"),
-                  draw.draw_f3(curves, speeds, ALPHAS, periodic), tuple(summary))
+    return _figure("F3", settings, ds, "tip RMS / h vs gust frequency, up and down",
+                   draw.draw_f3(curves, speeds, ALPHAS, periodic), summary)
 
 
 # ----------------------------------------------------------------------------- F4
@@ -403,8 +403,8 @@ def figure_f4(settings: StudySettings) -> Figure:
                            "" if r.settled else " (not settled in the run: the statistics "
                            "are of a response still changing)")))
     ds = xr.Dataset(data, coords={"time": r.time})
-    return Figure("F4", _dataset(settings, ds, "tip histories at 30 m/s, 1 deg", "F4"),
-                  draw.draw_f4(runs, h), tuple(summary))
+    return _figure("F4", settings, ds, "tip histories at 30 m/s, 1 deg", draw.draw_f4(runs, h),
+                   summary)
 
 
 # ----------------------------------------------------------------------------- F5/F6
@@ -436,8 +436,8 @@ def _vs_speed(settings: StudySettings, name: str, variable: str, label: str,
             sets.append(xr.Dataset({variable: ("speed", y)}, coords={"speed": r.speed})
                         .expand_dims(gust_frequency=[f], alpha0_deg=[a]))
     ds = xr.combine_by_coords(sets)
-    return Figure(name, _dataset(settings, ds, f"{label} vs airspeed", name),
-                  draw.draw_vs_speed(name, responses, variable, label), tuple(summary))
+    return _figure(name, settings, ds, f"{label} vs airspeed",
+                   draw.draw_vs_speed(name, responses, variable, label), summary)
 
 
 def figure_f5(settings: StudySettings) -> Figure:
@@ -494,8 +494,7 @@ def figure_f7(settings: StudySettings) -> Figure:
                         f"{r.instantaneous_frequency[i]:.1f} Hz)"))
     ds = _sweep_dataset(sw, ("tip_deflection", "tip_velocity", "gust_angle_deg",
                              "instantaneous_frequency"))
-    return Figure("F7", _dataset(settings, ds, "sweep responses at 20 m/s", "F7"), draw.draw_f7(sw),
-                  tuple(summary))
+    return _figure("F7", settings, ds, "sweep responses at 20 m/s", draw.draw_f7(sw), summary)
 
 
 def figure_f8(settings: StudySettings) -> Figure:
@@ -509,9 +508,8 @@ def figure_f8(settings: StudySettings) -> Figure:
         summary.append(("F8", f"sweep {k}", f"peak |w - mean| = {abs(w[i] - w.mean()) / h:.3f} h"
                         f" at gust {r.instantaneous_frequency[i]:.1f} Hz"))
     ds = _sweep_dataset(sw, ("tip_deflection", "instantaneous_frequency"))
-    return Figure("F8", _dataset(settings, ds, "sweep response vs instantaneous frequency",
-                                   "F8"),
-                  draw.draw_f8(sw, h), tuple(summary))
+    return _figure("F8", settings, ds, "sweep response vs instantaneous frequency",
+                   draw.draw_f8(sw, h), summary)
 
 
 # ----------------------------------------------------------------------------- F9/F10
@@ -537,8 +535,8 @@ def figure_f9(settings: StudySettings) -> Figure:
                             "fft_frequency": res[(ALPHAS[0], speeds[0])].fft_frequency})
     summary = tuple(("F9", f"alpha0 = {a:g} deg", "spectra at " + ", ".join(
         f"{U:g} m/s" for U in shown)) for a in ALPHAS)
-    return Figure("F9", _dataset(settings, ds, "sweep response spectra", "F9"),
-                  draw.draw_f9(res, ALPHAS, shown), summary)
+    return _figure("F9", settings, ds, "sweep response spectra",
+                   draw.draw_f9(res, ALPHAS, shown), summary)
 
 
 def figure_f10(settings: StudySettings) -> Figure:
@@ -551,8 +549,8 @@ def figure_f10(settings: StudySettings) -> Figure:
         for k, a in enumerate(ALPHAS))
     ds = xr.Dataset({"dominant_frequency": (("alpha0_deg", "speed"), dom)},
                     coords={"alpha0_deg": list(ALPHAS), "speed": speeds})
-    return Figure("F10", _dataset(settings, ds, "dominant sweep frequency vs airspeed", "F10"),
-                  draw.draw_f10(speeds, dom, ALPHAS), summary)
+    return _figure("F10", settings, ds, "dominant sweep frequency vs airspeed",
+                   draw.draw_f10(speeds, dom, ALPHAS), summary)
 
 
 FIGURES = {"F2": figure_f2, "F2L": figure_f2l, "F3": figure_f3, "F4": figure_f4, "F5": figure_f5,
