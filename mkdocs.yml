@@ -29,6 +29,7 @@ nav:
   - Command line: cli.md
   - Verification: verification.md
   - Known limits: limits.md
+  - Reproducibility: reproducibility.md
   - Flutter branches and LCO maps: flutter-branches.md
   - Harmonic balance: harmonic-balance.md
   - Correlation with measurements: measurements.md

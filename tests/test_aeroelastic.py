@@ -181,6 +181,30 @@ def test_limit_cycle_beyond_flutter(systems):
     assert above.frequency_hz == pytest.approx(24.0, rel=0.1)
 
 
+def test_a_limit_cycle_amplitude_comes_from_a_settled_run_only(systems, default_model):
+    # the README's first lco example: the default case at 38 m/s, past the modes 1-3 onset
+    # (20.2 m/s, docs/flutter-branches.md), grows until Newton's method fails; its last-half
+    # RMS (about 8 h) is not a limit cycle, and the unstable branch is named
+    from aeroplate.analyses.lco import limit_cycle
+    lc = limit_cycle(default_model.system("rom"), 38.0, 0.0, duration=4.0)
+    assert lc.status == "stopped" and not lc.settled and lc.lco_rms_over_thickness is None
+    lin = lc.linearization
+    assert not lin.stable and lin.resolved and not lin.known_artifact
+    assert set(lin.dominant_modes) <= {1, 2, 3} and lin.growth_rate_per_s > 0
+    d = lc.to_dict()
+    assert d["status"] == "stopped" and d["lco_rms_over_thickness"] is None
+    assert d["summary"].startswith("no limit cycle") and "modes" in d["summary"]
+    # below the excluding rule's modes 1-3 boundary (34 m/s) the run decays: no limit cycle
+    # either (the quarter-chord mode-8 branch, unstable there, docs/limits.md section 1, is
+    # named but resolved: omega dt < 1); above it, a settled run's RMS is the amplitude
+    below = limit_cycle(systems["excluding"], 30.0, 0.0, duration=1.5)
+    assert below.status == "decaying" and below.lco_rms_over_thickness is None
+    assert below.linearization.dominant_modes == (8,) and below.linearization.resolved
+    above = limit_cycle(systems["excluding"], 38.0, 0.0, duration=3.0)
+    assert above.status == "settled" and above.linearization is None
+    assert above.lco_rms_over_thickness == above.rms_tip_deflection_over_thickness > 0
+
+
 def test_runaway_keeps_what_was_computed(systems, default_model):
     lin = default_model.system("rom", rule=EXCLUDING, nonlinear=False)
     pert = np.zeros(lin.n_modes)

@@ -254,7 +254,7 @@ def test_a_stepping_that_stops_says_its_peak_is_of_what_was_computed(default_mod
     assert data["rms_deflection_over_thickness"][2:] == [None, None]
     calls.clear()
     assert main(argv) == 0
-    assert "largest tip RMS of the frequencies computed (6 to 8 Hz)" in capsys.readouterr().out
+    assert "of the frequencies computed (6 to 8 Hz)" in capsys.readouterr().out
 
 
 def test_reproduce_one_figure(default_model, capsys, tmp_path):

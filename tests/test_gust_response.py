@@ -263,12 +263,53 @@ def test_batched_speed_scans_and_sweeps_equal_the_runs_alone(monkeypatch):
 
 
 def test_the_progress_names_no_frequency_after_the_stepping_stopped(default_model):
-    # the README's frequency-response example on the default case stops at 5.5 Hz: the
-    # progress had then named 5 Hz ("50/57 5 Hz"), a frequency never marched
+    # the README's frequency-response example on the default case stops where the mode-8
+    # artifact has grown (3.5-5.5 Hz: the step at which Newton fails depends on the BLAS
+    # kernel's round-off, docs/reproducibility.md); the progress had then named the next
+    # frequency ("50/57 5 Hz"), one never marched
     system = default_model.system("rom")
     labels = []
     r = frequency_response(system, 20.0, 1.0, np.arange(2.0, 30.01, 0.5), "down",
                            progress=lambda i, n, label: labels.append(label))
-    assert r.stopped.startswith("stopped at 5.5 Hz"), r.stopped
-    assert labels[-1] == "done" and labels[-2] == "5.5 Hz", labels[-3:]
-    assert len(labels) == 1 + int(np.sum(r.frequency >= 5.5))
+    assert r.stopped_hz is not None and 2.0 < r.stopped_hz < 12.0, r.stopped
+    assert r.stopped.startswith(f"stopped at {r.stopped_hz:g} Hz"), r.stopped
+    assert labels[-1] == "done" and labels[-2] == f"{r.stopped_hz:g} Hz", labels[-3:]
+    assert len(labels) == 1 + int(np.sum(r.frequency >= r.stopped_hz))
+    # the summary's peak is a settled run's: 12 Hz, however far the stepping went
+    assert r.peak_frequency_hz == 12.0 and r.settled[r.frequency == 12.0].all()
+    # and it says why the runs stopped settling: the unstable, unresolved mode-8 branch
+    lin = r.linearization
+    assert lin is not None and not lin.stable and lin.known_artifact and 8 in lin.dominant_modes
+    assert "mode" in r.summary and "artifact" in r.summary and "try" in r.summary
+
+
+def test_the_peak_is_a_settled_runs_and_the_others_are_listed(default_model, monkeypatch):
+    # a run that did not settle (the 11 Hz run made so here, its RMS ten times the others')
+    # is listed in unsettled_hz and never read as the peak; the summary names it and the
+    # linearization that explains it
+    import dataclasses
+
+    import aeroplate.analyses.simulation as simulation
+    real = simulation.simulation_result
+
+    def unsettle_11_hz(system, speed, alpha0_deg, gust, duration, t, run, transient_s=None):
+        r = real(system, speed, alpha0_deg, gust, duration, t, run, transient_s)
+        if getattr(gust, "frequency", None) == 11.0:
+            tip = dataclasses.replace(r.tip, rms_deflection_m=10 * r.tip.rms_deflection_m)
+            return dataclasses.replace(r, settled=False, tip=tip)
+        return r
+
+    monkeypatch.setattr(simulation, "simulation_result", unsettle_11_hz)
+    system = build(study_case(Case.default())[0]).system("rom")
+    r = frequency_response(system, SPEED, 1.0, [9.0, 10.0, 11.0, 12.0], "up", duration=1.0)
+    rms = r.rms_deflection_over_thickness
+    assert np.nanargmax(rms) == 2 and r.unsettled_hz == (11.0,)
+    assert r.settled.tolist() == [True, True, False, True], r.settled
+    settled_best = int(np.argmax(np.where(r.settled, rms, -1)))
+    assert r.peak_frequency_hz == r.frequency[settled_best] != 11.0
+    assert r.peak_rms_over_thickness == rms[settled_best]
+    d = r.to_dict()
+    assert d["unsettled_hz"] == [11.0] and d["peak_frequency_hz"] == r.peak_frequency_hz
+    assert "1 of 4 runs did not settle (11 Hz)" in r.summary
+    # the study configuration is stable at 20 m/s, 1 deg: the linearization says so
+    assert r.linearization is not None and r.linearization.stable

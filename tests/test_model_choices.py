@@ -34,7 +34,7 @@ settings = {speeds = "17:23:1", max_boundaries = 4}
 [studies.rms_peak]
 analysis = "frequency-response"
 axes = {alpha0_deg = [0.0, 1.0]}
-settings = {U = 10.0, frequencies = [8.0, 9.0, 10.0], duration = 0.4}
+settings = {U = 10.0, frequencies = [8.0, 9.0, 10.0], duration = 0.8}
 
 [studies.sweep_dominant]
 analysis = "simulate"
@@ -154,6 +154,7 @@ def test_a_stepping_that_stopped_is_reported_stopped_not_as_a_peak(study):
             if (v.name, a) == (name, alpha):
                 assert math.isnan(v.rms_peak_hz[a]) and "ran away (injected)" in v.rms_peak_note[a]
             else:
+                # the first run (twice as long) settles at 0.8 s; the peak is a settled run's
                 assert v.rms_peak_hz[a] in (8.0, 9.0, 10.0) and v.rms_peak_note[a] == ""
     row = next(line for line in headline_table(study).splitlines()
                if line.startswith(f"| {name} |"))

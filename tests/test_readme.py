@@ -43,6 +43,25 @@ def test_the_readme_has_examples():
     assert len(COMMANDS) > 15 and any(c.startswith("aeroplate lco-map") for c in COMMANDS)
 
 
+# What the README's prose says these commands print (the text after the bash block): each
+# command's standard output must match every pattern given for it.
+CLAIMS = {
+    "aeroplate frequency-response --speed 20 --alpha0-deg 1 --frequencies 2:30:0.5 "
+    "--direction down": [r"peak tip RMS 1\.63\d* h at 12 Hz", r"settled runs only",
+                         r"stopped at [2-5](\.5)? Hz", r"modes 8, 7 at 139\.8 Hz",
+                         r"high-mode artifact", r"try "],
+    "aeroplate lco --speed 38 --alpha0-deg 0 --duration 4": [
+        r"^no limit cycle", r"stopped early at t = 2\.[3-7]\d* s", r"modes 2, 1 at 22\.6 Hz"],
+    "aeroplate lco --speed 41 --alpha0-deg 0 --duration 4 --case "
+    "examples/cases/study-configuration.toml": [r"^limit cycle: tip RMS 0\.15\d* h at 23\.\d+ Hz",
+                                                r"settled"],
+}
+
+
+def test_every_claim_names_a_readme_command():
+    assert set(CLAIMS) <= set(COMMANDS), set(CLAIMS) - set(COMMANDS)
+
+
 def _run(line: str, tmp_path: Path, capsys) -> int:
     argv = shlex.split(line)[1:]
     redirect = None
@@ -57,6 +76,8 @@ def _run(line: str, tmp_path: Path, capsys) -> int:
         (tmp_path / redirect).write_text(out.out)
     if "--json" in argv:
         json.loads(out.out)
+    for pattern in CLAIMS.get(line, ()):
+        assert re.search(pattern, out.out, flags=re.M), (line, pattern, out.out)
     return code
 
 

@@ -435,12 +435,14 @@ def test_f5_and_f6_headlines_name_their_quantity_and_units(default_model):
     settings = StudySettings.of(Case.default(), quick=True)
     f5, f6 = FIGURES["F5"](settings), FIGURES["F6"](settings)
     assert len(f5.rows) == len(f6.rows) == 6
-    assert all(re.fullmatch(r"max w_rms/h [\d.]+ at [\d.]+ m/s( \(the highest speed scanned\))?",
-                            r[2]) for r in f5.rows), f5.rows
-    assert all(re.fullmatch(r"max tip velocity RMS [\d.]+ m/s at [\d.]+ m/s"
-                            r"( \(the highest speed scanned\))?", r[2]) for r in f6.rows), f6.rows
-    y = f5.data["rms_deflection_over_thickness"].sel(gust_frequency=20.0, alpha0_deg=0.0)
-    ends = int(np.nanargmax(y.values)) == y.size - 1
+    tail = r"( \(the highest speed scanned\))? \(settled runs\)(; not settled: [\d., ]+ m/s)?"
+    assert all(re.fullmatch(r"max w_rms/h [\d.]+ at [\d.]+ m/s" + tail, r[2])
+               for r in f5.rows), f5.rows
+    assert all(re.fullmatch(r"max tip velocity RMS [\d.]+ m/s at [\d.]+ m/s" + tail, r[2])
+               for r in f6.rows), f6.rows
+    sel = dict(gust_frequency=20.0, alpha0_deg=0.0)
+    y = f5.data["rms_deflection_over_thickness"].sel(**sel).where(f5.data["settled"].sel(**sel) == 1)
+    ends = int(np.nanargmax(y.values)) == y.size - 1  # the maximum is a settled run's
     assert ("(the highest speed scanned)" in f5.rows[3][2]) == ends, f5.rows[3]
 
 

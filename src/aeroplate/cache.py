@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ._version import __version__
+from .runtime import blas_limit
 
 
 def cache_dir() -> Path | None:
@@ -103,7 +104,8 @@ def cached_arrays(kind: str, key: str, compute, use_cache: bool = True) -> dict[
         stored = load(kind, key)
         if stored is not None:
             return stored
-    arrays = compute()
+    with blas_limit():  # the package's threading policy, however the entry is reached
+        arrays = compute()
     if use_cache:
         store(kind, key, arrays)
     return arrays

@@ -562,11 +562,7 @@ def lco(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
     if json_out:
         emit(data)
         return
-    state = "settled" if lc.settled else (
-        f"stopped early at t = {lc.simulated_s:.4g} s of {T:g} s: {lc.message}"
-        if not lc.completed else "not settled")
-    say(f"tip RMS {lc.rms_tip_deflection_over_thickness:.4f} h at {lc.frequency_hz:.2f} Hz "
-        f"(growth {lc.growth:.3f}, {state}); {data['aero']}")
+    say(f"{lc.summary()}; {data['aero']}")
 
 
 @app.command("lco-map")
@@ -932,19 +928,12 @@ def frequency_response_cmd(
     if json_out:
         emit(data)
         return
-    import numpy as np
     if fr.computed_hz is None:
         say(f"no frequency computed ({direction}; {data['aero']}); {fr.stopped}")
         return
-    rms = np.nanmax(fr.rms_deflection_over_thickness)
-    if fr.completed:
-        say(f"peak tip RMS {rms:.4f} h at {fr.peak_frequency_hz:.2f} Hz ({direction}; "
-            f"{data['aero']})")
-    else:  # the largest of what was computed: the peak of the whole range is not known
-        lo, hi = fr.computed_hz
-        say(f"largest tip RMS of the frequencies computed ({lo:g} to {hi:g} Hz) {rms:.4f} h "
-            f"at {fr.peak_frequency_hz:.2f} Hz; the stepping {fr.stopped} ({direction}; "
-            f"{data['aero']})")
+    # the settled runs' peak (of the range computed when the stepping stopped), the runs
+    # that did not settle, where and why the stepping stopped, and what to try
+    say(f"{fr.summary} ({direction}; {data['aero']})")
 
 
 @app.command()
@@ -962,7 +951,7 @@ def reproduce(figures: list[str] = typer.Argument(None, help="F2, F2L, F3 ... F1
                   "1 on one CPU); the files do not depend on it."),
               case: Optional[str] = CaseOption, json_out: bool = JsonOption) -> None:
     """The reference studies F2-F10 (and F2L, the LCO map): figures, NetCDF data, summary.md."""
-    from .cpus import usable_cpus
+    from .runtime import usable_cpus
     from .studies.reproduce import check_workers, figure_names, reproduce as run
     from .validation import created_output_dir, output_dir
     names = figure_names(figures)
@@ -1092,26 +1081,13 @@ def correlate(campaign: str = typer.Argument(..., help="Campaign folder (campaig
 
 # ----------------------------------------------------------------------------- entry points
 
-BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-
-
 def limit_blas_threads() -> None:
-    """One BLAS thread unless the user says otherwise (``AEROPLATE_BLAS_THREADS`` or the
-    BLAS libraries' own variables).
-
-    The package solves many small dense problems (10-650 unknowns), where a second
-    BLAS thread costs more in synchronisation than it gains: on a 2-core machine one
-    thread made the flutter sweep 5x faster.  Set before numpy is imported, since
-    the BLAS reads them when it loads.
-    """
-    import os
-    threads = os.environ.get("AEROPLATE_BLAS_THREADS", "1")
-    if not (threads.strip().isdigit() and 1 <= int(threads) <= 1024):
-        from .errors import CaseError
-        raise CaseError(f"the environment variable AEROPLATE_BLAS_THREADS must be a whole "
-                        f"number of threads in [1, 1024]; got {threads!r}")
-    for name in BLAS_THREAD_VARIABLES:
-        os.environ.setdefault(name, threads.strip())
+    """The package's threading policy (:mod:`aeroplate.runtime`), validated before any
+    work: a bad ``AEROPLATE_BLAS_THREADS`` exits 2, and the BLAS libraries' own variables
+    are set to the policy's thread count where unset, before numpy is imported, so that
+    the BLAS starts no thread it will not use."""
+    from .runtime import configure_environment
+    configure_environment()
 
 
 def _on_sigint(signum, frame):

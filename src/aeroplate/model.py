@@ -36,6 +36,7 @@ from .analyses.simulation import SimulationResult, simulate
 from .case import Case
 from .errors import CaseError
 from .structure import StructuralModel, load_or_build
+from .runtime import blas_limited
 
 
 @dataclass(frozen=True, eq=False)
@@ -105,6 +106,7 @@ class Model:
     def _key(self, *sections: str) -> str:
         return self.case.key(*sections)
 
+    @blas_limited
     def system(self, aero: str = "rom", *, n_aero_modes: int | None = None,
                rule: str | None = None, nonlinear: bool = True) -> CoupledSystem:
         """The coupled system with full-order (``"full"``) or ROM (``"rom"``) aerodynamics.
@@ -129,15 +131,18 @@ class Model:
 
     # -- analyses ----------------------------------------------------------------------
 
+    @blas_limited
     def static(self, speed: float, alpha0_deg: float, nonlinear: bool = True,
                ) -> StaticEquilibrium:
         """Static aeroelastic equilibrium at (U m/s, alpha0 deg)."""
         return self.system("rom", nonlinear=nonlinear).static(speed, alpha0_deg)
 
+    @blas_limited
     def stability(self, speed: float, alpha0_deg: float, aero: str = "rom") -> StabilityPoint:
         """Linear stability about the static equilibrium at (U, alpha0)."""
         return stability(self.system(aero), speed, alpha0_deg, labelled=True)
 
+    @blas_limited
     def flutter(self, alpha0_deg=(0.0,), speeds=(5.0, 45.0), step: float = 0.5,
                 aero: str = "rom", grid_check: bool = False, track: bool = True,
                 progress=None) -> FlutterResult:
@@ -167,23 +172,27 @@ class Model:
         return flutter_study(self.system(aero), alpha0_deg, grid, fine, build=variant_model,
                              track=track, progress=progress)
 
+    @blas_limited
     def lco_map(self, alpha0_deg: float, speeds, direction: str = "up",
                 aero: str = "rom") -> LcoMap:
         """LCO amplitude and frequency against airspeed, continuing the state
         (:func:`aeroplate.analyses.lco_map.lco_map`)."""
         return lco_map(self.system(aero), alpha0_deg, speeds, direction)
 
+    @blas_limited
     def simulate(self, speed: float, alpha0_deg: float, gust=None, duration: float = 4.0,
                  aero: str = "rom", nonlinear: bool = True, **kw) -> SimulationResult:
         """Gust response from the static equilibrium (:func:`aeroplate.analyses.simulation.simulate`)."""
         return simulate(self.system(aero, nonlinear=nonlinear), speed, alpha0_deg, gust,
                         duration, **kw)
 
+    @blas_limited
     def limit_cycle(self, speed: float, alpha0_deg: float, duration: float = 4.0,
                     aero: str = "rom") -> LimitCycle:
         """Free response from the perturbed static state (:func:`aeroplate.analyses.lco.limit_cycle`)."""
         return limit_cycle(self.system(aero), speed, alpha0_deg, duration)
 
+    @blas_limited
     def steady_aerodynamics(self, alpha0_deg: float) -> SteadyAerodynamics:
         """Steady lift and centre of pressure of the rigid flat plate at alpha0 (deg)."""
         return steady_aerodynamics(self.lattice, self.case.geometry.planform_shape(), alpha0_deg)
@@ -227,6 +236,7 @@ def variant_model(case: Case) -> Model:
     return build(case)
 
 
+@blas_limited
 def build(case: Case | None = None, use_cache: bool = True) -> Model:
     """Build (or load from the disk cache) the model of a case; the default case if None.
 

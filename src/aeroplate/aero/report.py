@@ -8,6 +8,7 @@ import numpy as np
 
 from .._version import __version__
 from ..case import Case
+from ..runtime import blas_limited
 from .vlm import LiftConvergence, SteadyAerodynamics, build_lattice, lift_convergence, \
     steady_aerodynamics
 
@@ -64,6 +65,7 @@ class SteadyReport:
             "package_version": __version__}
 
 
+@blas_limited
 def steady_report(case: Case, alpha0_deg: float) -> SteadyReport:
     """Steady loads of the rigid plate at alpha0 (deg) on the case lattice and its limit."""
     pf = case.geometry.planform_shape()

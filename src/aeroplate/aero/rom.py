@@ -33,6 +33,7 @@ from .._arrays import readonly as _readonly
 from .vlm import VortexLattice
 
 from ..case import AERO_MODE_SELECTIONS as SELECTION_RULES  # one source of truth
+from ..runtime import blas_limited
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,6 +79,7 @@ def _blocks(T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.array(starts), np.array(sizes), np.array(eig)
 
 
+@blas_limited
 def aero_spectrum(lattice: VortexLattice) -> AeroSpectrum:
     """Schur form of P = -A^-1 B and the static-correction maps of a lattice."""
     lu = sla.lu_factor(lattice.A)

@@ -16,6 +16,7 @@ from ..case import Lattice as LatticeSettings
 from ..conventions import NORMALWASH_PER_RADIAN
 from ..geometry import Planform
 from .vlm import build_lattice, frequency_response, march
+from ..runtime import blas_limited
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,7 @@ def lattice_measures(planform: Planform, settings: LatticeSettings,
     return LatticeMeasures(settings, slope, float(abs(F[1] / F[0])), float(indicial))
 
 
+@blas_limited
 def sensitivity_table(planform: Planform, base: LatticeSettings, variations: dict[str, dict],
                       **kwargs) -> dict[str, LatticeMeasures]:
     """Measures of the base settings and of each named variation of them."""

@@ -41,6 +41,7 @@ from ..errors import CaseError
 from ..geometry import Planform
 from .._arrays import readonly as _readonly
 from .lattice import LatticeLayout, layout
+from ..runtime import blas_limited
 
 FOUR_PI = 4.0 * np.pi
 
@@ -128,6 +129,7 @@ def _positive_speed(speed: float) -> float:
     return validation.speed(speed)
 
 
+@blas_limited
 def build_lattice(planform: Planform, settings: LatticeSettings) -> VortexLattice:
     """Assemble A, B, T and the load matrices of docs/model.md section 3.2-3.4 for a planform."""
     L = layout(planform, settings)
@@ -207,6 +209,7 @@ class SteadyAerodynamics:
     reference_area: float
 
 
+@blas_limited
 def steady_aerodynamics(lattice: VortexLattice, planform: Planform,
                         alpha0_deg: float) -> SteadyAerodynamics:
     """Lift, centre of pressure and pressure jump of the rigid plate at alpha0 (deg).
@@ -406,6 +409,7 @@ class LiftConvergence:
     converged_center_of_pressure_x_over_c: float
 
 
+@blas_limited
 def lift_convergence(planform: Planform, settings: LatticeSettings) -> LiftConvergence:
     """Steady lift slope at km, 2 km, 4 km (kn and the wake rows scaled alike)."""
     from dataclasses import replace

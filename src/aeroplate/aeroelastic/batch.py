@@ -38,6 +38,7 @@ from .march import STATUS_MESSAGES as MARCH_MESSAGES, MarchResult, MarchState, b
     gust_array, march_error, real_part, start_state
 from .operators import AERO_STEPS, _lattice_args, _no_lattice, lattice_step, step_operators
 from .statespace import FullOrderAero
+from ..runtime import blas_limited
 
 NO_STATIC = 5
 """Status of a batch case that was not marched: no static equilibrium to start from."""
@@ -423,6 +424,7 @@ def _check_memory(steps: np.ndarray, gust: np.ndarray, n: int, nw: int, na: int,
             + "; march fewer or shorter cases per call")
 
 
+@blas_limited
 def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
                 max_iter: int = 25, runaway_over_thickness: float = 1e3,
                 history: str = "full", aero_step: str = "auto",

@@ -23,6 +23,7 @@ from ..structure import StructuralModel
 from . import linearization, march as marching, statics
 from .blocks import SpeedBlocks, speed_blocks
 from .statespace import AeroStateSpace
+from ..runtime import blas_limited
 
 AERO_KINDS = ("rom", "full")
 
@@ -64,26 +65,32 @@ class CoupledSystem:
         """Mode values (n,) at the tip sensor (m per unit modal coordinate)."""
         return self.sensor_shapes["tip"]
 
+    @blas_limited
     def blocks(self, speed: float) -> SpeedBlocks:
         """The airspeed-dependent blocks at ``speed`` (m/s)."""
         return speed_blocks(self, speed)
 
+    @blas_limited
     def static(self, speed: float, alpha0_deg: float, q0: np.ndarray | None = None, **kw):
         """Static equilibrium; see :func:`aeroplate.aeroelastic.statics.static_equilibrium`."""
         return statics.static_equilibrium(self, speed, alpha0_deg, q0=q0, **kw)
 
+    @blas_limited
     def step_matrices(self, speed: float, q_static: np.ndarray | None = None):
         """H, Rq, Rv, Ra; see :func:`aeroplate.aeroelastic.linearization.step_matrices`."""
         return linearization.step_matrices(self, speed, q_static)
 
+    @blas_limited
     def transition_matrix(self, speed: float, q_static: np.ndarray | None = None) -> np.ndarray:
         """Phi of x' = Phi x; see :func:`aeroplate.aeroelastic.linearization.transition_matrix`."""
         return linearization.transition_matrix(self, speed, q_static)
 
+    @blas_limited
     def gust_input_matrices(self, speed: float, q_static: np.ndarray | None = None):
         """Bn, Bc; see :func:`aeroplate.aeroelastic.linearization.gust_input_matrices`."""
         return linearization.gust_input_matrices(self, speed, q_static)
 
+    @blas_limited
     def march(self, speed: float, alpha0_deg: float, duration: float, **kw):
         """Nonlinear march; see :func:`aeroplate.aeroelastic.march.march`."""
         return marching.march(self, speed, alpha0_deg, duration, **kw)

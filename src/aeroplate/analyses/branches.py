@@ -43,6 +43,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import CaseError, ConvergenceError
+from ..runtime import blas_limited
 
 TRACK_RADIUS = 0.999        # an untracked eigenvalue beyond this |z| starts a branch
 REFINE_RADIUS = 0.97        # ambiguity is resolved (speeds inserted) only for |z| above this
@@ -716,6 +717,7 @@ class BranchScan:
         return tuple(b for b in self.branches if b.crossings or b.abs_eigenvalue.max() >= 1.0)
 
 
+@blas_limited
 def track_branches(system, alpha0_deg: float, speeds, *, classify: bool = True,
                    refine: bool = False, build: Callable | None = None,
                    progress: Callable[[str], None] | None = None,

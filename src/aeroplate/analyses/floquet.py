@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..cpus import usable_cpus
+from ..runtime import blas_limited, usable_cpus
 from .fourier import real_basis
 
 __all__ = ["FloquetResult", "hill_stability", "stability_along"]
@@ -104,6 +104,7 @@ def _eig_by_parity(Ereal, Areal, d, Hs):
     return np.concatenate(mus), np.concatenate(vecs, axis=1)
 
 
+@blas_limited
 def hill_stability(system, speed: float, omega: float, coefficients: np.ndarray,
                    hill_harmonics: int | None = None, autonomous: bool = False,
                    n_time: int | None = None) -> FloquetResult:
@@ -197,6 +198,7 @@ def hill_stability(system, speed: float, omega: float, coefficients: np.ndarray,
                          hill_harmonics=Hs)
 
 
+@blas_limited  # set here, in the caller's thread, before the worker threads start
 def stability_along(evaluate, n_points: int, breaks=(), stride: int = 10,
                     workers: int | None = None):
     """Stability of every point of a branch from Hill's method at a subset of them.

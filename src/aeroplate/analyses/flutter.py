@@ -29,6 +29,7 @@ from ..conventions import richardson_two_grids
 from ..errors import ConvergenceError
 from ..results import ModelLabels, labelled as _labelled, model_labels, provenance
 from .branches import BranchScan, track_branches
+from ..runtime import blas_limited
 
 
 @dataclass(frozen=True)
@@ -133,6 +134,7 @@ def _dominant(part: np.ndarray) -> tuple[int, ...]:
     return tuple(int(i) + 1 for i in np.argsort(-part) if part[i] >= 0.15)
 
 
+@blas_limited
 def stability(system: CoupledSystem, speed: float, alpha0_deg: float,
               static: StaticEquilibrium | None = None, labelled: bool = False) -> StabilityPoint:
     """Eigenvalues of the step linearized about the static equilibrium at (U, alpha0).
@@ -208,6 +210,7 @@ def _branch(dominant: tuple[int, ...]) -> str:
     return "modes 7+"
 
 
+@blas_limited
 def flutter_scan(system: CoupledSystem, alpha0_deg: float, speeds,
                  refine_tol: float = 0.01) -> StabilityScan:
     """Scan speeds (ascending, m/s), then locate each |z| = 1 crossing by bisection.
@@ -311,6 +314,7 @@ class GridCheck:
     extrapolated_speed: float | None
 
 
+@blas_limited
 def grid_check(coarse: StabilityScan, fine: StabilityScan, tolerance: float = 0.05,
                ) -> tuple[GridCheck, ...]:
     """Match each coarse boundary to the fine scan (same kind, branch and frequency).
@@ -430,6 +434,7 @@ def boundaries_of_branches(scan: BranchScan) -> tuple[Boundary, ...]:
     return tuple(sorted(out, key=lambda bd: bd.speed))
 
 
+@blas_limited
 def flutter_study(system: CoupledSystem, alpha0_deg, speeds, fine_system=None, build=None,
                   track: bool = True, progress=None) -> FlutterResult:
     """Scans at every alpha0 (deg) over ``speeds`` (m/s).

@@ -15,6 +15,7 @@ from ..design_gusts import OneMinusCosine, _number, _positive, one_minus_cosine
 from ..errors import CaseError
 from ..results import labelled as _labelled, provenance
 from .random_response import march, static_root_loads, time_domain_outputs
+from ..runtime import blas_limited
 
 
 # ----------------------------------------------------------------------------- envelope
@@ -109,6 +110,7 @@ def default_gust_duration_s(system, speed: float, gradient_m: float) -> float:
     return (2 * gradient_m + float(system.lattice.chord)) / speed + 3.0 / f1
 
 
+@blas_limited
 def gust_peaks(system, speed: float, alpha0_deg: float, gust: OneMinusCosine,
                duration: float | None = None, static=None) -> dict:
     """Peak |response - static| of the march through one gust: tip / h, root M and V."""
@@ -132,6 +134,7 @@ def gust_peaks(system, speed: float, alpha0_deg: float, gust: OneMinusCosine,
             "static_root_bending_moment_n_m": M0, "duration_s": n * dt}
 
 
+@blas_limited
 def gust_envelope(system, speed: float, alpha0_deg: float, gradients_m,
                   velocity_m_s: float | None = None, design: str | None = None,
                   altitude_m: float | None = None, fg: float | None = None,

@@ -63,6 +63,7 @@ import scipy.linalg as sla
 from ..errors import CaseError, ConvergenceError
 from ..results import labelled as _labelled, provenance
 from .fourier import real_basis
+from ..runtime import blas_limited
 
 __all__ = [
     "frequency_response_hb", "frequency_responses_hb", "lco_branch_hb", "PeriodicCurve",
@@ -478,6 +479,7 @@ def newton(fun, x0: np.ndarray, tol: float = 1e-10, max_iter: int = 30, what: st
                            f"(residual {rn:.3e})", last_iterate=x, residual=rn)
 
 
+@blas_limited
 def solve_forced(problem: ForcedProblem, omega: float, x0: np.ndarray | None = None,
                  tol: float = 1e-10, max_iter: int = 30) -> tuple[np.ndarray, int]:
     """Periodic response at gust frequency omega (rad/s): (X flattened, Newton iterations)."""
@@ -574,6 +576,7 @@ def lco_problem(system, alpha0_deg: float, n_harmonics: int,
                       _tip(system))
 
 
+@blas_limited
 def solve_lco(problem: LcoProblem, speed: float, y0: np.ndarray, tol: float = 1e-10,
               max_iter: int = 40) -> tuple[np.ndarray, int]:
     """Limit cycle at airspeed U from the guess y0 = [X; omega]."""
@@ -821,6 +824,7 @@ def _check_harmonics(system, speed, alpha0_deg, gust, H, x, f, tip, n_time):
     return (abs(r2 / r1 - 1) if r1 > 0 else 0.0), _top_energy(x.reshape(-1, n), tip)
 
 
+@blas_limited
 def frequency_response_hb(system, speed: float, alpha0_deg: float, f_start: float,
                           f_stop: float, amplitude_deg: float = 0.75,
                           second_amplitude_deg: float = 0.0, phase_deg: float = 0.0,
@@ -869,6 +873,7 @@ def frequency_response_hb(system, speed: float, alpha0_deg: float, f_start: floa
     return _curve(job, branch, _curve_stability(job, branch) if job.stability else None)
 
 
+@blas_limited
 def frequency_responses_hb(system, conditions, f_start: float, f_stop: float,
                            **options) -> list:
     """Several harmonic-balance curves, each continued while the last one's stability runs.
@@ -1107,6 +1112,7 @@ def _curve(job: _CurveJob, curve: _CurveBranch, stability) -> PeriodicCurve:
 
 # ----------------------------------------------------------------------------- LCO branch
 
+@blas_limited
 def neimark_sacker_point(system, alpha0_deg: float, speed_start: float, speed_stop: float,
                          step: float = 0.5, tol: float = 1e-4):
     """Flutter onset: the first airspeed where the largest |z| of the step linearized about
@@ -1145,6 +1151,7 @@ def neimark_sacker_point(system, alpha0_deg: float, speed_start: float, speed_st
     return None
 
 
+@blas_limited
 def lco_branch_hb(system, alpha0_deg: float, speed_stop: float, speed_start: float = 5.0,
                   n_harmonics: int = 5, start_amplitude_over_thickness: float = 0.05,
                   max_amplitude_over_thickness: float = 20.0, stability: bool = True,

@@ -23,6 +23,8 @@ from ..aeroelastic import CoupledSystem, MarchResult
 from ..errors import ConvergenceError, DivergenceError
 from ..results import ModelLabels, model_labels, provenance
 from ..signals import dominant_frequency, rms_about_mean
+from ..runtime import blas_limited
+from .diagnosis import LeastDampedBranch, least_damped_branch
 
 SETTLED_GROWTH = 0.02
 """|growth - 1| below which the free response counts as settled on a limit cycle."""
@@ -42,6 +44,12 @@ class LimitCycle:
     growth : RMS(last quarter) / RMS(third quarter)
     completed, message : whether the march reached the end, and why not
     march : the full (or partial) time history
+    linearization : for a run that did not settle, the least-damped branch of the
+        linearization at (U, alpha0) (:mod:`aeroplate.analyses.diagnosis`): why, and what
+        to try
+
+    The statistics describe the last half of what was computed; only a settled run's are a
+    limit-cycle amplitude (:attr:`lco_rms_over_thickness`, :attr:`status`).
     """
 
     speed: float
@@ -58,6 +66,38 @@ class LimitCycle:
     march: MarchResult
     labels: ModelLabels | None = None
     case: object = None
+    linearization: LeastDampedBranch | None = None
+
+    @property
+    def status(self) -> str:
+        """"settled" (a limit cycle), "decaying", "growing" (a completed run whose RMS
+        still changes by 2 % or more) or "stopped" (the march stopped early)."""
+        if not self.completed:
+            return "stopped"
+        if self.settled:
+            return "settled"
+        return "decaying" if self.growth < 1 else "growing"
+
+    @property
+    def lco_rms_over_thickness(self) -> float | None:
+        """The limit cycle's tip RMS / h: a settled run's, else None (no limit cycle)."""
+        return self.rms_tip_deflection_over_thickness if self.settled else None
+
+    def summary(self) -> str:
+        """One line: the limit cycle, or why there is none and what to try."""
+        stats = (f"tip RMS {self.rms_tip_deflection_over_thickness:.4f} h at "
+                 f"{self.frequency_hz:.2f} Hz")
+        if self.settled:
+            return f"limit cycle: {stats} (growth {self.growth:.3f}, settled)"
+        how = {"decaying": f"decays (growth {self.growth:.3f})",
+               "growing": f"still grows (growth {self.growth:.3f})",
+               "stopped": f"grew x{self.growth:.3g} and stopped early at t = "
+                          f"{self.simulated_s:.4g} s of {self.duration:g} s: {self.message}"}
+        text = (f"no limit cycle: the run {how[self.status]}; over the last half "
+                f"{stats}, not a limit-cycle amplitude")
+        if self.linearization is not None:
+            text += f"; {self.linearization.describe()}; try {self.linearization.advice()}"
+        return text
 
     @property
     def simulated_s(self) -> float:
@@ -94,9 +134,13 @@ class LimitCycle:
                "peak_to_peak_tip_deflection_m": self.peak_to_peak_tip_deflection,
                "mean_tip_deflection_m": self.mean_tip_deflection,
                "frequency_hz": self.frequency_hz, "growth_last_quarter": self.growth,
-               "settled": self.settled, "completed": self.completed, "message": self.message,
+               "settled": self.settled, "status": self.status,
+               "lco_rms_over_thickness": self.lco_rms_over_thickness,
+               "completed": self.completed, "message": self.message,
                "simulated_s": self.simulated_s,
-               "dt_s": self.march.dt, "n_steps": int(self.march.q.shape[0] - 1)}
+               "dt_s": self.march.dt, "n_steps": int(self.march.q.shape[0] - 1),
+               "linearization": None if self.linearization is None else
+               self.linearization.to_dict(), "summary": self.summary()}
         return out | ({} if self.labels is None else self.labels.to_dict())
 
 
@@ -110,6 +154,7 @@ def tip_perturbation(system: CoupledSystem, over_thickness: float = 0.05) -> np.
     return pert
 
 
+@blas_limited
 def limit_cycle(system: CoupledSystem, speed: float, alpha0_deg: float,
                 duration: float = 4.0, perturbation_over_thickness: float = 0.05) -> LimitCycle:
     """March from the perturbed static equilibrium and measure the tip oscillation."""
@@ -129,11 +174,14 @@ def limit_cycle(system: CoupledSystem, speed: float, alpha0_deg: float,
     r3, r4 = rms_about_mean(q3), rms_about_mean(q4)
     rms = rms_about_mean(half)
     h = system.structure.thickness
+    growth = float(r4 / r3) if r3 > 0 else float("nan")
+    settled = bool(run.completed) and abs(growth - 1) < SETTLED_GROWTH
     return LimitCycle(speed=float(speed), alpha0_deg=float(alpha0_deg), duration=float(duration),
                       mean_tip_deflection=float(half.mean()), rms_tip_deflection=rms,
                       rms_tip_deflection_over_thickness=rms / h,
                       peak_to_peak_tip_deflection=float(np.ptp(half)),
                       frequency_hz=dominant_frequency(half, run.dt) if half.size >= 4 else 0.0,
-                      growth=float(r4 / r3) if r3 > 0 else float("nan"),
-                      completed=bool(run.completed), message=message, march=run,
-                      labels=model_labels(system), case=system.case)
+                      growth=growth, completed=bool(run.completed), message=message,
+                      march=run, labels=model_labels(system), case=system.case,
+                      linearization=None if settled else
+                      least_damped_branch(system, speed, alpha0_deg))

@@ -41,6 +41,7 @@ from ..errors import CaseError, ConvergenceError, DivergenceError
 from ..results import ModelLabels, model_labels, provenance
 from ..signals import dominant_frequency, rms_about_mean
 from .branches import DOMINANT_SHARE
+from ..runtime import blas_limited
 
 DIRECTIONS = ("up", "down", "both")
 PROBE_S = 0.3  # s marched first at each speed to estimate the response period
@@ -153,6 +154,7 @@ def _equilibrium_aero_state(system, speed, alpha0_deg, eq) -> np.ndarray:
     return np.asarray(system.march(speed, alpha0_deg, dt, initial=eq).final_aero_state)
 
 
+@blas_limited
 def lco_map(system, alpha0_deg: float, speeds, direction: str = "up", *,
             perturbation_over_thickness: float = 0.05, window_periods: float = 10.0,
             settle_tol: float = 0.01, floor_over_thickness: float = 1e-4,

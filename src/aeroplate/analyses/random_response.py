@@ -82,6 +82,7 @@ from ..errors import AeroplateError, CaseError
 from ..results import labelled as _labelled, provenance
 from ..turbulence import SPECTRA, gust_psd, turbulence_gust, variance_below
 from .simulation import check_transient
+from ..runtime import blas_limited
 
 OUTPUTS = ("tip_deflection_m", "tip_velocity_m_s", "root_shear_n", "root_bending_moment_n_m")
 """Output names of the PSD analysis: m, m/s, N, N m."""
@@ -455,6 +456,7 @@ class UnstableLinearization(AeroplateError, ValueError):
     """The linearized system is unstable: no stationary random response exists."""
 
 
+@blas_limited
 def psd_response(system, speed: float, alpha0_deg: float, spectrum: str, scale_m: float,
                  sigma_m_s: float, lin: LinearizedSystem | None = None,
                  frequencies=None) -> LinearRandomResponse:
@@ -629,6 +631,7 @@ def transient_for(system, transient_s, duration: float) -> float:
     return tr
 
 
+@blas_limited
 def monte_carlo(system, speed: float, alpha0_deg: float, gusts, duration: float,
                 transient_s: float | None = None, static=None) -> MonteCarloStatistics:
     """March every gust of ``gusts`` from the static equilibrium and collect the statistics."""
@@ -762,6 +765,7 @@ class TurbulenceResponse:
         }
 
 
+@blas_limited
 def turbulence_response(system_nonlinear, system_linear, speed: float, alpha0_deg: float,
                         spectrum: str, scale_m: float, sigma_m_s: float, realizations: int,
                         duration: float, seed: int = 0,

@@ -21,6 +21,7 @@ from ..errors import CaseError
 from ..gusts import Gust, NoGust
 from ..results import ModelLabels, model_labels, provenance
 from ..signals import dominant_frequency, rms_about_mean, steady_start
+from ..runtime import blas_limited
 
 
 #: Fewest states (the start included) a partial run must hold to be kept: the statistics
@@ -241,6 +242,7 @@ def simulation_result(system: CoupledSystem, speed: float, alpha0_deg: float, gu
                             case=system.case)
 
 
+@blas_limited
 def simulate(system: CoupledSystem, speed: float, alpha0_deg: float,
              gust: Gust | None = None, duration: float = 4.0, state: MarchState | None = None,
              transient_s: float | None = None, keep_partial: bool = False) -> SimulationResult:
@@ -292,6 +294,7 @@ def simulate(system: CoupledSystem, speed: float, alpha0_deg: float,
 OPERATOR_CASE_STEPS = 40
 
 
+@blas_limited
 def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None,
                    max_case_steps: int = 100_000, keep=None, progress=None) -> list:
     """Many independent :func:`simulate` runs from their static equilibria, in batched marches.

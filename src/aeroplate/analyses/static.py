@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 from ..aeroelastic import CoupledSystem, StaticEquilibrium
 from ..results import ModelLabels, model_labels, provenance
+from ..runtime import blas_limited
 
 STEADY_AERO = "steady lattice (static correction: exact for ROM and full order)"
 
@@ -40,6 +41,7 @@ class StaticReport:
                                            nonlinear=eq.nonlinear))
 
 
+@blas_limited
 def static_report(system: CoupledSystem, speed: float, alpha0_deg: float) -> StaticReport:
     """Static equilibrium at (U m/s, alpha0 deg) with its model labels."""
     return StaticReport(system.static(speed, alpha0_deg), model_labels(system), system.case)

@@ -47,6 +47,7 @@ from .identify import (
     sweep_theory_gust,
 )
 from .spectra import amplitude_spectrum, averaged_psd, coherence, peak, rms_about_mean
+from ..runtime import blas_limited
 
 GUST_SOURCES = ("run", "envelope")
 MIN_WARMUP_S = 3.0
@@ -443,6 +444,7 @@ def identify_run(run: Run, method: str = "lsq"):
                           run.dead_time_s)
 
 
+@blas_limited
 def correlate_campaign(campaign_dir, out_dir, case=None, *, method: str = "lsq",
                        gust_source: str = "run", min_warmup_s: float = MIN_WARMUP_S,
                        figures: bool = True) -> Correlation:

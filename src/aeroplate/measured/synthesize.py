@@ -69,6 +69,7 @@ from .identify import (
     harmonic_theory_gust,
     sweep_theory_gust,
 )
+from ..runtime import blas_limited
 
 PROBE_POSITION_M = (-0.15, 0.19, 0.0)
 PROBE_NOISE_DEG = 0.05
@@ -184,6 +185,7 @@ def _uff_available() -> bool:
     return True
 
 
+@blas_limited
 def synthesize_campaign(out_dir, quick: bool = False, case=None, seed: int = SEED,
                         plan: list[dict] | None = None) -> Path:
     """Write a SYNTHETIC campaign (manifest + series) into ``out_dir``; returns the manifest path.

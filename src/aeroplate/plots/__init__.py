@@ -74,7 +74,16 @@ def plot_frequency_response(result, path: str | Path) -> Path:
     """Tip RMS / h against gust frequency of a FrequencyResponse (PNG)."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(result.frequency, result.rms_deflection_over_thickness, "o-", ms=3)
+    f, rms, ok = result.frequency, result.rms_deflection_over_thickness, result.settled
+    ax.plot(f, rms, "-", color="C0", lw=1)
+    ax.plot(f[ok], rms[ok], "o", ms=3, color="C0", label="settled")
+    if (~ok & np.isfinite(rms)).any():  # drawn apart: no peak is read from them
+        ax.plot(f[~ok], rms[~ok], "o", ms=4, mfc="none", color="C3",
+                label="not settled (not a steady response)")
+    if result.stopped_hz is not None:
+        ax.axvline(result.stopped_hz, color="0.5", ls=":", lw=1,
+                   label=f"stepping stopped at {result.stopped_hz:g} Hz")
+    ax.legend(fontsize=8)
     ax.set_xlabel("gust frequency (Hz)")
     ax.set_ylabel("tip w_rms / h")
     ax.set_title(f"U = {result.speed:g} m/s, alpha0 = {result.alpha0_deg:g} deg, "

@@ -73,15 +73,23 @@ def draw_f3(curves: dict, speeds, alphas, periodic: dict | None = None):
     fig, axes = plt.subplots(1, len(speeds), figsize=(13, 4), sharey=True, squeeze=False)
     periodic = periodic or {}
     for ax, U in zip(axes[0], speeds):
+        unsettled = False
         for a in alphas:
             up, dn = curves[(U, a)]
-            ax.plot(up.frequency, up.rms_deflection_over_thickness, "o", ms=3,
-                    label=f"{a:g} deg up")
+            ax.plot(up.frequency[up.settled], up.rms_deflection_over_thickness[up.settled], "o",
+                    ms=3, label=f"{a:g} deg up")
             color = ax.lines[-1].get_color()
-            ax.plot(dn.frequency, dn.rms_deflection_over_thickness, "s", ms=3, mfc="none",
-                    color=color, label=f"{a:g} deg down")
+            ax.plot(dn.frequency[dn.settled], dn.rms_deflection_over_thickness[dn.settled], "s",
+                    ms=3, mfc="none", color=color, label=f"{a:g} deg down")
+            for r in (up, dn):  # runs that did not settle: drawn apart, in grey
+                bad = ~r.settled & np.isfinite(r.rms_deflection_over_thickness)
+                unsettled |= bool(bad.any())
+                ax.plot(r.frequency[bad], r.rms_deflection_over_thickness[bad], "x", ms=4,
+                        color="0.55")
             if (U, a) in periodic:
                 draw_periodic_curve(ax, periodic[(U, a)], color=color)
+        if unsettled:
+            ax.plot([], [], "x", ms=4, color="0.55", label="not settled (either way)")
         ax.set_title(f"U = {U:g} m/s")
         ax.set_xlabel("gust frequency (Hz)")
     axes[0, 0].set_ylabel("tip w_rms / h")
@@ -118,7 +126,11 @@ def draw_vs_speed(name: str, responses: dict, variable: str, label: str):
     for ax, f in zip(axes[0], freqs):
         for (fk, a), r in responses.items():
             if fk == f:
-                ax.plot(r.speed, getattr(r, variable), label=f"alpha0 = {a:g} deg")
+                y, ok = getattr(r, variable), r.settled_mask()
+                ax.plot(r.speed, np.where(ok, y, np.nan), label=f"alpha0 = {a:g} deg")
+                bad = ~ok & np.isfinite(y)  # drawn apart: no maximum is read from them
+                if bad.any():
+                    ax.plot(r.speed[bad], y[bad], "x", ms=4, color="0.55")
         ax.set_title(f"gust {f:g} Hz")
         ax.set_xlabel("U (m/s)")
         ax.set_ylabel(label)

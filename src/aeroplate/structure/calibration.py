@@ -18,6 +18,7 @@ from ..case import Case
 from ..conventions import richardson
 from ..errors import CaseError
 from .modal import _PROVISIONAL_MODULUS, bending_modes, plate_mesh
+from ..runtime import blas_limited
 
 
 def _frequencies(case: Case, poisson_ratio: float, n_modes: int) -> np.ndarray:
@@ -51,6 +52,7 @@ class MaterialFit:
         return float(np.sqrt(np.mean(self.relative_errors**2)))
 
 
+@blas_limited
 def fit_material(case: Case, targets_hz, poisson_bounds=(0.2, 0.49)) -> MaterialFit:
     """Least-squares fit of E and nu to target frequencies (relative errors, Hz).
 
@@ -102,6 +104,7 @@ class FrequencyConvergence:
         return row / self.extrapolated_hz - 1.0
 
 
+@blas_limited
 def frequency_convergence(case: Case, levels=(1, 2, 3), n_modes: int = 6) -> FrequencyConvergence:
     """Bending frequencies at three or more mesh levels (E fixed at the case's value).
 

@@ -25,6 +25,7 @@ from ..errors import CaseError
 from ..geometry import ClampSegment
 from . import fe, vonkarman
 from .mesh import MeshSpec, clamped_facets, graded_mesh
+from ..runtime import blas_limited
 
 # Any positive modulus gives the same mode shapes; frequencies scale with sqrt(E).
 _PROVISIONAL_MODULUS = 3.3e9
@@ -236,6 +237,7 @@ def resolve_modulus(case: Case, first_frequency_hz: float, provisional: float) -
     return provisional * (mat.calibration_frequency_hz / first_frequency_hz) ** 2
 
 
+@blas_limited
 def build_structure(case: Case, clamps: tuple[ClampSegment, ...] | None = None,
                     ) -> StructuralModel:
     """Build the structural model of a case from scratch (no cache).
@@ -287,6 +289,7 @@ def build_structure(case: Case, clamps: tuple[ClampSegment, ...] | None = None,
 STRUCTURE_SECTIONS = ("geometry", "material", "fe", "modes")
 
 
+@blas_limited
 def load_or_build(case: Case, use_cache: bool = True) -> StructuralModel:
     """The structural model of a case, from the disk cache when it holds it.
 

@@ -16,6 +16,7 @@ from ..case import Case
 from ..reference import EXPERIMENT_FREQUENCIES_HZ, PUBLISHED_FE_FREQUENCIES_HZ
 from .calibration import FrequencyConvergence, MaterialFit, fit_material, frequency_convergence
 from .modal import StructuralModel
+from ..runtime import blas_limited
 
 
 def _floats(a) -> list[float]:
@@ -75,6 +76,7 @@ class ModesReport:
         return out
 
 
+@blas_limited
 def modes_report(case: Case, structure: StructuralModel, convergence: bool = False,
                  fit_targets_hz=None) -> ModesReport:
     """The modes report; ``convergence`` adds mesh levels L-2, L-1, L (L the case's level,

@@ -40,6 +40,7 @@ from ..plots import figures as draw
 from ..results import model_labels, provenance
 from ..signals import amplitude_spectrum
 from .response import frequency_responses, responses_vs_speed, sweep_responses
+from ..runtime import blas_limited
 
 GUST_DEG = 0.75
 HB_STOP_HZ = 25.0  # F3's harmonic-balance curves run from 2 Hz to here
@@ -149,15 +150,18 @@ LONG_NAMES = {
             "frequency": "limit-cycle frequency",
             "status": "settled, decayed, not settled, diverged or static lost"},
     "F3": {"speed": "airspeed", "alpha0_deg": "steady angle of attack",
-           "frequency": "gust frequency"},
+           "frequency": "gust frequency",
+           "settled_up": "1 where the run stepping up settled (its RMS a steady response)",
+           "settled_down": "1 where the run stepping down settled (its RMS a steady response)"},
     "F4": {"time": "time from the static state (gust on at t = 0)",
            **{f"tip_deflection_{f}hz": f"tip deflection history, harmonic gust {f} Hz"
               for f in (4, 10)},
            "tip_deflection_0hz": "tip deflection history, no gust"},
     "F5": {"gust_frequency": "harmonic gust frequency", "alpha0_deg": "steady angle of attack",
-           "speed": "airspeed"},
+           "speed": "airspeed", "settled": "1 where the run settled (its RMS a steady response)"},
     "F6": {"gust_frequency": "harmonic gust frequency", "alpha0_deg": "steady angle of attack",
-           "speed": "airspeed", "rms_velocity": "tip RMS velocity about the mean"},
+           "speed": "airspeed", "rms_velocity": "tip RMS velocity about the mean",
+           "settled": "1 where the run settled (its RMS a steady response)"},
     "F7": {**_TIME_SERIES, "tip_velocity": "tip velocity",
            "gust_angle_deg": "gust angle of attack"},
     "F8": _TIME_SERIES,
@@ -201,6 +205,7 @@ def _figure(name: str, settings: StudySettings, ds, description: str, drawing,
 
 # ----------------------------------------------------------------------------- F2
 
+@blas_limited
 def figure_f2(settings: StudySettings) -> Figure:
     """Flutter boundaries (speed, frequency) against alpha0 in 0-2 deg, one curve per
     tracked branch (artifacts dashed), beside today's largest-|z| boundaries."""
@@ -248,6 +253,7 @@ def figure_f2(settings: StudySettings) -> Figure:
                    draw.draw_f2_branches(tracked, f"F2: {system.aero.describe()}"), summary)
 
 
+@blas_limited
 def figure_f2l(settings: StudySettings) -> Figure:
     """LCO amplitude over (airspeed, alpha0) beside F2: the free response marched up in
     speed at each alpha0 from the previous end state (:mod:`aeroplate.analyses.lco_map`)."""
@@ -308,6 +314,14 @@ def fold_list(frequencies_hz) -> str:
                      for i, (f, t) in enumerate(zip(frequencies_hz, short)))
 
 
+def _unsettled_note(up, dn) -> str:
+    """'; not settled: 12 Hz (up), 14, 16 Hz (down)', or '' when every run settled."""
+    bad = [f"{', '.join(f'{f:g}' for f in r.unsettled_hz)} Hz ({r.direction})"
+           for r in (up, dn) if r.unsettled_hz]
+    return "; not settled: " + ", ".join(bad) if bad else ""
+
+
+@blas_limited
 def figure_f3(settings: StudySettings) -> Figure:
     """Tip RMS against gust frequency 0-40 Hz, stepping up and down, at 10/20/30 m/s."""
     import xarray as xr
@@ -336,7 +350,8 @@ def figure_f3(settings: StudySettings) -> Figure:
                                 f"harmonic balance failed: {hb}"))
             elif hb is not None:
                 periodic[(U, a)] = hb
-            jump = largest_jump(up.frequency, up.rms_deflection_over_thickness)
+            jump = largest_jump(up.frequency, np.where(up.settled,
+                                                       up.rms_deflection_over_thickness, np.nan))
             hb = periodic.get((U, a))
             hb_text = "" if hb is None else (
                 f"; HB (H = {hb.harmonics}{', fixed: quick' if settings.quick else ''}) peak "
@@ -347,11 +362,15 @@ def figure_f3(settings: StudySettings) -> Figure:
             summary.append(("F3", f"U = {U:g} m/s, alpha0 = {a:g} deg",
                             f"peak {up.peak_frequency_hz:.1f} Hz (up) / "
                             f"{dn.peak_frequency_hz:.1f} Hz (down), max w_rms/h "
-                            f"{np.nanmax(up.rms_deflection_over_thickness):.3f}; largest step "
+                            f"{up.peak_rms_over_thickness:.3f} (settled runs)"
+                            + _unsettled_note(up, dn) + f"; largest step "
                             f"change {jump[1]:.3f} h at {jump[0]:.1f} Hz" + hb_text))
             sets.append(xr.Dataset({
                 "rms_up": ("frequency", up.rms_deflection_over_thickness),
-                "rms_down": ("frequency", dn.rms_deflection_over_thickness[::-1])},
+                "rms_down": ("frequency", dn.rms_deflection_over_thickness[::-1]),
+                "settled_up": ("frequency", up.settled.astype(np.int8), {"units": "1"}),
+                "settled_down": ("frequency", dn.settled[::-1].astype(np.int8),
+                                 {"units": "1"})},
                 coords={"frequency": freqs}).expand_dims(speed=[U], alpha0_deg=[a]))
     ds = xr.combine_by_coords(sets)
     return _figure("F3", settings, ds, "tip RMS / h vs gust frequency, up and down",
@@ -383,6 +402,7 @@ def _at_rest_or_growing(w: np.ndarray, h: float) -> str:
     return f"; at rest at the static state (largest departure {dev.max():.2g} h)"
 
 
+@blas_limited
 def figure_f4(settings: StudySettings) -> Figure:
     """Tip histories and FFTs at 30 m/s, alpha0 = 1 deg, gust 0, 4, 10 Hz."""
     import xarray as xr
@@ -429,23 +449,31 @@ def _vs_speed(settings: StudySettings, name: str, variable: str, label: str,
             r = _speed_responses(settings)[(f, a)]
             responses[(f, a)] = r
             y = getattr(r, variable)
-            k = int(np.nanargmax(y))
-            end = " (the highest speed scanned)" if k == len(y) - 1 else ""
-            summary.append((name, f"gust {f:g} Hz, alpha0 = {a:g} deg",
-                            f"max {headline.format(y[k])} at {r.speed[k]:.1f} m/s{end}"))
-            sets.append(xr.Dataset({variable: ("speed", y)}, coords={"speed": r.speed})
+            u_max, y_max = r.settled_max(variable)  # a maximum is a settled run's
+            end = " (the highest speed scanned)" if u_max == r.speed[-1] else ""
+            text = (f"max {headline.format(y_max)} at {u_max:.1f} m/s{end} (settled runs)"
+                    if np.isfinite(y_max) else "no run settled: no maximum")
+            if r.unsettled_speeds:
+                text += "; not settled: " + ", ".join(f"{u:g}" for u in r.unsettled_speeds) \
+                    + " m/s"
+            summary.append((name, f"gust {f:g} Hz, alpha0 = {a:g} deg", text))
+            sets.append(xr.Dataset({variable: ("speed", y),
+                                    "settled": ("speed", r.settled_mask().astype(np.int8),
+                                                {"units": "1"})}, coords={"speed": r.speed})
                         .expand_dims(gust_frequency=[f], alpha0_deg=[a]))
     ds = xr.combine_by_coords(sets)
     return _figure(name, settings, ds, f"{label} vs airspeed",
                    draw.draw_vs_speed(name, responses, variable, label), summary)
 
 
+@blas_limited
 def figure_f5(settings: StudySettings) -> Figure:
     """Tip w_rms / h against airspeed at gust 10 and 20 Hz, alpha0 = 0, 1, 2 deg."""
     return _vs_speed(settings, "F5", "rms_deflection_over_thickness", "tip w_rms / h",
                      "w_rms/h {:.4g}")
 
 
+@blas_limited
 def figure_f6(settings: StudySettings) -> Figure:
     """Tip velocity RMS against airspeed at gust 10 and 20 Hz, alpha0 = 0, 1, 2 deg."""
     return _vs_speed(settings, "F6", "rms_velocity", "tip velocity RMS (m/s)",
@@ -483,6 +511,7 @@ def _sweep_dataset(sweeps: dict, variables):
                      dim="sweep", join="outer").assign_coords(sweep=list(sweeps))
 
 
+@blas_limited
 def figure_f7(settings: StudySettings) -> Figure:
     """Tip velocity in 0-40 Hz sweeps over 2.8 s at 20 m/s."""
     sw = _sweeps(settings)
@@ -497,6 +526,7 @@ def figure_f7(settings: StudySettings) -> Figure:
     return _figure("F7", settings, ds, "sweep responses at 20 m/s", draw.draw_f7(sw), summary)
 
 
+@blas_limited
 def figure_f8(settings: StudySettings) -> Figure:
     """Sweep response against the instantaneous gust frequency."""
     sw = _sweeps(settings)
@@ -524,6 +554,7 @@ def _sweep_speeds(settings: StudySettings):
     return speeds, res
 
 
+@blas_limited
 def figure_f9(settings: StudySettings) -> Figure:
     """FFT of the 0-40 Hz sweep responses at several airspeeds."""
     import xarray as xr
@@ -539,6 +570,7 @@ def figure_f9(settings: StudySettings) -> Figure:
                    draw.draw_f9(res, ALPHAS, shown), summary)
 
 
+@blas_limited
 def figure_f10(settings: StudySettings) -> Figure:
     """Dominant response frequency in the sweep against airspeed."""
     import xarray as xr

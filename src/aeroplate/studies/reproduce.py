@@ -32,6 +32,7 @@ from ..plots.base import save
 from ..results import atomic_temporaries, write_atomically
 from .figures import (EXCLUDING, FIGURES, GUST_DEG, PUBLISHED_CONFIGURATION, SHARED_RUNS,
                       StudySettings, study_system)
+from ..runtime import blas_limited
 
 
 @dataclass(frozen=True)
@@ -188,6 +189,7 @@ def check_workers(workers, name: str = "workers") -> int:
     return workers
 
 
+@blas_limited
 def reproduce(case: Case, figures, out: str | Path, quick: bool = False,
               as_published: bool = False, force: bool = False,
               progress: Callable | None = None, workers: int = 1) -> Reproduction:

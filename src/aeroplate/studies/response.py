@@ -11,18 +11,21 @@ and why).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 from ..aeroelastic import CoupledSystem
+from ..analyses.diagnosis import LeastDampedBranch, least_damped_branch
 from ..analyses.simulation import simulate
 from .. import validation
 from ..errors import AeroplateError, CaseError
 from ..gusts import Harmonic, NoGust, Sweep
 from ..results import ModelLabels, model_labels, provenance
 from ..signals import amplitude_spectrum, dominant_frequency
+from ..runtime import blas_limited
 
 DIRECTIONS = ("up", "down")
 PHASES = ("continuous", "restart")
@@ -39,6 +42,19 @@ def _floats(a) -> list[float]:
     return [float(v) for v in np.asarray(a).ravel()]
 
 
+def _hz_list(values, most: int = 8) -> str:
+    """'6.5, 6, 5.5 Hz', the first ``most`` of them and how many more.
+
+    >>> _hz_list([6.5, 6.0, 5.5])
+    '6.5, 6, 5.5 Hz'
+    >>> _hz_list(range(10), most=3)
+    '0, 1, 2 Hz and 7 more'
+    """
+    values = list(values)
+    text = ", ".join(f"{v:g}" for v in values[:most]) + " Hz"
+    return text + (f" and {len(values) - most} more" if len(values) > most else "")
+
+
 @dataclass(frozen=True)
 class FrequencyResponse:
     """Tip response against gust frequency at fixed (U, alpha0), in the order stepped.
@@ -48,11 +64,17 @@ class FrequencyResponse:
     frequency : (n,) Hz; rms_deflection_over_thickness : (n,) tip w_rms / h
     rms_velocity : (n,) m/s; mean_deflection : (n,) m; dominant_frequency : (n,) Hz
     settled : (n,) whether each run's steady-window rule held
-    peak_frequency_hz : frequency of the largest RMS (of the frequencies computed: when the
-        stepping stopped, the largest of the range it covered, see ``completed``)
+    peak_frequency_hz : frequency of the largest RMS of the settled runs (NaN when none
+        settled; when the stepping stopped, of the range it covered, see ``completed``):
+        a run that did not settle is listed in :attr:`unsettled_hz`, never a peak
     stopped : empty, or where and why the stepping stopped (NaN after that point)
     phase : "continuous" or "restart" (:data:`PHASES`)
     final_state : the state at the end of the last run (to continue the stepping from)
+    stopped_hz : the frequency whose run failed or could not start (None: the stepping
+        completed)
+    linearization : when a run did not settle or the stepping stopped, the least-damped
+        branch of the linearization at (U, alpha0)
+        (:class:`~aeroplate.analyses.diagnosis.LeastDampedBranch`): why, and what to try
     """
 
     speed: float
@@ -72,6 +94,8 @@ class FrequencyResponse:
     case: object
     phase: str = "continuous"
     final_state: object = None
+    stopped_hz: float | None = None
+    linearization: LeastDampedBranch | None = None
 
     @property
     def completed(self) -> bool:
@@ -87,6 +111,59 @@ class FrequencyResponse:
             return None
         return float(self.frequency[done[0]]), float(self.frequency[done[-1]])
 
+    @property
+    def peak_rms_over_thickness(self) -> float:
+        """The largest tip RMS / h of the settled runs (NaN when none settled)."""
+        ok = np.isfinite(self.rms_deflection_over_thickness) & self.settled
+        return float(np.max(self.rms_deflection_over_thickness[ok])) if ok.any() else math.nan
+
+    @property
+    def unsettled_hz(self) -> tuple[float, ...]:
+        """The frequencies computed whose run did not settle, in stepping order."""
+        bad = np.isfinite(self.rms_deflection_over_thickness) & ~self.settled
+        return tuple(float(f) for f in self.frequency[bad])
+
+    @property
+    def growth_from_hz(self) -> float | None:
+        """Where the runs that led to the stop stopped settling: the first frequency of the
+        unbroken row of unsettled runs just before :attr:`stopped_hz` (None: the stepping
+        did not stop at a run, or the run before it settled)."""
+        if self.stopped_hz is None:
+            return None
+        done = np.flatnonzero(np.isfinite(self.rms_deflection_over_thickness))
+        first = None
+        for i in done[::-1]:
+            if self.settled[i]:
+                break
+            first = float(self.frequency[i])
+        return first
+
+    @property
+    def summary(self) -> str:
+        """What a reader needs: the settled peak, the runs that did not settle, where and why
+        the stepping stopped, and what to try."""
+        parts = []
+        if np.isfinite(self.peak_frequency_hz):
+            span = "" if self.completed or self.computed_hz is None else \
+                " of the frequencies computed ({:g} to {:g} Hz)".format(*self.computed_hz)
+            parts.append(f"peak tip RMS {self.peak_rms_over_thickness:.4f} h at "
+                         f"{self.peak_frequency_hz:g} Hz{span} (settled runs only)")
+        else:
+            parts.append("no run settled: no peak")
+        bad = self.unsettled_hz
+        if bad:
+            n = int(np.sum(np.isfinite(self.rms_deflection_over_thickness)))
+            parts.append(f"{len(bad)} of {n} runs did not settle ({_hz_list(bad)})")
+        if self.stopped:
+            grew = self.growth_from_hz
+            parts.append("the stepping " + self.stopped +
+                         ("" if grew is None else f", after the runs from {grew:g} Hz on did "
+                          f"not settle"))
+        if self.linearization is not None:
+            lin = self.linearization
+            parts.append(lin.describe() + "; try " + lin.advice())
+        return "; ".join(parts)
+
     def to_dict(self) -> dict:
         """The JSON form (keys of ``aeroplate frequency-response --json``)."""
         computed = self.computed_hz
@@ -94,10 +171,15 @@ class FrequencyResponse:
                 "rms_deflection_over_thickness": _floats(self.rms_deflection_over_thickness),
                 "rms_velocity_m_s": _floats(self.rms_velocity),
                 "settled": [bool(v) for v in self.settled],
-                "peak_frequency_hz": self.peak_frequency_hz, "direction": self.direction,
+                "peak_frequency_hz": self.peak_frequency_hz,
+                "peak_rms_deflection_over_thickness": self.peak_rms_over_thickness,
+                "unsettled_hz": list(self.unsettled_hz), "direction": self.direction,
                 "phase": self.phase, "stopped": self.stopped, "completed": self.completed,
+                "stopped_hz": self.stopped_hz, "growth_from_hz": self.growth_from_hz,
                 "computed_hz": None if computed is None else list(computed),
-                **self.labels.to_dict()}
+                "linearization": None if self.linearization is None else
+                self.linearization.to_dict(),
+                "summary": self.summary, **self.labels.to_dict()}
 
     def to_xarray(self):
         import xarray as xr
@@ -112,9 +194,12 @@ class FrequencyResponse:
                              alpha0_deg=self.alpha0_deg, direction=self.direction,
                              gust_amplitude_deg=self.amplitude_deg,
                              run_duration_s=self.run_duration, phase=self.phase,
-                             peak_frequency_hz=self.peak_frequency_hz, stopped=self.stopped))
+                             peak_frequency_hz=self.peak_frequency_hz,
+                             peak_rms_deflection_over_thickness=self.peak_rms_over_thickness,
+                             stopped=self.stopped, summary=self.summary))
 
 
+@blas_limited
 def frequency_response(system: CoupledSystem, speed: float, alpha0_deg: float,
                        frequencies, direction: str = "up", amplitude_deg: float = 0.75,
                        duration: float = 3.0, first_duration: float | None = None,
@@ -153,6 +238,7 @@ def _batch_outcome(batch, k: int):
     return None, error
 
 
+@blas_limited
 def frequency_responses(system: CoupledSystem, conditions, frequencies,
                         amplitude_deg: float = 0.75, duration: float = 3.0,
                         first_duration: float | None = None, progress: Callable | None = None,
@@ -197,6 +283,7 @@ def frequency_responses(system: CoupledSystem, conditions, frequencies,
         f = f_sorted if direction == "up" else f_sorted[::-1]
         chains.append({"speed": float(speed), "alpha0_deg": float(alpha0_deg),
                        "direction": direction, "f": f, "state": None, "stopped": "",
+                       "stopped_hz": None,
                        "phase_deg": 0.0, "onset": 0.0,  # the first front reaches the apex at 0
                        "out": {k: np.full(f.size, np.nan) for k in
                                ("rms", "vel", "mean", "dom", "settled")}})
@@ -215,7 +302,7 @@ def frequency_responses(system: CoupledSystem, conditions, frequencies,
             try:
                 g, t, wg = gust_input(system, c["speed"], gust, T)
             except AeroplateError as exc:
-                c["stopped"] = f"stopped at {fi:g} Hz: {exc}"
+                c["stopped"], c["stopped_hz"] = f"stopped at {fi:g} Hz: {exc}", float(fi)
                 continue
             runs.append((c, g, T, t, wg))
         if not runs:
@@ -238,12 +325,12 @@ def frequency_responses(system: CoupledSystem, conditions, frequencies,
         for (c, g, T, t, _), (run, error) in zip(runs, outcomes):
             fi = c["f"][i]
             if error is not None:  # keep what was computed
-                c["stopped"] = f"stopped at {fi:g} Hz: {error}"
+                c["stopped"], c["stopped_hz"] = f"stopped at {fi:g} Hz: {error}", float(fi)
                 continue
             try:  # e.g. a run too short for its statistics: this chain stops, not the study
                 r = simulation_result(system, c["speed"], c["alpha0_deg"], g, T, t, run)
             except AeroplateError as exc:
-                c["stopped"] = f"stopped at {fi:g} Hz: {exc}"
+                c["stopped"], c["stopped_hz"] = f"stopped at {fi:g} Hz: {exc}", float(fi)
                 continue
             c["state"] = r.final_state
             if phase == "continuous" and fi > 0:
@@ -258,15 +345,22 @@ def frequency_responses(system: CoupledSystem, conditions, frequencies,
             o["dom"][i] = r.tip.dominant_frequency_hz if fi > 0 else 0.0
             o["settled"][i] = float(r.settled)
     _progress(progress, n, n, "done")
-    results = []
+    results, branches = [], {}
     for c in chains:
         o, f = c["out"], c["f"]
-        ok = np.isfinite(o["rms"])
+        ok = np.isfinite(o["rms"]) & (o["settled"] == 1.0)  # a peak is a settled run's
         peak = float(f[ok][np.argmax(o["rms"][ok])]) if ok.any() else float("nan")
+        lin = None
+        if c["stopped"] or np.any(np.isfinite(o["rms"]) & (o["settled"] != 1.0)):
+            key = (c["speed"], c["alpha0_deg"])  # one linearization per (U, alpha0)
+            if key not in branches:
+                branches[key] = least_damped_branch(system, *key)
+            lin = branches[key]
         results.append(FrequencyResponse(
             c["speed"], c["alpha0_deg"], c["direction"], float(amplitude_deg), float(duration),
             f, o["rms"], o["vel"], o["mean"], o["dom"], o["settled"] == 1.0, peak,
-            c["stopped"], model_labels(system), system.case, phase, c["state"]))
+            c["stopped"], model_labels(system), system.case, phase, c["state"],
+            c["stopped_hz"], lin))
     return results
 
 
@@ -278,6 +372,8 @@ class SpeedResponse:
     ----------
     speed : (n,) m/s; rms_deflection_over_thickness, rms_velocity (m/s),
     mean_deflection (m), dominant_frequency (Hz): (n,) each
+    settled : (n,) whether each run's steady-window rule held (a maximum is read from the
+        settled runs only, :meth:`settled_max`)
     """
 
     gust_frequency: float
@@ -292,12 +388,37 @@ class SpeedResponse:
     stopped: str
     labels: ModelLabels
     case: object
+    settled: np.ndarray | None = None
+
+    def settled_max(self, variable: str = "rms_deflection_over_thickness",
+                    ) -> tuple[float, float]:
+        """(speed m/s, value) of the largest ``variable`` over the settled runs (NaN, NaN
+        when none settled)."""
+        y = np.asarray(getattr(self, variable), dtype=float)
+        ok = np.isfinite(y) & self.settled_mask()
+        if not ok.any():
+            return math.nan, math.nan
+        k = int(np.flatnonzero(ok)[np.argmax(y[ok])])
+        return float(self.speed[k]), float(y[k])
+
+    def settled_mask(self) -> np.ndarray:
+        """(n,) bool: the runs that settled (all, for a scan made without the flags)."""
+        return np.ones(self.speed.size, bool) if self.settled is None else \
+            np.asarray(self.settled, bool)
+
+    @property
+    def unsettled_speeds(self) -> tuple[float, ...]:
+        """The speeds computed whose run did not settle (m/s)."""
+        bad = np.isfinite(self.rms_deflection_over_thickness) & ~self.settled_mask()
+        return tuple(float(u) for u in self.speed[bad])
 
     def to_dict(self) -> dict:
         return {"gust_frequency_hz": self.gust_frequency, "alpha0_deg": self.alpha0_deg,
                 "speed_m_s": _floats(self.speed),
                 "rms_deflection_over_thickness": _floats(self.rms_deflection_over_thickness),
-                "rms_velocity_m_s": _floats(self.rms_velocity), "stopped": self.stopped,
+                "rms_velocity_m_s": _floats(self.rms_velocity),
+                "settled": [bool(v) for v in self.settled_mask()],
+                "unsettled_speeds_m_s": list(self.unsettled_speeds), "stopped": self.stopped,
                 **self.labels.to_dict()}
 
     def to_xarray(self):
@@ -306,13 +427,15 @@ class SpeedResponse:
             {"rms_deflection_over_thickness": ("speed", self.rms_deflection_over_thickness),
              "rms_velocity": ("speed", self.rms_velocity, {"units": "m/s"}),
              "mean_deflection": ("speed", self.mean_deflection, {"units": "m"}),
-             "dominant_frequency": ("speed", self.dominant_frequency, {"units": "Hz"})},
+             "dominant_frequency": ("speed", self.dominant_frequency, {"units": "Hz"}),
+             "settled": ("speed", self.settled_mask().astype(float))},
             coords={"speed": ("speed", self.speed, {"units": "m/s"})},
             attrs=provenance(self.case, self.labels, gust_frequency_hz=self.gust_frequency,
                              alpha0_deg=self.alpha0_deg, gust_amplitude_deg=self.amplitude_deg,
                              run_duration_s=self.run_duration, stopped=self.stopped))
 
 
+@blas_limited
 def response_vs_speed(system: CoupledSystem, frequency: float, alpha0_deg: float, speeds,
                       amplitude_deg: float = 0.75, duration: float = 3.0,
                       progress: Callable | None = None) -> SpeedResponse:
@@ -326,6 +449,7 @@ def response_vs_speed(system: CoupledSystem, frequency: float, alpha0_deg: float
                               duration, progress)[0]
 
 
+@blas_limited
 def responses_vs_speed(system: CoupledSystem, conditions, speeds, amplitude_deg: float = 0.75,
                        duration: float = 3.0, progress: Callable | None = None,
                        ) -> list[SpeedResponse]:
@@ -344,13 +468,14 @@ def responses_vs_speed(system: CoupledSystem, conditions, speeds, amplitude_deg:
 
     def stats(_, r):  # what a scan keeps of a run (its histories are freed chunk by chunk)
         return (r.tip.rms_deflection_m / h, r.tip.rms_velocity_m_s, r.tip.mean_deflection_m,
-                r.tip.dominant_frequency_hz)
+                r.tip.dominant_frequency_hz, r.settled)
 
     done = iter(simulate_batch(system, runs, keep=stats, progress=lambda i, n: _progress(
         progress, i, n, f"{i} of {n} runs")))
     out = []
     for f, a in conditions:
         rms, vel, mean, dom = (np.full(U.size, np.nan) for _ in range(4))
+        settled = np.zeros(U.size, dtype=bool)
         stopped = ""
         for i, u in enumerate(U):
             r = next(done)
@@ -359,9 +484,9 @@ def responses_vs_speed(system: CoupledSystem, conditions, speeds, amplitude_deg:
             if isinstance(r, AeroplateError):
                 stopped = f"stopped at {u:g} m/s: {r}"
                 continue
-            rms[i], vel[i], mean[i], dom[i] = r
+            rms[i], vel[i], mean[i], dom[i], settled[i] = r
         out.append(SpeedResponse(f, a, float(amplitude_deg), float(duration), U, rms, vel, mean,
-                                 dom, stopped, model_labels(system), system.case))
+                                 dom, stopped, model_labels(system), system.case, settled))
     _progress(progress, len(runs), len(runs), "done")
     return out
 
@@ -421,6 +546,7 @@ class SweepResponse:
                              rms_tip_velocity_m_s=self.rms_tip_velocity))
 
 
+@blas_limited
 def sweep_response(system: CoupledSystem, speed: float, alpha0_deg: float, sweep: Sweep,
                    duration: float | None = None, max_frequency_hz: float = 60.0,
                    ) -> SweepResponse:
@@ -431,6 +557,7 @@ def sweep_response(system: CoupledSystem, speed: float, alpha0_deg: float, sweep
                          max_frequency_hz)
 
 
+@blas_limited
 def sweep_responses(system: CoupledSystem, conditions, max_frequency_hz: float = 60.0) -> list:
     """Several sweep responses, ``conditions = [(U, alpha0_deg, sweep), ...]``, through the
     batched march; per condition its :class:`SweepResponse` (equal to

@@ -44,6 +44,7 @@ import numpy as np
 
 from .. import validation
 from ..errors import CaseError
+from ..runtime import blas_limited
 
 STATUS_PENDING, STATUS_DONE, STATUS_FAILED = 0, 1, 2
 
@@ -437,12 +438,14 @@ def _run_frequency_response(model, p, st):
                            st.get("first_duration"))
     order = np.argsort(r.frequency, kind="stable")  # stored ascending whatever the direction
     rms = np.asarray(r.rms_deflection_over_thickness)[order]
-    ok = np.isfinite(rms)
+    computed = np.isfinite(rms)
+    # the peak and the maximum are those of the settled runs (docs/reproducibility.md)
     vals = {"peak_frequency_hz": r.peak_frequency_hz,
-            "max_rms_deflection_over_thickness": float(np.max(rms[ok])) if ok.any() else math.nan,
+            "max_rms_deflection_over_thickness": r.peak_rms_over_thickness,
             "rms_deflection_over_thickness": rms,
             "rms_velocity_m_s": np.asarray(r.rms_velocity)[order],
-            "dominant_frequency_hz": np.asarray(r.dominant_frequency)[order]}
+            "dominant_frequency_hz": np.asarray(r.dominant_frequency)[order],
+            "settled": np.where(computed, np.asarray(r.settled, float)[order], np.nan)}
     if r.stopped:
         return vals, r.stopped, True
     return vals, ""
@@ -450,12 +453,16 @@ def _run_frequency_response(model, p, st):
 
 def _fr_out(st):
     d = "frequency_hz"
-    return [Output("peak_frequency_hz", "Hz", "gust frequency of the largest tip RMS"),
-            Output("max_rms_deflection_over_thickness", "1", "largest tip RMS / h"),
+    return [Output("peak_frequency_hz", "Hz",
+                   "gust frequency of the largest tip RMS of the settled runs"),
+            Output("max_rms_deflection_over_thickness", "1",
+                   "largest tip RMS / h of the settled runs"),
             Output("rms_deflection_over_thickness", "1", "tip RMS / h per gust frequency", d),
             Output("rms_velocity_m_s", "m/s", "tip RMS velocity per gust frequency", d),
             Output("dominant_frequency_hz", "Hz", "dominant tip frequency per gust frequency",
-                   d)]
+                   d),
+            Output("settled", "1", "1 where the run settled, 0 where not (not a steady "
+                   "response: no peak is read from it), NaN not computed", d)]
 
 
 # -- LCO map ------------------------------------------------------------------------------
@@ -536,6 +543,7 @@ ANALYSES: dict[str, AnalysisKind] = {
 }
 
 
+@blas_limited
 def evaluate(analysis: str, case_toml: str, parameters: dict, settings: dict) -> dict:
     """Run one point: {"values": {output: float or list}, "status": 1 or 2, "error": str}.
 

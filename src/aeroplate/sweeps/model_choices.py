@@ -304,7 +304,8 @@ def headline_table(mc: ModelChoices) -> str:
         onsets = " / ".join(_onset_cell(mc, v, a, 0) for a in fa)
         freq = _onset_cell(mc, v, f0, 1)
         peaks = " / ".join(_cell(v.rms_peak_hz[a], v.rms_peak_note[a],
-                                 lambda x: "-" if not math.isfinite(x) else f"{x:g}")
+                                 # NaN of a done stepping: none of its runs settled
+                                 lambda x: "none settled" if not math.isfinite(x) else f"{x:g}")
                            for a in ra)
         doms = " / ".join(_cell(v.sweep_dominant_hz[a], v.sweep_note[a], _num) for a in sa)
         tip = _cell(v.static_tip_over_thickness, v.static_note, lambda x: _num(x, 3))

@@ -35,6 +35,7 @@ from ..errors import CaseError, ClusterError
 from . import store as _store
 from .analyses import STATUS_DONE, STATUS_FAILED, evaluate
 from .spec import StudySet, load_spec
+from ..runtime import blas_limited
 
 SCHEDULERS = ("synchronous", "local", "processes")
 #: The BLAS/OpenMP thread variables set to 1 in every worker (two processes on two
@@ -179,6 +180,7 @@ class _Progress:
         self.callback(i, self.n, f"{i}/{self.n} points, ETA {eta:.0f} s ({_label(values)})")
 
 
+@blas_limited
 def run_sweep(spec, store, scheduler: str = "local", workers: int | None = None,
               resume: bool = False, progress=None) -> SweepResult:
     """Run a sweep into a zarr store (see the module docstring).
