@@ -30,6 +30,7 @@ nav:
   - Verification: verification.md
   - Known limits: limits.md
   - Reproducibility: reproducibility.md
+  - Architecture: architecture.md
   - Flutter branches and LCO maps: flutter-branches.md
   - Harmonic balance: harmonic-balance.md
   - Correlation with measurements: measurements.md

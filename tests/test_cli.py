@@ -194,8 +194,9 @@ def test_a_simulation_that_stops_early_keeps_what_it_computed(default_model, cap
                                                               tmp_path):
     # 15 m/s is past the default case's mode-8 (quarter-chord artifact) onset: forced at
     # 5 Hz, the response grows until Newton's method fails, some 16 s into a 30 s run.
-    # The CLI writes and reports the run up to there, flagged; the library raises unless
-    # asked to keep it.
+    # The CLI writes and reports the run up to there, flagged, and exits 1 (a computation
+    # that stopped, what it computed kept: aeroplate.errors); the library raises unless
+    # asked to keep it, and the kept result raises on raise_for_status().
     import xarray as xr
 
     from aeroplate.errors import ConvergenceError, DivergenceError
@@ -204,20 +205,27 @@ def test_a_simulation_that_stops_early_keeps_what_it_computed(default_model, cap
     nc = tmp_path / "run.nc"
     argv = ["simulate", "--speed", "15", "--alpha0-deg", "1", "--gust", "harmonic",
             "--gust-frequency", "5", "--duration", "30", "--out", str(nc)]
-    assert main([*argv, "--json"]) == 0
-    data = json.loads(capsys.readouterr().out)
+    assert main([*argv, "--json"]) == 1
+    captured = capsys.readouterr()
+    data = json.loads(captured.out)
     assert data["completed"] is False and "did not converge" in data["message"]
+    assert data["status"] == "stopped" and "\nstopped: the march" in captured.err
     assert 1.0 < data["simulated_s"] < 30.0
     assert data["n_steps"] == round(data["simulated_s"] / data["dt_s"])
     with xr.open_dataset(nc, engine="h5netcdf") as ds:
         assert ds.attrs["completed"] == 0 and ds.attrs["message"] == data["message"]
         assert float(ds.time[-1]) == data["simulated_s"]
         assert np.isfinite(ds.q.values).all()
-    assert main(argv[:-2]) == 0
+    assert main(argv[:-2]) == 1
     assert "stopped early at t = " in capsys.readouterr().out
     gust = Harmonic(amplitude_deg=0.75, frequency=5.0)
     with pytest.raises((ConvergenceError, DivergenceError)):
         default_model.simulate(15.0, 1.0, gust, 30.0)
+    from aeroplate.errors import StoppedError
+    kept = default_model.simulate(15.0, 1.0, gust, 30.0, keep_partial=True)
+    with pytest.raises(StoppedError, match="did not converge") as info:
+        kept.raise_for_status()
+    assert info.value.partial is kept
 
 
 def test_simulate_sweep_and_bad_gust(default_model, capsys):
@@ -247,13 +255,13 @@ def test_a_stepping_that_stops_says_its_peak_is_of_what_was_computed(default_mod
     calls = fail_march(3)
     argv = ["frequency-response", "--speed", "12", "--alpha0-deg", "1", "--frequencies",
             "6:12:2", "--run-duration", "0.5"]
-    assert main([*argv, "--json"]) == 0
+    assert main([*argv, "--json"]) == 1  # a stopped computation (aeroplate.errors)
     data = json.loads(capsys.readouterr().out)
     assert data["completed"] is False and data["computed_hz"] == [6.0, 8.0]
     assert "stopped at 10 Hz: ran away (injected)" == data["stopped"]
     assert data["rms_deflection_over_thickness"][2:] == [None, None]
     calls.clear()
-    assert main(argv) == 0
+    assert main(argv) == 1
     assert "of the frequencies computed (6 to 8 Hz)" in capsys.readouterr().out
 
 

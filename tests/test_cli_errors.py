@@ -304,7 +304,7 @@ junk = st.one_of(st.sampled_from(["nan", "inf", "-inf", "-1", "0", "1e300", "-1e
 def test_fuzzed_arguments_fail_cleanly(no_build, capsys, command, data):
     # Every option gets a value; at least one is junk.  The command must either refuse
     # with one clean line (exit 2) or reach the model build (which no_build turns into
-    # an AssertionError, reported as an internal error, exit 1): never a traceback.
+    # an AssertionError, reported as an internal error, exit 70): never a traceback.
     argv = [command]
     options = COMMANDS[command]
     bad = data.draw(st.sampled_from(options))
@@ -320,4 +320,4 @@ def test_fuzzed_arguments_fail_cleanly(no_build, capsys, command, data):
     if code == 2:
         assert out == "" and err.count("\n") == 1 and err.strip(), err
     else:
-        assert code == 1 and "a model was built" in err, (code, err)
+        assert code == 70 and "a model was built" in err, (code, err)

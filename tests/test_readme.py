@@ -58,8 +58,15 @@ CLAIMS = {
 }
 
 
+# The README's commands whose computation stops (the runs grow until Newton's method fails):
+# exit status 1, what they computed printed (the failure contract of aeroplate.errors).
+STOPS = {"aeroplate frequency-response --speed 20 --alpha0-deg 1 --frequencies 2:30:0.5 "
+         "--direction down", "aeroplate lco --speed 38 --alpha0-deg 0 --duration 4"}
+
+
 def test_every_claim_names_a_readme_command():
     assert set(CLAIMS) <= set(COMMANDS), set(CLAIMS) - set(COMMANDS)
+    assert STOPS <= set(COMMANDS), STOPS - set(COMMANDS)
 
 
 def _run(line: str, tmp_path: Path, capsys) -> int:
@@ -71,7 +78,9 @@ def _run(line: str, tmp_path: Path, capsys) -> int:
     argv = [str(ROOT / a) if a.startswith("examples/") else a for a in argv]
     code = main(["--quiet", *argv])
     out = capsys.readouterr()
-    assert code == 0, (line, out.err)
+    assert code == (1 if line in STOPS else 0), (line, code, out.err)
+    if line in STOPS:
+        assert out.err.startswith("stopped: "), (line, out.err)
     if redirect is not None:
         (tmp_path / redirect).write_text(out.out)
     if "--json" in argv:
@@ -97,7 +106,7 @@ def test_every_command_runs_in_order(default_model, in_tmp, capsys):
     # Run in the README's order: some use the files of earlier ones (wing.toml, campaign).
     fast = [c for c in COMMANDS if not any(s in c for s in SLOW)]
     codes = [_run(line, in_tmp, capsys) for line in fast]
-    assert codes == [0] * len(fast)
+    assert codes == [1 if c in STOPS else 0 for c in fast]
 
 
 @pytest.mark.slow
@@ -106,7 +115,7 @@ def test_the_slow_commands_run(default_model, in_tmp, capsys):
     slow = [c for c in COMMANDS if c.startswith(("aeroplate case show", "aeroplate sweep --example"))
             or any(s in c for s in SLOW)]
     codes = [_run(line, in_tmp, capsys) for line in slow]
-    assert codes == [0] * len(slow)
+    assert codes == [1 if c in STOPS else 0 for c in slow]
 
 
 def test_the_python_quickstart_runs(default_model, in_tmp):

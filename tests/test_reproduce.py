@@ -517,17 +517,13 @@ def test_a_run_stopped_between_a_figures_files_leaves_no_pair_marked_complete(
     ref_dir, _ = one_process
     for ext in ("nc", "png"):
         shutil.copy(ref_dir / f"F4.{ext}", tmp_path / f"F4.{ext}")
-    written = rp.write_atomically
+    def stop_at_the_netcdf(path, dataset):
+        raise KeyboardInterrupt
 
-    def stop_at_the_netcdf(path, writer):
-        if Path(path).suffix == ".nc":
-            raise KeyboardInterrupt
-        written(path, writer)
-
-    monkeypatch.setattr(rp, "write_atomically", stop_at_the_netcdf)
+    monkeypatch.setattr(rp, "write_netcdf", stop_at_the_netcdf)
     with pytest.raises(KeyboardInterrupt):
         reproduce(Case.default(), ["F4"], tmp_path, quick=False, workers=1)
-    monkeypatch.setattr(rp, "write_atomically", written)
+    monkeypatch.undo()
     assert not filecmp.cmp(ref_dir / "F4.png", tmp_path / "F4.png", shallow=False)
     assert not (tmp_path / "F4.nc").exists()
     again = reproduce(Case.default(), ["F4"], tmp_path, quick=True, workers=1)

@@ -1214,7 +1214,8 @@ def _kill_all(procs):
 @pytest.mark.slow
 def test_a_lost_scheduler_stops_the_run_and_leaves_the_rest_pending(default_model, tmp_path):
     """A real `dask scheduler` SIGKILLed once a point is written: the run stops at once with
-    one ClusterError (an AeroplateError: exit 2) saying so and how many points are kept;
+    one ClusterError (an AeroplateError: exit 69, the cluster unavailable) saying so and how
+    many points are kept;
     the points not computed stay pending (dask cancels every future when the scheduler
     goes, and they had been recorded as failed, "FutureCancelledError: ...", in a run that
     ended with code 0), and the store resumes to the uninterrupted run's."""

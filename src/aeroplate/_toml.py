@@ -1,4 +1,5 @@
-"""A small TOML writer for case files (tables of scalars, lists, inline tables, subtables).
+"""The package's one TOML writer: tables of scalars, lists, inline tables, subtables and
+arrays of tables (case files, sweep specs, manifests).
 
 Reading uses the standard library's ``tomllib``.  Floats are written with
 Python's ``repr``, the shortest decimal string that reads back as the same
@@ -60,35 +61,69 @@ def scalar(value: Any) -> str:
     raise TypeError(f"cannot write {type(value).__name__} to TOML")
 
 
-def dumps(document: dict[str, Any], comments: dict[str, str] | None = None) -> str:
+def _array_of_tables(value: Any) -> bool:
+    return isinstance(value, (list, tuple)) and bool(value) and \
+        all(isinstance(v, dict) and not isinstance(v, Inline) for v in value)
+
+
+def dumps(document: dict[str, Any], comments: dict[str, str] | None = None,
+          header: str = "") -> str:
     """Serialise a mapping {table: {key: value or {key: value}}} to TOML.
 
-    ``comments`` maps "table.key" to a comment placed after the value, and
-    "table" to a comment after the table's header.  ``None`` values are
-    omitted; plain dicts become subtables, :class:`Inline` dicts inline tables.
+    The package's one TOML writer (case files, sweep specs, measured campaigns' manifests).
+    ``comments`` maps "table.key" to a comment placed after the value, and "table" to a
+    comment after the table's header; ``header`` is written first as ``#`` comment lines.
+    ``None`` values are omitted; plain dicts become subtables, :class:`Inline` dicts inline
+    tables, and a list of plain dicts an array of tables (``[[table]]``).  A table that
+    holds only subtables gets no header line of its own.  A NaN is written ``nan`` and an
+    infinity ``inf``, as TOML spells them.
+
+    >>> print(dumps({"run": [{"id": "a", "speed": 10.0}, {"id": "b", "speed": float("nan")}]}))
+    [[run]]
+    id = "a"
+    speed = 10.0
+    <BLANKLINE>
+    [[run]]
+    id = "b"
+    speed = nan
+    <BLANKLINE>
     """
     comments = comments or {}
-    lines: list[str] = []
+    lines: list[str] = [f"# {line}" if line else "#" for line in header.splitlines()]
+    if lines:
+        lines.append("")
 
     def note(line: str, path: str) -> str:
         text = comments.get(path)
         return f"{line}  # {text}" if text else line
 
-    def table(path: list[str], body: dict[str, Any]) -> None:
+    def table(path: list[str], body: dict[str, Any], array: bool = False) -> None:
         dotted = ".".join(path)
-        lines.append(note("[" + ".".join(key(p) for p in path) + "]", dotted))
-        nested = []
-        for name, value in body.items():
+        name = ".".join(key(p) for p in path)
+        nested, arrays, scalars = [], [], []
+        for k, value in body.items():
             if value is None:
                 continue
             if isinstance(value, dict) and not isinstance(value, Inline):
-                nested.append((name, value))
-                continue
-            lines.append(note(f"{key(name)} = {scalar(value)}", f"{dotted}.{name}"))
-        lines.append("")
-        for name, value in nested:
-            table(path + [name], value)
+                nested.append((k, value))
+            elif _array_of_tables(value):
+                arrays.append((k, value))
+            else:
+                scalars.append(note(f"{key(k)} = {scalar(value)}", f"{dotted}.{k}"))
+        if array or scalars or not (nested or arrays):
+            lines.append(note(f"[[{name}]]" if array else f"[{name}]", dotted))
+            lines.extend(scalars)
+            lines.append("")
+        for k, value in nested:
+            table(path + [k], value)
+        for k, items in arrays:
+            for item in items:
+                table(path + [k], item, array=True)
 
     for name, body in document.items():
-        table([name], body)
+        if _array_of_tables(body):
+            for item in body:
+                table([name], item, array=True)
+        else:
+            table([name], body)
     return "\n".join(lines).rstrip() + "\n"

@@ -14,7 +14,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -53,12 +52,36 @@ def entry_key(kind: str, key: str) -> str:
     return f"{kind}-{digest}"
 
 
+#: Members of an entry that are not arrays of the model: the checksums of the others.
+CHECK_NAMES, CHECK_DIGESTS = "__fields__", "__digests__"
+_WARNED: set[str] = set()
+
+
+def _digest(a: np.ndarray) -> bytes:
+    """A checksum of an array's content, dtype and shape (BLAKE2b, 16 bytes)."""
+    h = hashlib.blake2b(digest_size=16)
+    h.update(f"{a.dtype.str}|{a.shape}|".encode())
+    h.update(np.ascontiguousarray(a).tobytes())
+    return h.digest()
+
+
+def _warn(key: str, message: str) -> None:
+    """One warning per key and process."""
+    if key not in _WARNED:
+        import warnings
+        from .errors import AeroplateWarning
+        _WARNED.add(key)
+        warnings.warn(message, AeroplateWarning, stacklevel=3)
+
+
 def load(kind: str, key: str, fields: tuple[str, ...] | None = None,
          ) -> dict[str, np.ndarray] | None:
-    """The stored arrays of an entry, or None if absent or unreadable.
+    """The stored arrays of an entry, or None if absent, damaged or unreadable.
 
     ``fields`` reads only those arrays (the others stay on disk: an ``.npz`` is read
-    member by member); None if one of them is not in the entry.
+    member by member); None if one of them is not in the entry.  Every array read is
+    checked against the checksum stored with it: a damaged entry (truncated, bytes
+    changed, not a zip file) is removed with one warning, and the caller rebuilds it.
     """
     root = cache_dir()
     if root is None:
@@ -68,28 +91,49 @@ def load(kind: str, key: str, fields: tuple[str, ...] | None = None,
         return None
     try:
         with np.load(path, allow_pickle=False) as data:
-            names = data.files if fields is None else fields
-            if not set(names) <= set(data.files):
+            stored = [str(n) for n in data[CHECK_NAMES]]
+            digests = dict(zip(stored, data[CHECK_DIGESTS]))
+            names = stored if fields is None else list(fields)
+            if not set(names) <= set(stored):
                 return None
-            return {k: data[k] for k in names}
-    except (OSError, ValueError):
+            out = {k: data[k] for k in names}
+        bad = [k for k in names if _digest(out[k]) != bytes(digests[k])]
+        if bad:
+            raise ValueError(f"checksum mismatch in {', '.join(bad)}")
+        return out
+    except Exception as exc:  # noqa: BLE001 - any failure to read is a damaged entry
+        reason = f"{type(exc).__name__}: {exc}"
+        _warn(str(path), f"the cache entry {str(path)!r} is damaged ({reason}); it is removed "
+                         f"and rebuilt")
+        try:
+            path.unlink()
+        except OSError:
+            pass
         return None
 
 
 def store(kind: str, key: str, arrays: dict[str, np.ndarray]) -> Path | None:
-    """Write an entry atomically; returns its path (None when caching is off or fails)."""
+    """Write an entry atomically, with a checksum of each array; returns its path (None
+    when caching is off or the entry cannot be written: one warning, and the run goes on
+    with what it computed)."""
+    from .errors import StorageError
+    from .storage import write_atomically
     root = cache_dir()
     if root is None:
         return None
+    names = sorted(arrays)
+    members = {k: np.asarray(arrays[k]) for k in names}
+    members[CHECK_NAMES] = np.array(names)
+    members[CHECK_DIGESTS] = np.array([np.frombuffer(_digest(members[k]), np.uint8)
+                                       for k in names]).reshape(len(names), 16)
+    final = root / f"{entry_key(kind, key)}.npz"
     try:
         root.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=root, suffix=".npz.tmp")
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **arrays)
-        final = root / f"{entry_key(kind, key)}.npz"
-        os.replace(tmp, final)
-        return final
-    except OSError:
+        return write_atomically(final, lambda tmp: np.savez(tmp, **members))
+    except (StorageError, OSError) as exc:
+        _warn(f"store:{root}", f"cannot write the cache in {str(root)!r} ({exc}); the run goes "
+                               f"on without it (set AEROPLATE_CACHE_DIR to another folder, or "
+                               f"'off')")
         return None
 
 

@@ -165,55 +165,72 @@ def _model(case, progress: Progress | None = None):
 
 def _onset(value: float) -> float:
     """--gust-onset: 0 (the default) or a finite time within (0, MAX_DURATION] s."""
-    from .errors import CaseError
+    from .errors import InputError
     from .validation import MAX_DURATION, _real
     t = _real(value, "--gust-onset", f"a finite time in [0, {MAX_DURATION:g}] s")
     if not 0 <= t <= MAX_DURATION:
-        raise CaseError(f"--gust-onset must be a finite time in [0, {MAX_DURATION:g}] s; got "
+        raise InputError(f"--gust-onset must be a finite time in [0, {MAX_DURATION:g}] s; got "
                         f"{value!r}")
     return t
 
 
 def _check_turbulence_options(spectrum: str, scale_m, sigma_m_s, seed) -> None:
     """The options of --gust turbulence that do not need the model, before it is built."""
-    from .errors import CaseError
+    from .errors import InputError
     from .turbulence import SPECTRA
     if spectrum not in SPECTRA:
-        raise CaseError(f"--spectrum must be one of {', '.join(SPECTRA)}; got {spectrum!r}")
+        raise InputError(f"--spectrum must be one of {', '.join(SPECTRA)}; got {spectrum!r}")
     if scale_m is None or sigma_m_s is None:
-        raise CaseError("--gust turbulence needs --scale-m (m) and --sigma-m-s (m/s)")
+        raise InputError("--gust turbulence needs --scale-m (m) and --sigma-m-s (m/s)")
     if seed < 0:
-        raise CaseError(f"--seed must be a non-negative integer; got {seed}")
+        raise InputError(f"--seed must be a non-negative integer; got {seed}")
 
 
 def _out_file(path: Optional[str], name: str) -> Optional[Path]:
     """The checked output file of an option (as typed: "" and a trailing "/" are refused);
     a figure option (all but --out) must name a .png, .pdf or .svg file."""
-    from .errors import CaseError
+    from .errors import InputError
     from .plots.base import PLOT_FORMATS
     from .validation import output_file
     if path is None:
         return None
     out = output_file(path, name)
+    if name == "--out" and out.suffix.lower() != ".nc":  # what it writes is NetCDF-4
+        raise InputError(f"--out writes NetCDF: it must name a file ending in .nc; got "
+                        f"{path!r}")
     if name != "--out" and out.suffix.lstrip(".").lower() not in PLOT_FORMATS:
-        raise CaseError(f"{name} must name a figure file ending in "
+        raise InputError(f"{name} must name a figure file ending in "
                         f"{', '.join('.' + f for f in PLOT_FORMATS)}; got {path!r}")
     return out
 
 
 def _write(path: Optional[Path], writer, data: dict, key: str) -> None:
-    """Write an output atomically and name it in the result."""
+    """Write an output (``writer(path)``, which goes through the one atomic writer of
+    :mod:`aeroplate.storage`) and name it in the result."""
     if path is not None:
-        from .results import write_atomically
-        write_atomically(path, writer)
+        writer(path)
         data[key] = str(path)
+
+
+def _outcome(completed: bool, message: str) -> None:
+    """End a command whose computation stopped (its outputs already written and printed):
+    one ``stopped: ...`` line on stderr and exit status 1 (the failure contract,
+    :mod:`aeroplate.errors`)."""
+    if not completed:
+        sys.stderr.write(f"stopped: {message}\n")
+        raise typer.Exit(1)
+
+
+def _netcdf(path: Path, dataset) -> None:
+    from .storage import write_netcdf
+    write_netcdf(path, dataset)
 
 
 def _aero(value: str) -> str:
     from .aeroelastic import AERO_KINDS
-    from .errors import CaseError
+    from .errors import InputError
     if value not in AERO_KINDS:
-        raise CaseError(f"--aero must be 'rom' or 'full'; got {value!r}")
+        raise InputError(f"--aero must be 'rom' or 'full'; got {value!r}")
     return value
 
 
@@ -320,8 +337,8 @@ def modes(case: Optional[str] = CaseOption, json_out: bool = JsonOption,
     c = _case(case)
     targets = None if fit is None else parse_list(fit, "--fit")
     if targets is not None and (len(targets) < 2 or min(targets) <= 0):
-        from .errors import CaseError
-        raise CaseError(f"--fit must give two or more positive frequencies in Hz (E and nu "
+        from .errors import InputError
+        raise InputError(f"--fit must give two or more positive frequencies in Hz (E and nu "
                         f"are fitted together); got {fit!r}")
     plot = _out_file(plot, "--plot")
     from .structure.report import modes_report
@@ -466,13 +483,13 @@ def flutter(alpha0_deg: str = typer.Option("0,0.5,1,1.5,2", "--alpha0-deg",
     from .validation import alpha0_deg as check_alpha, parse_list, parse_range, speed as check_speed
     U = parse_range(speeds, "--speeds", positive=True, each=check_speed)
     if U.size < 2:
-        from .errors import CaseError
-        raise CaseError(f"--speeds must give at least 2 airspeeds to track the branches "
+        from .errors import InputError
+        raise InputError(f"--speeds must give at least 2 airspeeds to track the branches "
                         f"between; got {speeds!r} ({U.size} point)")
     alphas = [check_alpha(v, "--alpha0-deg") for v in parse_list(alpha0_deg, "--alpha0-deg")]
     if len(set(alphas)) != len(alphas):
-        from .errors import CaseError
-        raise CaseError(f"--alpha0-deg lists an angle twice; got {alpha0_deg!r}")
+        from .errors import InputError
+        raise InputError(f"--alpha0-deg lists an angle twice; got {alpha0_deg!r}")
     kind = _aero(aero)
     plot, vg, root_locus = (_out_file(p, n) for p, n in ((plot, "--plot"), (vg, "--vg"),
                                                           (root_locus, "--root-locus")))
@@ -559,10 +576,13 @@ def lco(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
     with Progress("lco") as progress:
         lc = _model(c, progress).limit_cycle(U, a, T, kind)
     data = lc.to_dict()
+    stopped = (f"the march stopped at t = {lc.simulated_s:.4g} s of {T:g} s: {lc.message}; "
+               f"what it computed is reported")
     if json_out:
         emit(data)
-        return
+        return _outcome(lc.completed, stopped)
     say(f"{lc.summary()}; {data['aero']}")
+    _outcome(lc.completed, stopped)
 
 
 @app.command("lco-map")
@@ -582,15 +602,15 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
     """LCO amplitude and frequency versus airspeed: marched from speed to speed, or the
     periodic branch by harmonic balance (--method hb)."""
     from .analyses.lco_map import DIRECTIONS
-    from .errors import CaseError
+    from .errors import InputError
     from .validation import alpha0_deg as check_alpha, parse_range, speed as check_speed
     a = check_alpha(alpha0_deg, "--alpha0-deg")
     U = parse_range(speeds, "--speeds", positive=True, each=check_speed)
     if direction not in DIRECTIONS:
-        raise CaseError(f"--direction must be one of {', '.join(DIRECTIONS)}; got {direction!r}")
+        raise InputError(f"--direction must be one of {', '.join(DIRECTIONS)}; got {direction!r}")
     kind, plot = _aero(aero), _out_file(plot, "--plot")
     if method not in ("march", "hb"):
-        raise CaseError(f"--method must be 'march' or 'hb'; got {method!r}")
+        raise InputError(f"--method must be 'march' or 'hb'; got {method!r}")
     out = _out_file(out, "--out")
     c = _case(case)
     if method == "hb":
@@ -602,7 +622,7 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
             branch = lco_branch_hb(system, a, float(U[-1]), speed_start=float(U[0]),
                                    stability=kind == "rom")
         data = branch.to_dict()
-        _write(out, lambda p: branch.to_xarray().to_netcdf(p, engine="h5netcdf"), data, "out")
+        _write(out, lambda p: _netcdf(p, branch.to_xarray()), data, "out")
         _write(plot, lambda p: plot_lco_branch(branch, p), data, "plot")
         if json_out:
             emit(data)
@@ -621,7 +641,7 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
         result = model.lco_map(a, U, direction, kind)
     data = result.to_dict()
     from .plots.branches import plot_lco_map
-    _write(out, lambda p: result.to_xarray().to_netcdf(p, engine="h5netcdf"), data, "out")
+    _write(out, lambda p: _netcdf(p, result.to_xarray()), data, "out")
     _write(plot, lambda p: plot_lco_map([result], p), data, "plot")
     if json_out:
         emit(data)
@@ -696,11 +716,11 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
     """Nonlinear gust response from the static equilibrium; tip statistics."""
     from . import validation as v
     from .gust_options import GUST_KINDS, from_options
-    from .errors import CaseError
+    from .errors import InputError
     U, a = v.speed(speed, "--speed"), v.alpha0_deg(alpha0_deg, "--alpha0-deg")
     T, kind = v.duration(duration, "--duration"), _aero(aero)
     if gust not in GUST_KINDS:
-        raise CaseError(f"--gust must be one of {', '.join(GUST_KINDS)}; got {gust!r}")
+        raise InputError(f"--gust must be one of {', '.join(GUST_KINDS)}; got {gust!r}")
     options = dict(
         amplitude_deg=v.amplitude_deg(gust_amplitude_deg, "--gust-amplitude-deg"),
         second_amplitude_deg=v.amplitude_deg(second_harmonic_deg, "--second-harmonic-deg"),
@@ -717,7 +737,7 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
         scale_m=_positive_or_none(scale_m, "--scale-m"),
         sigma_m_s=_positive_or_none(sigma_m_s, "--sigma-m-s"), seed=int(seed), duration=T)
     if gust != "none" and options["onset"] >= T:
-        raise CaseError(f"--gust-onset {options['onset']:g} s is at or after the end of the run "
+        raise InputError(f"--gust-onset {options['onset']:g} s is at or after the end of the run "
                         f"(--duration {T:g} s): the gust would never act; expected an onset "
                         f"before {T:g} s")
     if gust != "turbulence":
@@ -740,11 +760,13 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
         r = model.simulate(U, a, g, T, aero=kind, transient_s=transient, keep_partial=True)
     data = r.to_dict()
     from .plots import plot_history
-    _write(out, lambda p: r.to_xarray().to_netcdf(p, engine="h5netcdf"), data, "out")
+    _write(out, lambda p: _netcdf(p, r.to_xarray()), data, "out")
     _write(plot, lambda p: plot_history(r, p), data, "plot")
+    stopped = (f"the march stopped at t = {r.simulated_s:.4g} s of {T:g} s: {r.message}; what "
+               f"it computed is reported" + (" and written" if out or plot else ""))
     if json_out:
         emit(data)
-        return
+        return _outcome(r.completed, stopped)
     t = r.tip
     h = c.geometry.thickness
     say(f"tip: mean {t.mean_deflection_m / h:.4f} h, RMS {t.rms_deflection_over_thickness:.4f} h, "
@@ -752,17 +774,18 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
         f"({r.n_steps} steps of {r.dt * 1e3:.3f} ms; {data['aero']})" +
         ("" if r.completed else f"; stopped early at t = {r.simulated_s:.4g} s of {T:g} s: "
          f"{r.message}"))
+    _outcome(r.completed, stopped)
 
 
 def _covers_statistics(lattice, speed: float, duration: float, option: str) -> None:
     """Refuse a run too short for the tip statistics (``option`` the CLI's name for it);
     dt = dx / U needs only the lattice, not the coupled system (its aerodynamics built)."""
     from .conventions import n_steps
-    from .errors import CaseError
+    from .errors import InputError
     from .signals import MIN_SAMPLES
     dt = lattice.time_step(speed)
     if n_steps(duration, dt, option) + 1 < MIN_SAMPLES:
-        raise CaseError(f"{option} must cover at least {MIN_SAMPLES - 1} time steps "
+        raise InputError(f"{option} must cover at least {MIN_SAMPLES - 1} time steps "
                         f"({MIN_SAMPLES} samples for the tip statistics): dt = dx / U = "
                         f"{dt:.3g} s at U = {speed:g} m/s; got {duration:g} s")
 
@@ -821,13 +844,13 @@ def turbulence_response_cmd(
     """RMS response to continuous turbulence: linear PSD beside linear and nonlinear Monte Carlo."""
     from . import validation as v
     from .analyses.random_response import turbulence_response
-    from .errors import CaseError
+    from .errors import InputError
     U, a = v.speed(speed, "--speed"), v.alpha0_deg(alpha0_deg, "--alpha0-deg")
     T = v.duration(duration, "--duration")
     L, sigma = _positive_or_none(scale_m, "--scale-m"), _positive_or_none(sigma_m_s,
                                                                          "--sigma-m-s")
     if not 1 <= realizations <= 10_000:
-        raise CaseError(f"--realizations must be within [1, 10000]; got {realizations}")
+        raise InputError(f"--realizations must be within [1, 10000]; got {realizations}")
     _check_turbulence_options(spectrum, L, sigma, seed)
     plot = _out_file(plot, "--plot")
     c = _case(case)
@@ -874,7 +897,7 @@ def frequency_response_cmd(
     """Tip RMS vs gust frequency: stepping the march up or down (each run from the previous
     end), or the periodic solutions by harmonic balance and continuation (--method hb)."""
     from . import validation as v
-    from .errors import CaseError
+    from .errors import InputError
     from .studies.response import DIRECTIONS, PHASES, frequency_response
     U, a = v.speed(speed, "--speed"), v.alpha0_deg(alpha0_deg, "--alpha0-deg")
     f = v.parse_range(frequencies, "--frequencies", each=v.frequency_hz)
@@ -882,19 +905,19 @@ def frequency_response_cmd(
         given = [name for name, value in (("--direction", direction), ("--phase", phase),
                                           ("--run-duration", run_duration)) if value is not None]
         if given:
-            raise CaseError(f"{', '.join(given)} appl{'ies' if len(given) == 1 else 'y'} to "
+            raise InputError(f"{', '.join(given)} appl{'ies' if len(given) == 1 else 'y'} to "
                             f"--method march; --method hb continues the whole curve")
     direction = "up" if direction is None else direction
     phase = "continuous" if phase is None else phase
     run_duration = 3.0 if run_duration is None else run_duration
     if direction not in DIRECTIONS:
-        raise CaseError(f"--direction must be 'up' or 'down'; got {direction!r}")
+        raise InputError(f"--direction must be 'up' or 'down'; got {direction!r}")
     amp = v.amplitude_deg(gust_amplitude_deg, "--gust-amplitude-deg")
     T, kind = v.duration(run_duration, "--run-duration"), _aero(aero)
     if method not in ("march", "hb"):
-        raise CaseError(f"--method must be 'march' or 'hb'; got {method!r}")
+        raise InputError(f"--method must be 'march' or 'hb'; got {method!r}")
     if phase not in PHASES:
-        raise CaseError(f"--phase must be one of {', '.join(PHASES)}; got {phase!r}")
+        raise InputError(f"--phase must be one of {', '.join(PHASES)}; got {phase!r}")
     out, plot = _out_file(out, "--out"), _out_file(plot, "--plot")
     c = _case(case)
     if method == "hb":
@@ -906,7 +929,7 @@ def frequency_response_cmd(
             curve = frequency_response_hb(system, U, a, float(f[0]), float(f[-1]),
                                           amplitude_deg=amp, stability=kind == "rom")
         data = curve.to_dict()
-        _write(out, lambda p: curve.to_xarray().to_netcdf(p, engine="h5netcdf"), data, "out")
+        _write(out, lambda p: _netcdf(p, curve.to_xarray()), data, "out")
         _write(plot, lambda p: plot_periodic_curve(curve, p), data, "plot")
         if json_out:
             emit(data)
@@ -923,17 +946,20 @@ def frequency_response_cmd(
                                 phase=phase)
     data = {"method": "march", **fr.to_dict()}
     from .plots import plot_frequency_response
-    _write(out, lambda p: fr.to_xarray().to_netcdf(p, engine="h5netcdf"), data, "out")
+    _write(out, lambda p: _netcdf(p, fr.to_xarray()), data, "out")
     _write(plot, lambda p: plot_frequency_response(fr, p), data, "plot")
+    stopped = f"the stepping {fr.stopped}; the frequencies before it are reported" + (
+        " and written" if out or plot else "")
     if json_out:
         emit(data)
-        return
+        return _outcome(fr.completed, stopped)
     if fr.computed_hz is None:
         say(f"no frequency computed ({direction}; {data['aero']}); {fr.stopped}")
-        return
+        return _outcome(fr.completed, stopped)
     # the settled runs' peak (of the range computed when the stepping stopped), the runs
     # that did not settle, where and why the stepping stopped, and what to try
     say(f"{fr.summary} ({direction}; {data['aero']})")
+    _outcome(fr.completed, stopped)
 
 
 @app.command()
@@ -989,11 +1015,11 @@ def sweep(spec: Optional[str] = typer.Argument(None, help="Sweep spec (TOML)."),
           json_out: bool = JsonOption) -> None:
     """A parameter study over any axes (U, alpha0, gust, case fields) into a resumable zarr
     store, run on dask.distributed (a local cluster by default)."""
-    from .errors import CaseError
+    from .errors import InputError
     from .sweeps import example_spec, load_spec, run_sweep
     if example:
         if spec is not None or out is not None or resume:
-            raise CaseError("sweep --example prints the example spec and runs nothing: give "
+            raise InputError("sweep --example prints the example spec and runs nothing: give "
                             "it without SPEC, --out or --resume")
         if json_out:  # stdout under --json holds one JSON object, also here
             emit({"spec": example_spec()})
@@ -1001,7 +1027,7 @@ def sweep(spec: Optional[str] = typer.Argument(None, help="Sweep spec (TOML)."),
             sys.stdout.write(example_spec())
         return
     if spec is None or out is None:
-        raise CaseError("sweep needs SPEC.toml and --out STORE (or --example)")
+        raise InputError("sweep needs SPEC.toml and --out STORE (or --example)")
     from .validation import input_path
     spec = input_path(spec, "SPEC, the path of a sweep spec (TOML),")  # a file, never text
     load_spec(spec)  # a bad spec is refused before anything runs
@@ -1011,10 +1037,13 @@ def sweep(spec: Optional[str] = typer.Argument(None, help="Sweep spec (TOML)."),
         result = run_sweep(spec, out, scheduler=scheduler, workers=workers, resume=resume,
                            progress=progress.advance)
     data = result.to_dict()
+    failed = (f"{data['failed']} of {data['n_points']} points failed; the others are in {out}, "
+              f"each failure's reason in its 'error' variable")
     if json_out:
         emit(data)
-        return
+        return _outcome(not data["failed"], failed)
     say(f"{data['done']} of {data['n_points']} points done, {data['failed']} failed, in {out}")
+    _outcome(not data["failed"], failed)
 
 
 # ----------------------------------------------------------------------------- measurements
@@ -1127,6 +1156,20 @@ def _unraisable_stop(previous):
     return hook
 
 
+def _show_warning(previous):
+    """``warnings.showwarning`` of a run: the package's own warnings (a damaged cache entry
+    rebuilt, a cache that cannot be written) as one ``warning: ...`` line on stderr, never
+    on stdout; any other warning as ``previous`` shows it."""
+    from .errors import AeroplateWarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, AeroplateWarning):
+            sys.stderr.write(f"warning: {message}\n")
+        else:
+            previous(message, category, filename, lineno, file, line)
+    return show
+
+
 def _stopped() -> int:
     """Say why the run stopped (Ctrl-C or SIGTERM) and return the shell's exit code."""
     if _STATE.get("terminated"):
@@ -1160,9 +1203,13 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, _on_sigterm)
     unraisable = sys.unraisablehook
     sys.unraisablehook = _unraisable_stop(unraisable)
+    import warnings
+    shown = warnings.showwarning
+    warnings.showwarning = _show_warning(shown)
     try:
         code = _dispatch(command, argv, AeroplateError)
     finally:
+        warnings.showwarning = shown
         sys.unraisablehook = unraisable
         if previous is signal.default_int_handler:
             signal.signal(signal.SIGINT, previous)
@@ -1191,21 +1238,31 @@ def _bad_value(exc, argv) -> str | None:
 
 
 def _dispatch(command, argv, AeroplateError) -> int:
+    """Run the command; its exit status from the failure contract (:mod:`aeroplate.errors`):
+    0 done, 1 a computation stopped, 2 bad input or usage, 69 the cluster unavailable,
+    70 an internal error, 74 cannot read or write, 130 / 143 interrupted / terminated."""
+    from .errors import (EXIT_INTERNAL, EXIT_IO, EXIT_STOPPED, EXIT_USAGE, StoppedError,
+                         exit_status)
     try:
-        command.main(args=argv, prog_name="aeroplate", standalone_mode=False)
+        # without standalone mode click returns the status of a typer.Exit (_outcome's 1)
+        code = command.main(args=argv, prog_name="aeroplate", standalone_mode=False)
+        if isinstance(code, int) and code:
+            return _stopped() if code in (130, 143) else code
     except AeroplateError as exc:
-        sys.stderr.write(f"error: {exc}\n")
-        return 2
+        code = exit_status(exc)
+        head = "stopped" if isinstance(exc, StoppedError) else "error"
+        sys.stderr.write(f"{head}: {exc}\n")
+        return code
     except KeyboardInterrupt:
         return _stopped()
     except typer.Exit as exc:
         return int(exc.exit_code or 0)
-    except OSError as exc:
+    except OSError as exc:  # one no writer turned into a StorageError: still the disk's
         if _STATE["debug"]:
             raise
         where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
         sys.stderr.write(f"error: cannot read or write{where}: {exc.strerror or exc}\n")
-        return 2
+        return EXIT_IO
     except Exception as exc:  # an unexpected error: one line unless --debug
         if _interrupted(exc):  # Ctrl-C inside compiled code surfaces as its SystemError
             return _stopped()
@@ -1220,12 +1277,13 @@ def _dispatch(command, argv, AeroplateError) -> int:
             ctx = getattr(exc, "ctx", None)
             where = getattr(ctx, "command_path", None) or "aeroplate"
             sys.stderr.write(f"error: {message} (see '{where} --help')\n")
-            return 2
+            return EXIT_USAGE
         if _STATE["debug"]:
             raise
-        sys.stderr.write(f"internal error: {type(exc).__name__}: {exc} (run with --debug for "
-                         "the traceback)\n")
-        return 1
+        sys.stderr.write(f"internal error: {type(exc).__name__}: {exc} (a bug: please report "
+                         "it; run with --debug for the traceback)\n")
+        return EXIT_INTERNAL
+    assert EXIT_STOPPED == 1  # a stopped result exits through typer.Exit(1) (_outcome)
     return 0
 
 

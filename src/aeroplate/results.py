@@ -4,18 +4,12 @@
   lattice, package version), included in every analysis result's ``to_dict()``;
 - :func:`provenance`: the attributes every NetCDF file gets (the case as TOML,
   the package version, the model labels);
-- :func:`write_atomically`: files appear complete or not at all (a temporary
-  name in the same folder, then a rename), so no reader sees half a file.
+Files are written by :mod:`aeroplate.storage`, the package's one atomic writer.
 """
 
 from __future__ import annotations
 
-import os
-import re
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Callable
 
 from ._version import __version__
 
@@ -90,45 +84,3 @@ def provenance(case, labels: ModelLabels | None = None, **settings) -> dict:
     out["case_toml"] = case.to_toml()
     out["package_version"] = __version__
     return out
-
-
-def write_atomically(path: str | Path, write: Callable[[Path], object]) -> Path:
-    """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it to ``path``.
-
-    The temporary name keeps the file's suffix, so writers that choose the format
-    by the extension (matplotlib, xarray) write the right one.
-
-    The rename is atomic on one file system, so a reader sees the old file, no
-    file, or the complete new one; a failed or interrupted write leaves no
-    partial file behind.
-    """
-    final = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=final.parent if str(final.parent) else ".",
-                               prefix=f".{final.stem}.", suffix=f".tmp{final.suffix}")
-    os.close(fd)
-    tmp_path = Path(tmp)
-    try:
-        write(tmp_path)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp_path, 0o666 & ~umask)  # mkstemp makes 0600; give the usual mode
-        os.replace(tmp_path, final)
-    except BaseException:
-        tmp_path.unlink(missing_ok=True)
-        raise
-    return final
-
-
-def atomic_temporaries(path: str | Path) -> list[Path]:
-    """The temporary files :func:`write_atomically` left beside ``path`` (writes killed
-    before their rename, which no ``finally`` removed): ``.STEM.XXXXXXXX.tmp.SUFFIX``,
-    XXXXXXXX being the eight random characters of ``tempfile.mkstemp``.
-
-    Only that exact form: a user's file such as ``.F2.notes.tmp.txt`` beside ``F2.png``
-    is not one.
-    """
-    final = Path(path)
-    folder = final.parent if str(final.parent) else Path(".")
-    form = re.compile(rf"\.{re.escape(final.stem)}\.[a-z0-9_]{{8}}\.tmp"
-                      rf"{re.escape(final.suffix)}")
-    return [p for p in folder.glob(f".{final.stem}.*") if form.fullmatch(p.name)]

@@ -119,13 +119,15 @@ def _check_taken(threads: int) -> None:
     now = current_blas_threads()
     if any(n != threads for n in now) and not _STATE.get("warned"):
         import warnings
+
+        from .errors import AeroplateWarning
         _STATE["warned"] = True
         warnings.warn(f"aeroplate could not limit the BLAS to {threads} thread(s) from this "
                       f"thread (the BLAS reports {now}): OpenBLAS ignores a thread count set "
                       f"outside the main thread once the main thread has set one; call "
                       f"aeroplate from the main thread, or set OPENBLAS_NUM_THREADS before "
                       f"Python starts, for results independent of the thread count",
-                      RuntimeWarning, stacklevel=4)
+                      AeroplateWarning, stacklevel=4)
 
 
 def blas_limited(func):

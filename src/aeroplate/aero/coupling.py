@@ -27,7 +27,6 @@ import numpy as np
 from ..conventions import NORMALWASH_PER_RADIAN, incidence_normalwash
 from ..errors import CaseError
 from ..geometry import Planform
-from ..structure import StructuralModel
 from .._arrays import readonly as _readonly
 from .vlm import VortexLattice, _positive_speed
 
@@ -77,9 +76,15 @@ class AeroelasticCoupling:
         return -s * WT @ lattice.L1, -s * WT @ lattice.L2
 
 
-def shapes_on_lattice_points(structure: StructuralModel, planform: Planform,
+def shapes_on_lattice_points(structure, planform: Planform,
                              points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """W, W_x at points (2, n), extrapolated linearly ahead of the leading edge."""
+    """W, W_x at points (2, n), extrapolated linearly ahead of the leading edge.
+
+    ``structure`` is anything with ``shapes(points (2, n))`` returning the mode values and
+    x-slopes there (``.value``, ``.dx``: (n, n_modes)), e.g. a
+    :class:`~aeroplate.structure.StructuralModel`: the lattice layer does not import the
+    structure layer (docs/architecture.md).
+    """
     x, y = np.asarray(points, dtype=float)
     x_le = planform.leading_edge_x(y)
     outside = x < x_le
@@ -89,9 +94,9 @@ def shapes_on_lattice_points(structure: StructuralModel, planform: Planform,
     return value, sh.dx, outside
 
 
-def coupling(structure: StructuralModel, lattice: VortexLattice,
-             planform: Planform) -> AeroelasticCoupling:
-    """Evaluate the modes at the collocation and load points of a lattice."""
+def coupling(structure, lattice: VortexLattice, planform: Planform) -> AeroelasticCoupling:
+    """Evaluate the modes at the collocation and load points of a lattice (``structure``:
+    anything with ``shapes(points)``, as :func:`shapes_on_lattice_points` takes)."""
     L = lattice.layout
     cv, cs, _ = shapes_on_lattice_points(structure, planform, L.collocation_points)
     lv, _, outside = shapes_on_lattice_points(structure, planform,

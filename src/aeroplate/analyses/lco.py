@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..aeroelastic import CoupledSystem, MarchResult
-from ..errors import ConvergenceError, DivergenceError
+from ..errors import ConvergenceError, DivergenceError, Outcome
 from ..results import ModelLabels, model_labels, provenance
 from ..signals import dominant_frequency, rms_about_mean
 from ..runtime import blas_limited
@@ -31,7 +31,7 @@ SETTLED_GROWTH = 0.02
 
 
 @dataclass(frozen=True)
-class LimitCycle:
+class LimitCycle(Outcome):
     """Tip response of a free (no gust) run.
 
     Attributes
@@ -71,7 +71,8 @@ class LimitCycle:
     @property
     def status(self) -> str:
         """"settled" (a limit cycle), "decaying", "growing" (a completed run whose RMS
-        still changes by 2 % or more) or "stopped" (the march stopped early)."""
+        still changes by 2 % or more) or "stopped" (the march stopped early: the failure
+        contract of :mod:`aeroplate.errors`, ``raise_for_status()`` raises it)."""
         if not self.completed:
             return "stopped"
         if self.settled:

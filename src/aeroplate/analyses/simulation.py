@@ -17,7 +17,7 @@ import numpy as np
 
 from ..aeroelastic import CoupledSystem, MarchResult, MarchState
 from ..conventions import n_steps as count_steps
-from ..errors import CaseError
+from ..errors import CaseError, Outcome
 from ..gusts import Gust, NoGust
 from ..results import ModelLabels, model_labels, provenance
 from ..signals import dominant_frequency, rms_about_mean, steady_start
@@ -41,7 +41,7 @@ class SensorStatistics:
 
 
 @dataclass(frozen=True)
-class SimulationResult:
+class SimulationResult(Outcome):
     """A gust-response run.
 
     Attributes
@@ -77,6 +77,12 @@ class SimulationResult:
     message: str = "completed"
 
     @property
+    def status(self) -> str:
+        """"completed", or "stopped" when the march stopped early (the failure contract of
+        :mod:`aeroplate.errors`: ``raise_for_status()`` raises it)."""
+        return "completed" if self.completed else "stopped"
+
+    @property
     def simulated_s(self) -> float:
         """The time of the last step, s: for a completed run the duration rounded to whole
         steps (``n_steps`` dt), for a stopped one where it stopped."""
@@ -104,7 +110,7 @@ class SimulationResult:
                         "dominant_frequency_hz": t.dominant_frequency_hz},
                 "dt_s": self.dt, "n_steps": self.n_steps,
                 "steady_from_s": float(self.time[self.steady_from]), "settled": self.settled,
-                "completed": self.completed, "message": self.message,
+                "status": self.status, "completed": self.completed, "message": self.message,
                 "simulated_s": self.simulated_s,
                 "gust": self.settings["gust"], **self.labels.to_dict()}
 

@@ -26,7 +26,6 @@ from __future__ import annotations
 import csv
 import difflib
 import math
-import os
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -643,18 +642,11 @@ def load_campaign(path: str | Path) -> Campaign:
 # ----------------------------------------------------------------------------- writing
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write a file under a temporary name in the same folder, then rename it into place."""
+    """Write a file atomically (its folder made first), through :mod:`aeroplate.storage`."""
+    from ..storage import write_bytes
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    tmp = p.with_name(f".{p.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, p)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return p
+    return write_bytes(p, data)
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
@@ -680,15 +672,8 @@ def write_netcdf(path: str | Path, columns: Mapping[str, np.ndarray], units: Map
             for k, v in columns.items() if k != time_column}
     ds = xr.Dataset(data, coords={time_column: (time_column, t, {"units": units[time_column]})},
                     attrs=dict(attrs or {}))
-    p = Path(path)
-    tmp = p.with_name(f".{p.name}.{os.getpid()}.tmp")
-    try:
-        ds.to_netcdf(tmp, engine="h5netcdf")
-        os.replace(tmp, p)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return p
+    from ..storage import write_netcdf as write
+    return write(path, ds)
 
 
 def write_uff58(path: str | Path, columns: Mapping[str, np.ndarray], units: Mapping[str, str],
@@ -696,8 +681,7 @@ def write_uff58(path: str | Path, columns: Mapping[str, np.ndarray], units: Mapp
     """A UFF-58 file (binary): one dataset per channel, even abscissa (needs pyuff)."""
     import pyuff
 
-    p = Path(path)
-    tmp = p.with_name(f".{p.name}.{os.getpid()}.tmp")
+    from ..storage import write_atomically
     t = np.asarray(columns[time_column], dtype=float)
     sets = []
     for k, (name, v) in enumerate((n, v) for n, v in columns.items() if n != time_column):
@@ -707,63 +691,13 @@ def write_uff58(path: str | Path, columns: Mapping[str, np.ndarray], units: Mapp
             abscissa_spec_data_type=17, ordinate_spec_data_type=0, orddenom_spec_data_type=0,
             z_axis_spec_data_type=0, abscissa_axis_units_lab=units[time_column],
             ordinate_axis_units_lab=units[name]))
-    try:
-        if tmp.exists():
-            tmp.unlink()
-        pyuff.UFF(str(tmp)).write_sets(sets, mode="add")
-        os.replace(tmp, p)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return p
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            raise ValueError(f"cannot write {v} to the manifest")
-        r = repr(v)
-        return r if any(c in r for c in ".eE") else r + ".0"
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+    # into the temporary file the writer made (empty): "add" writes every set
+    return write_atomically(path, lambda tmp: pyuff.UFF(str(tmp)).write_sets(sets, mode="add"))
 
 
 def manifest_toml(document: Mapping[str, Any], header: str = "") -> str:
-    """Serialise a manifest: tables of scalars, nested tables, and arrays of tables."""
-    out: list[str] = [f"# {line}" if line else "#" for line in header.splitlines()]
+    """Serialise a manifest (tables of scalars, nested tables, arrays of tables) with the
+    package's one TOML writer."""
+    from .._toml import dumps
+    return dumps(dict(document), header=header)
 
-    def emit(prefix: str, body: Mapping[str, Any], array: bool = False) -> None:
-        nested, arrays, scalars = [], [], []
-        for k, v in body.items():
-            if v is None:
-                continue
-            if isinstance(v, Mapping):
-                nested.append((k, v))
-            elif isinstance(v, (list, tuple)) and v and all(isinstance(x, Mapping) for x in v):
-                arrays.append((k, v))
-            else:
-                scalars.append(f"{k} = {_toml_value(v)}")
-        if array or scalars:   # a table holding only sub-tables needs no header of its own
-            out.append("")
-            out.append(f"[[{prefix}]]" if array else f"[{prefix}]")
-            out.extend(scalars)
-        for k, v in nested:
-            emit(f"{prefix}.{k}", v)
-        for k, v in arrays:
-            for item in v:
-                emit(f"{prefix}.{k}", item, array=True)
-
-    for key, value in document.items():
-        if isinstance(value, (list, tuple)):
-            for item in value:
-                emit(key, item, array=True)
-        else:
-            emit(key, value)
-    return "\n".join(out).lstrip("\n") + "\n"

@@ -60,12 +60,13 @@ fallen below 4 % of its start before aerodynamic damping is counted."""
 
 def model_of(case):
     """A built model from a Case, a built model (returned as is), or None (the default case)."""
-    import aeroplate
+    from ..case import Case
+    from ..model import build
 
     if case is None:
-        return aeroplate.build(aeroplate.Case.default())
-    if isinstance(case, aeroplate.Case):
-        return aeroplate.build(case)
+        return build(Case.default())
+    if isinstance(case, Case):
+        return build(case)
     if hasattr(case, "simulate") and hasattr(case, "case"):
         return case
     raise CaseError(f"case must be an aeroplate.Case, a built model or None; got "

@@ -14,7 +14,6 @@ switch), each file written under a temporary name and renamed into place.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -42,14 +41,8 @@ def _save(fig, path: Path, title: str, synthetic: bool) -> Path:
     fig.subplots_adjust(left=0.11, right=0.97, bottom=0.1 if n_rows == 1 else 0.07,
                         top=0.9 if n_rows == 1 else 0.93, hspace=0.38)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        fig.savefig(tmp, dpi=100, format="png")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    from ..storage import write_figure
+    return write_figure(path, fig, dpi=100, format="png")
 
 
 def _safe(text: str) -> str:

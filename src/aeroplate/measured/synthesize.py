@@ -49,7 +49,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..errors import CaseError
 from .campaign import (
     MANIFEST,
@@ -90,9 +90,9 @@ def truth_case(case=None):
     ``rom.selection = "slowest-excluding-wake-relaxation"``, on ``case`` (default case
     when None).
     """
-    import aeroplate
+    from ..case import Case
 
-    c = aeroplate.Case.default() if case is None else case
+    c = Case.default() if case is None else case
     return dataclasses.replace(
         c, modes=dataclasses.replace(c.modes, condensation="full"),
         lattice=dataclasses.replace(c.lattice, load_point="centre"),

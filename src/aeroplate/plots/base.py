@@ -26,11 +26,15 @@ PLOT_FORMATS = ("png", "pdf", "svg")
 
 
 def save(fig, path: str | Path, dpi: int = 100, bbox_inches: str | None = None) -> Path:
-    """Write a figure (PNG, or PDF / SVG by the suffix: :data:`PLOT_FORMATS`) and close it;
+    """Write a figure atomically (PNG, or PDF / SVG by the suffix: :data:`PLOT_FORMATS`) and
+    close it;
     ``bbox_inches="tight"`` fits the image to what is drawn (text outside the axes too)."""
+    from ..storage import write_figure
     out = Path(path)
     fmt = out.suffix.lstrip(".").lower()
-    fig.savefig(out, dpi=dpi, format=fmt if fmt in PLOT_FORMATS else "png",
-                bbox_inches=bbox_inches)
-    pyplot().close(fig)
+    try:  # atomically, through the package's one writer
+        write_figure(out, fig, dpi=dpi, format=fmt if fmt in PLOT_FORMATS else "png",
+                     bbox_inches=bbox_inches)
+    finally:
+        pyplot().close(fig)
     return out

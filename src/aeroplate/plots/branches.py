@@ -30,7 +30,10 @@ def _figure(width: float, height: float):
 
 def _save(fig, path):
     if path is not None:
-        fig.savefig(Path(path), dpi=130)
+        from ..storage import write_figure
+        from .base import PLOT_FORMATS
+        fmt = Path(path).suffix.lstrip(".").lower()
+        write_figure(Path(path), fig, dpi=130, format=fmt if fmt in PLOT_FORMATS else "png")
     return fig
 
 

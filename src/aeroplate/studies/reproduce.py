@@ -29,7 +29,7 @@ from .._version import __version__
 from ..case import Case
 from ..errors import CaseError
 from ..plots.base import save
-from ..results import atomic_temporaries, write_atomically
+from ..storage import atomic_temporaries, write_netcdf, write_text
 from .figures import (EXCLUDING, FIGURES, GUST_DEG, PUBLISHED_CONFIGURATION, SHARED_RUNS,
                       StudySettings, study_system)
 from ..runtime import blas_limited
@@ -142,10 +142,8 @@ def _write_figure(folder: Path, name: str, fig, settings: StudySettings) -> None
     """
     (folder / f"{name}.nc").unlink(missing_ok=True)
     image = _stamped(fig.figure, settings, name)
-    write_atomically(folder / f"{name}.png",
-                     lambda p, f=image: save(f, p, bbox_inches="tight"))
-    write_atomically(folder / f"{name}.nc",
-                     lambda p, ds=fig.data: ds.to_netcdf(p, engine="h5netcdf"))
+    save(image, folder / f"{name}.png", bbox_inches="tight")  # atomic, as every writer
+    write_netcdf(folder / f"{name}.nc", fig.data)
 
 
 _computing: list = []  # [(folder, names)] while a worker computes: left unfinished if
@@ -306,8 +304,7 @@ def _reproduce_in(folder: Path, names, settings: StudySettings, n_proc: int, for
     lines += [f"| {f} | {was_complete if f in skipped else f'{t:.1f}'} |"
               for f, t in timings.items()]
     lines += ["", "The case that ran:", "", "```toml", settings.case_toml.rstrip(), "```"]
-    write_atomically(folder / "summary.md",
-                     lambda p: p.write_text("\n".join(lines) + "\n"))
+    write_text(folder / "summary.md", "\n".join(lines) + "\n")
     return Reproduction(folder, tuple(names), timings, tuple(skipped), settings.configuration,
                         tuple(rows), time.perf_counter() - t_start, n_proc)
 

@@ -21,7 +21,7 @@ from ..aeroelastic import CoupledSystem
 from ..analyses.diagnosis import LeastDampedBranch, least_damped_branch
 from ..analyses.simulation import simulate
 from .. import validation
-from ..errors import AeroplateError, CaseError
+from ..errors import AeroplateError, CaseError, Outcome
 from ..gusts import Harmonic, NoGust, Sweep
 from ..results import ModelLabels, model_labels, provenance
 from ..signals import amplitude_spectrum, dominant_frequency
@@ -56,7 +56,7 @@ def _hz_list(values, most: int = 8) -> str:
 
 
 @dataclass(frozen=True)
-class FrequencyResponse:
+class FrequencyResponse(Outcome):
     """Tip response against gust frequency at fixed (U, alpha0), in the order stepped.
 
     Attributes
@@ -98,9 +98,19 @@ class FrequencyResponse:
     linearization: LeastDampedBranch | None = None
 
     @property
+    def status(self) -> str:
+        """"completed", or "stopped" when the stepping stopped before its last frequency
+        (the failure contract of :mod:`aeroplate.errors`; the peak is then the largest
+        settled response of :attr:`computed_hz` only)."""
+        return "stopped" if self.stopped else "completed"
+
+    @property
+    def message(self) -> str:
+        return self.stopped or "completed"
+
+    @property
     def completed(self) -> bool:
-        """The stepping reached every frequency (else ``peak_frequency_hz`` is the largest
-        response of :attr:`computed_hz` only)."""
+        """Every frequency (speed) was reached."""
         return not self.stopped
 
     @property
@@ -174,7 +184,8 @@ class FrequencyResponse:
                 "peak_frequency_hz": self.peak_frequency_hz,
                 "peak_rms_deflection_over_thickness": self.peak_rms_over_thickness,
                 "unsettled_hz": list(self.unsettled_hz), "direction": self.direction,
-                "phase": self.phase, "stopped": self.stopped, "completed": self.completed,
+                "phase": self.phase, "stopped": self.stopped, "status": self.status,
+                "completed": self.completed,
                 "stopped_hz": self.stopped_hz, "growth_from_hz": self.growth_from_hz,
                 "computed_hz": None if computed is None else list(computed),
                 "linearization": None if self.linearization is None else
@@ -365,7 +376,7 @@ def frequency_responses(system: CoupledSystem, conditions, frequencies,
 
 
 @dataclass(frozen=True)
-class SpeedResponse:
+class SpeedResponse(Outcome):
     """Tip response against airspeed at a fixed gust frequency (each run from its static state).
 
     Attributes
@@ -389,6 +400,21 @@ class SpeedResponse:
     labels: ModelLabels
     case: object
     settled: np.ndarray | None = None
+
+    @property
+    def status(self) -> str:
+        """"completed", or "stopped" when a run failed (that speed and those above are
+        NaN; :mod:`aeroplate.errors`)."""
+        return "stopped" if self.stopped else "completed"
+
+    @property
+    def message(self) -> str:
+        return self.stopped or "completed"
+
+    @property
+    def completed(self) -> bool:
+        """Every frequency (speed) was reached."""
+        return not self.stopped
 
     def settled_max(self, variable: str = "rms_deflection_over_thickness",
                     ) -> tuple[float, float]:

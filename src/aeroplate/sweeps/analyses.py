@@ -244,8 +244,9 @@ class AnalysisKind:
 @functools.lru_cache(maxsize=8)
 def model_for(case_toml: str):
     """The built model of a case TOML (memoized per process: a worker builds a case once)."""
-    import aeroplate
-    return aeroplate.build(aeroplate.Case.from_toml_string(case_toml))
+    from ..case import Case
+    from ..model import build
+    return build(Case.from_toml_string(case_toml))
 
 
 def _system(model, settings, nonlinear: bool = True):

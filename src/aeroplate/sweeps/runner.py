@@ -478,9 +478,8 @@ def _foreign_worker(me: dict) -> str:
     """What is wrong with a worker whose identity differs from this process's."""
     import os
 
-    import aeroplate
     version, fingerprint = _expected_identity()
-    here = os.path.dirname(aeroplate.__file__)
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the package
     who = f"worker {me.get('worker', '?')} (host {me.get('host', '?')}, Python " \
           f"{me.get('python', '?')})"
     if "error" in me:

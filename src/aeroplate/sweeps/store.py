@@ -40,7 +40,6 @@ import hashlib
 import json
 import os
 import shutil
-import tempfile
 import warnings
 from pathlib import Path
 
@@ -49,6 +48,7 @@ import numpy as np
 from .._locks import exclusive_lock
 from .._version import __version__
 from ..errors import CaseError
+from ..storage import write_directory
 from .analyses import STATUS_PENDING
 from .spec import StudySet, SweepSpec, axis_coordinate
 
@@ -118,14 +118,10 @@ def _template(spec: SweepSpec):
     return xr.Dataset(data, coords=coords, attrs=attrs), encoding
 
 
-def _rename_into_place(tmp: Path, final: Path) -> None:
-    try:
-        os.rename(tmp, final)
-    except OSError as exc:
-        if final.exists():  # another run created it between our check and now
-            raise CaseError(f"--out {str(final)!r} was created by another run meanwhile; "
-                            "resume it with --resume, or choose a new path") from None
-        raise CaseError(f"cannot create the store {str(final)!r}: {exc}") from None
+def _created_meanwhile(final: Path) -> CaseError:
+    """The error of a store another run created between our check and our rename."""
+    return CaseError(f"--out {str(final)!r} was created by another run meanwhile; "
+                     "resume it with --resume, or choose a new path")
 
 
 def remove_stale_temporaries(path: str | Path) -> list[Path]:
@@ -144,17 +140,13 @@ def remove_stale_temporaries(path: str | Path) -> list[Path]:
 
 def create(path: str | Path, spec: SweepSpec) -> None:
     """Create the store of a sweep, every point pending (atomic: temporary dir + rename)."""
-    final = Path(path)
     ds, encoding = _template(spec)
-    tmp = Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}.", suffix=".tmp"))
-    try:
+
+    def build(tmp: Path) -> None:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # zarr v3: consolidated metadata not in the spec
             ds.to_zarr(tmp, mode="w", encoding=encoding, consolidated=True, zarr_format=3)
-        _rename_into_place(tmp, final)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    write_directory(path, build, _created_meanwhile)
 
 
 def set_key(studies: StudySet) -> str:
@@ -167,9 +159,8 @@ def create_set(path: str | Path, studies: StudySet) -> None:
     """Create the store of a StudySet: a root group (the spec in its attributes) with one
     group per study, every point pending (atomic: temporary dir + rename)."""
     import zarr
-    final = Path(path)
-    tmp = Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}.", suffix=".tmp"))
-    try:
+
+    def build(tmp: Path) -> None:
         zarr.open_group(str(tmp), mode="w", zarr_format=3, attributes={
             "spec_toml": studies.text, "studies": [n for n, _ in studies.studies],
             "sweep_key": set_key(studies), "package_version": __version__,
@@ -179,10 +170,7 @@ def create_set(path: str | Path, studies: StudySet) -> None:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # zarr v3: consolidated metadata not in the spec
             zarr.consolidate_metadata(str(tmp))
-        _rename_into_place(tmp, final)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    write_directory(path, build, _created_meanwhile)
 
 
 LOCK_SUFFIX = ".lock"
