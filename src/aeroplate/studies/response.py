@@ -55,8 +55,28 @@ def _hz_list(values, most: int = 8) -> str:
     return text + (f" and {len(values) - most} more" if len(values) > most else "")
 
 
+class _Stopped(Outcome):
+    """The failure contract (:mod:`aeroplate.errors`) of a study whose ``stopped`` field is
+    empty or says where and why it stopped: the values after that point are NaN."""
+
+    @property
+    def status(self) -> str:
+        """"completed", or "stopped" when a run failed before the last frequency (speed)."""
+        return "stopped" if self.stopped else "completed"
+
+    @property
+    def message(self) -> str:
+        return self.stopped or "completed"
+
+    @property
+    def completed(self) -> bool:
+        """Every frequency (speed) was reached (else the peak is that of what was
+        computed)."""
+        return not self.stopped
+
+
 @dataclass(frozen=True)
-class FrequencyResponse(Outcome):
+class FrequencyResponse(_Stopped):
     """Tip response against gust frequency at fixed (U, alpha0), in the order stepped.
 
     Attributes
@@ -96,22 +116,6 @@ class FrequencyResponse(Outcome):
     final_state: object = None
     stopped_hz: float | None = None
     linearization: LeastDampedBranch | None = None
-
-    @property
-    def status(self) -> str:
-        """"completed", or "stopped" when the stepping stopped before its last frequency
-        (the failure contract of :mod:`aeroplate.errors`; the peak is then the largest
-        settled response of :attr:`computed_hz` only)."""
-        return "stopped" if self.stopped else "completed"
-
-    @property
-    def message(self) -> str:
-        return self.stopped or "completed"
-
-    @property
-    def completed(self) -> bool:
-        """Every frequency (speed) was reached."""
-        return not self.stopped
 
     @property
     def computed_hz(self) -> tuple[float, float] | None:
@@ -376,7 +380,7 @@ def frequency_responses(system: CoupledSystem, conditions, frequencies,
 
 
 @dataclass(frozen=True)
-class SpeedResponse(Outcome):
+class SpeedResponse(_Stopped):
     """Tip response against airspeed at a fixed gust frequency (each run from its static state).
 
     Attributes
@@ -400,21 +404,6 @@ class SpeedResponse(Outcome):
     labels: ModelLabels
     case: object
     settled: np.ndarray | None = None
-
-    @property
-    def status(self) -> str:
-        """"completed", or "stopped" when a run failed (that speed and those above are
-        NaN; :mod:`aeroplate.errors`)."""
-        return "stopped" if self.stopped else "completed"
-
-    @property
-    def message(self) -> str:
-        return self.stopped or "completed"
-
-    @property
-    def completed(self) -> bool:
-        """Every frequency (speed) was reached."""
-        return not self.stopped
 
     def settled_max(self, variable: str = "rms_deflection_over_thickness",
                     ) -> tuple[float, float]:
