@@ -4,7 +4,7 @@ Run: python benchmarks/bench_batch.py [--json] [--cases N] [--duration S] [--rep
 
 The same cases (nonlinear ROM, speeds 15-33 m/s, alpha0 0-2 deg, a small
 perturbation of modes 1-3, every other case in a harmonic gust, 0.5 s each) are
-marched (a) one by one with the compiled single-case ``system.march`` and (b)
+marched (a) one by one with the compiled single march ``system.march`` and (b)
 together with ``march_batch`` on numba's threads, storing the full histories or
 only the tip.  The static equilibria are computed once, before timing, and
 passed to both.  Times are the minimum of ``--repeat`` repeats (the machine is
@@ -33,6 +33,7 @@ import json  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
+from _unit import machine_unit_s  # noqa: E402
 
 
 def best(fn, repeat, cpu=False):
@@ -71,32 +72,6 @@ def cases_for(system, n_cases, duration):
         out.append(BatchCase(U, alpha, duration, perturbation=pert, initial=statics[key],
                              gust_normalwash=gust))
     return out
-
-
-def original_kernel(system, cases):
-    """The cases through the original single-case kernel (``march_kernel``), as the loop of
-    ``system.march`` was before the batched loop replaced it (same start states)."""
-    from aeroplate.aeroelastic.kernel import march_kernel
-    from aeroplate.aeroelastic.march import start_state
-    from aeroplate.aeroelastic.operators import step_operators
-
-    cubic = system.structure.cubic
-    nw = system.lattice.n_wing
-    args = []
-    for c in cases:
-        steps = int(round(c.duration / system.blocks(c.speed).dt))
-        _, q, v, a = start_state(system, c.speed, c.alpha0_deg, steps, c.initial,
-                                 c.perturbation, None, c.gust_normalwash)
-        wg = np.zeros((1, nw)) if c.gust_normalwash is None else c.gust_normalwash
-        args.append((q, v, a, steps, *step_operators(system, c.speed, c.alpha0_deg),
-                     np.ascontiguousarray(wg), c.gust_normalwash is not None, True,
-                     cubic.cubic_index, cubic.coefficients, cubic.quadratic_index,
-                     cubic.jacobian_coefficients, 1e-10, 25,
-                     np.ascontiguousarray(system.tip_shape), 1e3 * system.structure.thickness))
-
-    def run():
-        return [march_kernel(*a) for a in args]
-    return run
 
 
 def uneven_batch(rom, cases, repeat):
@@ -192,9 +167,7 @@ def main(argv=None) -> dict:
     t_single, runs = best(single, args.repeat)
     t_batch, cpu_batch, batch = best(lambda: march_batch(rom, cases), args.repeat, cpu=True)
     t_tip, tip = best(lambda: march_batch(rom, cases, history="tip"), args.repeat)
-    original = original_kernel(rom, cases)
-    original()  # compile (or load the cache)
-    t_orig, _ = best(original, args.repeat)
+    unit = machine_unit_s()
     steps = sum(r.q.shape[0] - 1 for r in runs)
     identical = all(np.array_equal(r.q, b.q) and np.array_equal(r.v, b.v)
                     for r, b in zip(runs, batch.results()))
@@ -204,8 +177,9 @@ def main(argv=None) -> dict:
            "speedup": t_single / t_batch,
            "batched_tip_only_us_per_case_step": t_tip / steps * 1e6,
            "speedup_tip_only": t_single / t_tip,
-           "original_kernel_us_per_case_step": t_orig / steps * 1e6,
-           "speedup_vs_original_kernel": t_orig / t_batch,
+           "machine_unit_s": unit,
+           "single_per_case_step_in_units": t_single / steps / unit,
+           "batched_per_case_step_in_units": t_batch / steps / unit,
            "case_steps": int(steps),
            "newton_iterations_per_step":
                float(sum(r.newton_iterations.sum() for r in runs) / steps),
@@ -227,12 +201,12 @@ def main(argv=None) -> dict:
               f"numba threads {out['numba_threads']} ({out['numba_threading_layer']}), "
               f"BLAS threads {out['blas_threads']}, load {out['load_average_1min']:.2f}, "
               f"batch CPU / wall {out['batched_cpu_over_wall']:.2f}")
-        print(f"original single-case kernel    {out['original_kernel_us_per_case_step']:7.2f} us "
-              "per case-step")
-        print(f"single-case march, in a loop   {out['single_us_per_case_step']:7.2f} us")
+        print(f"machine unit (5 eig of 400 x 400) {unit:.3f} s")
+        print(f"single-case march, in a loop   {out['single_us_per_case_step']:7.2f} us per "
+              f"case-step ({out['single_per_case_step_in_units'] * 1e6:.2f} units x 1e-6)")
         print(f"batched, full histories        {out['batched_us_per_case_step']:7.2f} us   "
-              f"({out['speedup']:.1f}x the march, {out['speedup_vs_original_kernel']:.1f}x the "
-              "original kernel; targets 8x and <= 3 us)")
+              f"({out['speedup']:.1f}x the march; "
+              f"{out['batched_per_case_step_in_units'] * 1e6:.2f} units x 1e-6)")
         tip_only = out["batched_tip_only_us_per_case_step"]
         print(f"batched, tip and final state   {tip_only:7.2f} us   "
               f"({out['speedup_tip_only']:.1f}x)")

@@ -227,34 +227,25 @@ def test_structured_full_order_step_equals_the_dense_one(default_model):
     assert np.array_equal(Q, fast.result(1).q) and np.array_equal(a_end, fast.final_aero[1])
 
 
-def test_single_case_entry_equals_the_original_march_kernel(rom):
-    # march() runs compiled_march (the batched loop for one case).  Its products are
-    # reorganized (the von Karman force and Jacobian gather their monomials and apply the
-    # coefficients by one BLAS product each), which changes the last bits of every step:
-    # measured on these cases 0.6-4e-14 of the largest coordinate after 61-142 steps of
-    # a gust case past the mode-8 onset (12.76 m/s with this rule; below the 34 m/s
-    # modes 1-3 onset), with the same Newton iteration counts.  1e-12
-    # bounds that with margin; a wrong term or sign of the algorithm would be 1e-3 or more.
-    from aeroplate.aeroelastic.kernel import march_kernel
-    from aeroplate.aeroelastic.operators import step_operators
+def test_the_compiled_march_equals_the_numpy_oracle_in_a_gust(rom):
+    # march() runs the package's one compiled step (kernel._march_case, a batch of one),
+    # whose products are reorganized for speed (BLAS products into buffers, the von Karman
+    # force and Jacobian gathering their monomials); the numpy oracle is written from the
+    # equations (march.numpy_oracle_march).  A gust case past the mode-8 onset (12.76 m/s
+    # with this rule; below the 34 m/s modes 1-3 onset): measured 0.6-4e-14 of the largest
+    # coordinate apart after 61-142 steps, with the same Newton iteration counts; 1e-12
+    # bounds that with margin, and a wrong term or sign of the algorithm would be 1e-3.
     c = _mixed_cases(rom)[2]
-    steps = int(round(c.duration / rom.blocks(c.speed).dt))
-    _, q, v, a = start_state(rom, c.speed, c.alpha0_deg, steps, perturbation=c.perturbation,
-                             wg=c.gust_normalwash)
-    ref = march_kernel(q, v, a, steps, *step_operators(rom, c.speed, c.alpha0_deg),
-                       np.ascontiguousarray(c.gust_normalwash), True, True,
-                       rom.structure.cubic.cubic_index, rom.structure.cubic.coefficients,
-                       rom.structure.cubic.quadratic_index,
-                       rom.structure.cubic.jacobian_coefficients, 1e-10, 25,
-                       np.ascontiguousarray(rom.tip_shape), 1e3 * rom.structure.thickness)
-    run = _single(rom, c)
-    Q, V, iters, status, k, a_end = ref
-    assert status == 0 and k == steps and run.q.shape == Q.shape
-    np.testing.assert_allclose(run.q, Q, rtol=0, atol=1e-12 * np.abs(Q).max())
-    np.testing.assert_allclose(run.v, V, rtol=0, atol=1e-12 * np.abs(V).max())
-    np.testing.assert_allclose(run.final_aero_state, a_end, rtol=0,
-                               atol=1e-12 * np.abs(a_end).max())
-    assert np.array_equal(iters, run.newton_iterations)
+    kw = dict(perturbation=c.perturbation, gust_normalwash=c.gust_normalwash)
+    run = rom.march(c.speed, c.alpha0_deg, c.duration, **kw)
+    ref = rom.march(c.speed, c.alpha0_deg, c.duration, compiled=False, **kw)
+    assert run.completed and ref.completed and run.q.shape == ref.q.shape
+    np.testing.assert_allclose(run.q, ref.q, rtol=0, atol=1e-12 * np.abs(ref.q).max())
+    # v' = 2 (q' - q) / dt - v amplifies round-off (an explicit inverse against LU)
+    np.testing.assert_allclose(run.v, ref.v, rtol=0, atol=1e-10 * np.abs(ref.v).max())
+    np.testing.assert_allclose(run.final_aero_state, ref.final_aero_state, rtol=0,
+                               atol=1e-12 * np.abs(ref.final_aero_state).max())
+    assert np.array_equal(run.newton_iterations, ref.newton_iterations)
 
 
 def test_bad_input_is_refused_before_any_work(default_model, rom, monkeypatch):

@@ -30,13 +30,13 @@ import numpy as np
 
 from .. import validation
 from .._arrays import readonly
-from ..conventions import incidence_normalwash, n_steps as count_steps
+from ..conventions import n_steps as count_steps
 from ..errors import CaseError, ConvergenceError
 from .blocks import speed_blocks
 from .interruptible import KERNEL_LOCK as _KERNEL_LOCK, interruptible as _interruptible
 from .march import STATUS_MESSAGES as MARCH_MESSAGES, MarchResult, MarchState, both_starts, \
     gust_array, march_error, real_part, start_state
-from .operators import AERO_STEPS, _lattice_args, _no_lattice, lattice_step, step_operators
+from .operators import AERO_STEPS, compiled_inputs, step_operators
 from .statespace import FullOrderAero
 from ..runtime import blas_limited
 
@@ -464,8 +464,6 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
     """
     import numba
 
-    from .kernel import jacobian_pairs
-
     if isinstance(cases, (BatchCase, Mapping, str, bytes)) or not isinstance(cases, Iterable):
         raise CaseError(f"cases must be a sequence of BatchCase (or mappings of their fields); "
                         f"got {type(cases).__name__}"
@@ -502,7 +500,7 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
     wgs = [None if c.gust_normalwash is None else gust_array(
         c.gust_normalwash, k, nw, f"cases[{i}].gust_normalwash")
         for i, (c, k) in enumerate(checked)]
-    statics, ops, starts, steps, gusts, ev, eq_ = [], [], [], [], [], [], []
+    statics, ops, starts, steps, gusts, blocks = [], [], [], [], [], []
     requested = np.array([k for _, k in checked], dtype=np.int64)
     static_errors = [None] * nc
     eq_memo, ops_memo = {}, {}
@@ -531,9 +529,7 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
         if okey not in ops_memo:
             ops_memo[okey] = step_operators(system, c.speed, c.alpha0_deg)
         statics.append(eq)
-        b = speed_blocks(system, c.speed)  # memoized: the blocks start_state has just used
-        ev.append(b.Ev)
-        eq_.append(b.Eq)
+        blocks.append(speed_blocks(system, c.speed))  # memoized: start_state just used them
         ops.append(ops_memo[okey])
         starts.append((q, v, a))
         steps.append(k)
@@ -541,68 +537,28 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
 
     steps = np.array(steps, dtype=np.int64)
     m = int(steps.max())
-
-    def stack(name, dense=True):
-        if structured and not dense:
-            return np.zeros((nc, 1, n))
-        return np.ascontiguousarray(np.stack([getattr(o, name) for o in ops]))
-
-    o0 = ops[0]
-    Ev = np.ascontiguousarray(np.stack(ev))
-    Eq = np.ascontiguousarray(np.stack(eq_))
-    w_alpha = np.stack([incidence_normalwash(c.alpha0_deg, nw) for c in cases])
-    has_gust = np.array([g is not None for g in gusts])
-    wg_start = np.zeros(nc, dtype=np.int64)
-    rows, at = [np.zeros((1, nw))], 1
-    for i, g in enumerate(gusts):
-        if g is not None:
-            wg_start[i] = at
-            rows.append(g)
-            at += g.shape[0]
-    wg_all = np.ascontiguousarray(np.concatenate(rows))
-    if structured:
-        Pa, Gn, Gc = np.zeros((1, 1)), np.zeros((1, nw)), np.zeros((1, nw))
-        lat = _lattice_args(lattice_step(ref.lattice))
-    else:
-        Pa, Gn, Gc = o0.Pa, o0.Gn, o0.Gc
-        lat = _no_lattice(nw)
     full_history = history == "full"
     nan = np.nan
-    Q = np.full((nc, m + 1, n) if full_history else (nc, 1, n), nan)
-    V = np.full_like(Q, nan)
-    TW = np.full((nc, 1) if full_history else (nc, m + 1), nan)
-    TV = np.full_like(TW, nan)
-    iters = np.zeros((nc, max(m, 1)), dtype=np.int32)
-    q_end, v_end, a_end = np.empty((nc, n)), np.empty((nc, n)), np.empty((nc, na))
-    status, last = np.zeros(nc, dtype=np.int64), np.zeros(nc, dtype=np.int64)
-    nonlinear = np.array([bool(sy.nonlinear) for sy in systems])
-    cost = steps * np.where(nonlinear, 4.0, 1.0)
+    tip = np.ascontiguousarray(ref.tip_shape)
+    runaway = np.full(nc, float(runaway_over_thickness * s.thickness))
+    cases_in, shared, out = compiled_inputs(
+        systems, ops, starts, steps, gusts, [float(c.speed) for c in cases],
+        [float(c.alpha0_deg) for c in cases], tol=tol, max_iter=max_iter, runaway=runaway,
+        structured=structured, full_history=full_history, blocks=blocks)
+    cost = steps * np.where(cases_in.nonlinear, 4.0, 1.0)
     # the caller's thread count (numba.set_num_threads is per thread; the kernel runs on
     # the helper thread, which keeps numba's default)
     threads = numba.get_num_threads()
     n_workers = min(threads, nc, threads if workers is None else workers)
-    cubic = s.cubic
-    tip = np.ascontiguousarray(ref.tip_shape)
-    runaway = np.full(nc, float(runaway_over_thickness * s.thickness))
     abort = np.zeros(1, dtype=np.int64)
     taken = np.zeros(1, dtype=np.int64)  # the cases' shared counter
     kernel, lead = _batch_kernel(n_workers)
     try:
-        _interruptible(
-            abort, kernel, *lead, _order(cost), taken,
-            np.stack([x[0] for x in starts]), np.stack([x[1] for x in starts]),
-            np.stack([x[2] for x in starts]), steps, np.array([o.dt for o in ops]),
-            stack("H"), stack("Hinv"), stack("Rq"), stack("Rv"), stack("Ra"), Pa,
-            stack("A_vn", False), stack("A_qn", False), stack("A_vc", False), stack("A_qc", False),
-            stack("a_const") if not structured else np.zeros((nc, na)), stack("f_const"),
-            stack("Qn"), stack("Qc"), Gn, Gc, wg_all, wg_start, has_gust, nonlinear,
-            np.ascontiguousarray(cubic.cubic_index), np.ascontiguousarray(cubic.coefficients),
-            np.ascontiguousarray(cubic.quadratic_index),
-            jacobian_pairs(cubic.jacobian_coefficients), tol, max_iter, tip, runaway,
-            structured, Ev, Eq, w_alpha, *lat, full_history, Q, V, TW, TV, iters, q_end,
-            v_end, a_end, status, last, abort)
+        _interruptible(abort, kernel, *lead, _order(cost), taken, cases_in, shared, out, abort)
     finally:
         _record_openmp(kernel)
+    Q, V, TW, TV, iters = out.Q, out.V, out.TW, out.TV, out.iters
+    q_end, v_end, a_end, status, last = out.q_end, out.v_end, out.a_end, out.status, out.last
     unmarched = np.array([e is not None for e in static_errors])
     if unmarched.any():
         status[unmarched], last[unmarched] = NO_STATIC, 0

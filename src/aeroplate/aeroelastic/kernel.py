@@ -1,18 +1,26 @@
-"""Compiled inner loop of the nonlinear march (numba).
+"""The compiled time step of the nonlinear march (numba): one step, for one case or many.
 
-The Python overhead around the small implicit solve, not the arithmetic, sets
-the cost of a step in plain numpy (docs/limits.md).  ``march_kernel`` runs the
-whole time loop of :func:`aeroplate.aeroelastic.march.march` in compiled code,
-fed the :class:`~aeroplate.aeroelastic.operators.StepOperators` tuple; the
-equations are documented in :mod:`aeroplate.aeroelastic.march`, and
-:func:`~aeroplate.aeroelastic.march.reference_march` is the same loop in numpy.
+The Python overhead around the small implicit solve, not the arithmetic, sets the cost of
+a step in plain numpy (docs/limits.md), so the whole time loop runs compiled.
+:func:`_march_case` is the package's one time step, looped over a case's steps (the
+equations in :mod:`aeroplate.aeroelastic.march`); its inputs come as three structured
+values instead of positional arrays: :class:`CaseArrays` (each case's start state and
+step operators, stacked along a case axis), :class:`SharedArrays` (what the cases share)
+and :class:`Outputs`.  :func:`march_cases` loops over cases on one thread, and is the
+single march (a batch of one, ``system.march``); :func:`march_batch_kernel` runs it on
+numba's threads (:func:`aeroplate.aeroelastic.batch.march_batch`).  Every case of a batch
+therefore does the single march's floating-point operations in the same order: the two
+are bit-identical.  The numpy oracle of the tests is
+:func:`aeroplate.aeroelastic.march.numpy_oracle_march`.
 
 Status codes: 0 completed, 1 Newton did not converge, 2 non-finite state,
-3 runaway tip deflection (and ABORTED, 4, for a batch stopped by Ctrl-C).  On a
+3 runaway tip deflection (and ABORTED, 4, for a march stopped by Ctrl-C).  On a
 non-zero status the arrays are valid up to the returned step index.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange, types
@@ -21,29 +29,6 @@ from numba.extending import intrinsic
 
 ABORTED = 4
 """Status of a batched case stopped by the abort flag (Ctrl-C); never returned to users."""
-
-
-@njit(cache=True)
-def _force(q, idx3, N, out):
-    out[:] = 0.0
-    for r in range(idx3.shape[0]):
-        m = q[idx3[r, 0]] * q[idx3[r, 1]] * q[idx3[r, 2]]
-        for i in range(N.shape[0]):
-            out[i] += N[i, r] * m
-
-
-@njit(cache=True)
-def _jacobian_step(H, q, idx2, Jc, out):
-    """out = H + J_N(q) / 2; J_N is symmetric (F_N is a gradient): fill one triangle."""
-    n = q.shape[0]
-    for i in range(n):
-        for j in range(i, n):
-            acc = 0.0
-            for s in range(idx2.shape[0]):
-                acc += Jc[i, j, s] * q[idx2[s, 0]] * q[idx2[s, 1]]
-            out[i, j] = H[i, j] + 0.5 * acc
-            if j > i:
-                out[j, i] = H[j, i] + 0.5 * acc
 
 
 @njit(cache=True)
@@ -81,93 +66,9 @@ def _solve(Amat, b):
     return x
 
 
-@njit(cache=True)
-def march_kernel(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_vc, A_qc, a_const,
-                 f_const, Qn, Qc, Gn, Gc, wg, has_gust, nonlinear, idx3, N, idx2, Jc, tol,
-                 max_iter, tip, runaway):
-    n = q0.shape[0]
-    Q = np.empty((n_steps + 1, n))
-    V = np.empty((n_steps + 1, n))
-    iters = np.zeros(n_steps, dtype=np.int32)
-    Q[0] = q0
-    V[0] = v0
-    q = q0.copy()
-    v = v0.copy()
-    a = a0.copy()
-    fq = np.zeros(n)
-    fnew = np.zeros(n)
-    J = np.empty((n, n))
-    if nonlinear:
-        _force(q, idx3, N, fq)
-    for k in range(n_steps):
-        rhs = Rq @ q + Rv @ v + Ra @ a + f_const
-        if has_gust:
-            rhs += Qn @ wg[k + 1] + Qc @ wg[k]
-        if nonlinear:
-            rhs -= 0.5 * fq
-            qn = Hinv @ (rhs - 0.5 * fq)
-            scale = max(np.sqrt(np.sum(rhs * rhs)), 1e-300)
-            hq = H @ qn
-            scale = max(scale, np.sqrt(np.sum(hq * hq)))
-            converged = False
-            _force(qn, idx3, N, fnew)
-            r = H @ qn + 0.5 * fnew - rhs
-            rn = np.sqrt(np.sum(r * r))
-            for it in range(max_iter):
-                # the residual floor is set by the largest term of the equation
-                fs = np.sqrt(np.sum(fnew * fnew))
-                if rn / max(scale, 0.5 * fs) < tol:
-                    converged = True
-                    break
-                _jacobian_step(H, qn, idx2, Jc, J)
-                dq = _solve(J, r)
-                iters[k] = it + 1
-                # damped Newton: halve the step until the residual decreases
-                lam = 1.0
-                for _ in range(12):
-                    qt = qn - lam * dq
-                    _force(qt, idx3, N, fnew)
-                    rt = H @ qt + 0.5 * fnew - rhs
-                    rtn = np.sqrt(np.sum(rt * rt))
-                    if rtn < rn or lam < 1e-3:
-                        break
-                    lam *= 0.5
-                qn = qt
-                r = rt
-                rn = rtn
-            if not converged:
-                return Q, V, iters, 1, k, a
-            fq[:] = fnew
-        else:
-            qn = Hinv @ rhs
-        vn = (2.0 / dt) * (qn - q) - v
-        a_new = Pa @ a + A_vn @ vn + A_qn @ qn + A_vc @ v + A_qc @ q + a_const
-        if has_gust:
-            a_new += Gn @ wg[k + 1] + Gc @ wg[k]
-        a = a_new
-        q = qn
-        v = vn
-        Q[k + 1] = q
-        V[k + 1] = v
-        finite = True
-        for i in range(n):
-            if not (np.isfinite(q[i]) and np.isfinite(v[i])):
-                finite = False
-        if not finite:
-            return Q, V, iters, 2, k + 1, a
-        if abs(np.sum(tip * q)) > runaway:
-            return Q, V, iters, 3, k + 1, a
-    return Q, V, iters, 0, n_steps, a
-
-
-# ----------------------------------------------------------------------------- batched march
+# ----------------------------------------------------------------------------- the step
 #
-# The batched march (:mod:`aeroplate.aeroelastic.batch`) runs many cases of one system in
-# a single compiled call, the worker threads taking the cases one at a time.  Its per-case
-# loop, ``_march_case``, is also the single-case march (``march_case_kernel``, which
-# ``system.march`` calls), so every case of a batch is bit-identical to its single march.
-# It is ``march_kernel``'s algorithm with the arithmetic reorganized for speed (equal to
-# ``march_kernel`` to round-off, not bit for bit):
+# How the step is computed, for speed (equal to the numpy oracle to round-off):
 #
 # - matrix-vector products call BLAS (``np.dot(A, x, out)``, what numba lowers ``A @ x``
 #   to) into preallocated buffers;
@@ -190,11 +91,26 @@ def _force_m(q, idx3, N, mono, out):
     np.dot(N, mono, out)
 
 
+_PAIRS: dict = {}
+
+
 def jacobian_pairs(Jc: np.ndarray) -> np.ndarray:
-    """Jc (n, n, S) rearranged to (n (n + 1) / 2, S): row p the pair i <= j (row-major)."""
+    """Jc (n, n, S) rearranged to (n (n + 1) / 2, S): row p the pair i <= j (row-major).
+
+    Memoized per array (a model's coefficients are read-only and live as long as it):
+    every march asks for it, and the rearrangement took 13 us of a 0.5-s march's 2.6 ms.
+    """
+    hit = _PAIRS.get(id(Jc))
+    if hit is not None and hit[0] is Jc:
+        return hit[1]
     n = Jc.shape[0]
     iu, ju = np.triu_indices(n)
-    return np.ascontiguousarray(Jc[iu, ju, :])
+    pairs = np.ascontiguousarray(Jc[iu, ju, :])
+    if not Jc.flags.writeable:  # only what cannot change is kept (and it keeps Jc alive)
+        if len(_PAIRS) > 32:
+            _PAIRS.clear()
+        _PAIRS[id(Jc)] = (Jc, pairs)
+    return pairs
 
 
 @njit(cache=True)
@@ -277,23 +193,118 @@ def _lattice_step(gamma, w_next, Winv, Kwk, first, strip, ns, nr, beta, bound, r
         out[nw + strip[i] * nr] -= tmp[i]
 
 
-@njit(cache=True)
-def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_vc, A_qc,
-                a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_off, has_gust, nonlinear, idx3, Nc, idx2,
-                JcP, tol, max_iter, tip, runaway, structured, Ev, Eq, w_alpha, Winv, Kwk, first,
-                strip, ns, nr, beta, full_history, Q, V, TW, TV, iters, q_end, v_end, a_end,
-                abort):
-    """One case of the batched march: march_kernel's algorithm writing into the given outputs.
+class CaseArrays(NamedTuple):
+    """The per-case inputs of the compiled march, each stacked along a leading case axis.
 
-    The gust rows of this case are wg[wg_off:wg_off + n_steps + 1].  With
-    ``full_history`` Q, V (n_steps + 1, n) receive the states, otherwise only the tip
-    deflection and velocity TW, TV (n_steps + 1,).  q_end, v_end, a_end receive the
-    last state computed.  ``structured`` (full-order lattice only) replaces the dense
-    a' = Pa a + ... by the lattice step of w' = Ev v' + Eq q' + w_alpha + w_gust'.
-    Returns (status, last step index) with march_kernel's codes, or status ABORTED when
-    ``abort[0]`` was set (by another thread: Ctrl-C) before a step; reading the flag does
-    not enter the arithmetic.
+    ``q0, v0, a0`` the start state; ``n_steps`` (int64), ``dt`` (s); the step matrices
+    ``H, Hinv, Rq, Rv, Ra`` and the aerodynamic update's terms ``A_vn, A_qn, A_vc, A_qc``,
+    ``a_const``, ``f_const`` (:class:`~aeroplate.aeroelastic.operators.StepOperators`);
+    the gust terms ``Qn, Qc``; the row of the case's first gust step in
+    :attr:`SharedArrays.wg` (``wg_start``) and ``has_gust``; ``nonlinear``; the runaway
+    tip deflection (m); the normal-wash of the structure ``Ev, Eq`` and of the incidence
+    ``w_alpha`` (the structured lattice step's).  A single march is a batch of one.
     """
+
+    q0: np.ndarray
+    v0: np.ndarray
+    a0: np.ndarray
+    n_steps: np.ndarray
+    dt: np.ndarray
+    H: np.ndarray
+    Hinv: np.ndarray
+    Rq: np.ndarray
+    Rv: np.ndarray
+    Ra: np.ndarray
+    A_vn: np.ndarray
+    A_qn: np.ndarray
+    A_vc: np.ndarray
+    A_qc: np.ndarray
+    a_const: np.ndarray
+    f_const: np.ndarray
+    Qn: np.ndarray
+    Qc: np.ndarray
+    wg_start: np.ndarray
+    has_gust: np.ndarray
+    nonlinear: np.ndarray
+    runaway: np.ndarray
+    Ev: np.ndarray
+    Eq: np.ndarray
+    w_alpha: np.ndarray
+
+
+class SharedArrays(NamedTuple):
+    """What every case of a compiled march shares: the aerodynamic propagator ``Pa`` and
+    gust maps ``Gn, Gc``; the gust rows of every case ``wg`` (n_rows, n_wing); the von
+    Karman monomials and coefficients ``idx3, Nc, idx2, JcP`` (:func:`jacobian_pairs`);
+    Newton's ``tol`` and ``max_iter``; the tip shape; the structured lattice step's arrays
+    (``structured``; ``Winv, Kwk, first, strip, ns, nr, beta``) and whether the full
+    history is kept."""
+
+    Pa: np.ndarray
+    Gn: np.ndarray
+    Gc: np.ndarray
+    wg: np.ndarray
+    idx3: np.ndarray
+    Nc: np.ndarray
+    idx2: np.ndarray
+    JcP: np.ndarray
+    tol: float
+    max_iter: int
+    tip: np.ndarray
+    structured: bool
+    Winv: np.ndarray
+    Kwk: np.ndarray
+    first: np.ndarray
+    strip: np.ndarray
+    ns: int
+    nr: int
+    beta: float
+    full_history: bool
+
+
+class Outputs(NamedTuple):
+    """Where a compiled march writes, per case: the histories ``Q, V`` (n_cases, steps + 1,
+    n; or one row each when only the tip is kept) or ``TW, TV`` (the tip deflection and
+    velocity), the Newton iterations per step, the last state ``q_end, v_end, a_end``, the
+    status code and the last step index."""
+
+    Q: np.ndarray
+    V: np.ndarray
+    TW: np.ndarray
+    TV: np.ndarray
+    iters: np.ndarray
+    q_end: np.ndarray
+    v_end: np.ndarray
+    a_end: np.ndarray
+    status: np.ndarray
+    last: np.ndarray
+
+
+@njit(cache=True)
+def _march_case(c, cases, shared, out, abort):
+    """Case ``c`` of a compiled march: the one time step of the package, looped.
+
+    From (q0, v0, a0) of :class:`CaseArrays` row c it advances n_steps steps (docs/model.md
+    section 6.3), writing into row c of :class:`Outputs`, and sets its status (0 completed,
+    1 Newton failed, 2 non-finite state, 3 runaway, ABORTED when ``abort[0]`` was set by
+    another thread, Ctrl-C, before a step: reading the flag does not enter the arithmetic)
+    and its last step index.  ``structured`` (full-order lattice only) replaces the dense
+    a' = Pa a + ... by the lattice step of w' = Ev v' + Eq q' + w_alpha + w_gust'.
+    """
+    q0, v0, a0, n_steps, dt = cases.q0[c], cases.v0[c], cases.a0[c], cases.n_steps[c], \
+        cases.dt[c]
+    H, Hinv, Rq, Rv, Ra = cases.H[c], cases.Hinv[c], cases.Rq[c], cases.Rv[c], cases.Ra[c]
+    A_vn, A_qn, A_vc, A_qc = cases.A_vn[c], cases.A_qn[c], cases.A_vc[c], cases.A_qc[c]
+    a_const, f_const, Qn, Qc = cases.a_const[c], cases.f_const[c], cases.Qn[c], cases.Qc[c]
+    wg_off, has_gust, nonlinear = cases.wg_start[c], cases.has_gust[c], cases.nonlinear[c]
+    runaway, Ev, Eq, w_alpha = cases.runaway[c], cases.Ev[c], cases.Eq[c], cases.w_alpha[c]
+    Pa, Gn, Gc, wg = shared.Pa, shared.Gn, shared.Gc, shared.wg
+    idx3, Nc, idx2, JcP = shared.idx3, shared.Nc, shared.idx2, shared.JcP
+    tol, max_iter, tip, structured = shared.tol, shared.max_iter, shared.tip, shared.structured
+    Winv, Kwk, first, strip = shared.Winv, shared.Kwk, shared.first, shared.strip
+    ns, nr, beta, full_history = shared.ns, shared.nr, shared.beta, shared.full_history
+    Q, V, TW, TV, iters = out.Q[c], out.V[c], out.TW[c], out.TV[c], out.iters[c]
+    q_end, v_end, a_end = out.q_end[c], out.v_end[c], out.a_end[c]
     n = q0.shape[0]
     na = a0.shape[0]
     nw = Ev.shape[0]
@@ -468,7 +479,8 @@ def _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_
     q_end[:] = q
     v_end[:] = v
     a_end[:] = a
-    return status, last
+    out.status[c] = status
+    out.last[c] = last
 
 
 @intrinsic
@@ -493,85 +505,35 @@ def _take_next(typingctx, counter):
 
 
 @njit(cache=True, nogil=True)
-def march_cases(order, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn,
-                A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start, has_gust, nonlinear,
-                idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway, structured, Ev, Eq, w_alpha,
-                Winv, Kwk, first, strip, ns, nr, beta, full_history, Q, V, TW, TV, iters, q_end,
-                v_end, a_end, status, last, abort):
+def march_cases(order, taken, cases, shared, out, abort):
     """One worker: takes the next case of ``order`` from the shared counter ``taken`` and
     marches it with :func:`_march_case`, until none is left.
 
-    Called alone it is the batch on the calling thread: what a process forked from one
-    that ran :func:`march_batch_kernel` under OpenMP runs, since a parallel launch there
-    terminates the process (the same per-case loop: bit-identical results).
+    Called alone it is the single march (``order = [0]``: a batch of one) and the batch on
+    the calling thread: what a process forked from one that ran :func:`march_batch_kernel`
+    under OpenMP runs, since a parallel launch there terminates the process (the same
+    per-case loop: bit-identical results).
     """
     while True:
         j = _take_next(taken)
         if j >= order.shape[0]:
             return
-        c = order[j]
-        st, k = _march_case(
-            q0[c], v0[c], a0[c], n_steps[c], dt[c], H[c], Hinv[c], Rq[c], Rv[c], Ra[c], Pa,
-            A_vn[c], A_qn[c], A_vc[c], A_qc[c], a_const[c], f_const[c], Qn[c], Qc[c], Gn, Gc,
-            wg, wg_start[c], has_gust[c], nonlinear[c], idx3, Nc, idx2, JcP, tol, max_iter,
-            tip, runaway[c], structured, Ev[c], Eq[c], w_alpha[c], Winv, Kwk, first, strip,
-            ns, nr, beta, full_history, Q[c], V[c], TW[c], TV[c], iters[c], q_end[c],
-            v_end[c], a_end[c], abort)
-        status[c] = st
-        last[c] = k
+        _march_case(order[j], cases, shared, out, abort)
 
 
 @njit(parallel=True, cache=True, nogil=True)
-def march_batch_kernel(n_workers, order, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra,
-                       Pa, A_vn, A_qn, A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start,
-                       has_gust, nonlinear, idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway,
-                       structured, Ev, Eq, w_alpha, Winv, Kwk, first, strip, ns, nr, beta,
-                       full_history, Q, V, TW, TV, iters, q_end, v_end, a_end, status, last,
-                       abort):
+def march_batch_kernel(n_workers, order, taken, cases, shared, out, abort):
     """Many cases of one system; ``n_workers`` worker threads take them one at a time.
 
-    Per-case inputs are stacked along a leading case axis (Pa, Gn, Gc and the lattice
-    arrays are shared).  Each worker (:func:`march_cases`) takes the next case of
-    ``order`` (longest predicted first) when it has finished the last: cases that stop
-    early (a runaway, a failed Newton solve) then do not leave one thread idle while
-    another still has a queue, as a fixed split of the cases did.  Each case runs alone
-    through :func:`_march_case`, so which thread runs it does not change its arithmetic.
-    A case that fails (status != 0) stops alone.  Without the GIL (``nogil``), so that
-    the caller's thread can take a Ctrl-C meanwhile and set ``abort[0]``: every case then
-    stops before its next step (status ABORTED).  ``taken`` is the shared counter, an
-    int64 array of one zero (made by the caller: made here, it would be one more parallel
-    launch).
+    Each worker (:func:`march_cases`) takes the next case of ``order`` (longest predicted
+    first) when it has finished the last: cases that stop early (a runaway, a failed
+    Newton solve) then do not leave one thread idle while another still has a queue, as a
+    fixed split of the cases did.  Each case runs alone through :func:`_march_case`, so
+    which thread runs it does not change its arithmetic.  A case that fails (status != 0)
+    stops alone.  Without the GIL (``nogil``), so that the caller's thread can take a
+    Ctrl-C meanwhile and set ``abort[0]``: every case then stops before its next step
+    (status ABORTED).  ``taken`` is the shared counter, an int64 array of one zero (made
+    by the caller: made here, it would be one more parallel launch).
     """
     for w in prange(n_workers):
-        march_cases(order, taken, q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn,
-                    A_vc, A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, wg_start, has_gust,
-                    nonlinear, idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway, structured,
-                    Ev, Eq, w_alpha, Winv, Kwk, first, strip, ns, nr, beta, full_history, Q, V,
-                    TW, TV, iters, q_end, v_end, a_end, status, last, abort)
-
-
-@njit(cache=True, nogil=True)
-def march_case_kernel(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_vc, A_qc,
-                      a_const, f_const, Qn, Qc, Gn, Gc, wg, has_gust, nonlinear, idx3, Nc, idx2,
-                      JcP, tol, max_iter, tip, runaway, structured, Ev, Eq, w_alpha, Winv, Kwk,
-                      first, strip, ns, nr, beta, abort):
-    """One case through :func:`_march_case`, returning what march_kernel returns.
-
-    (Q, V, iterations, status, last step index, final aerodynamic state); with
-    ``structured`` this is the full-order march with the lattice's own step.  Without
-    the GIL, stopped before its next step (status ABORTED) once ``abort[0]`` is set.
-    """
-    n = q0.shape[0]
-    Q = np.full((n_steps + 1, n), np.nan)
-    V = np.full((n_steps + 1, n), np.nan)
-    iters = np.zeros(n_steps, dtype=np.int32)
-    tw = np.empty(1)
-    q_end = np.empty(n)
-    v_end = np.empty(n)
-    a_end = np.empty(a0.shape[0])
-    status, k = _march_case(q0, v0, a0, n_steps, dt, H, Hinv, Rq, Rv, Ra, Pa, A_vn, A_qn, A_vc,
-                            A_qc, a_const, f_const, Qn, Qc, Gn, Gc, wg, 0, has_gust, nonlinear,
-                            idx3, Nc, idx2, JcP, tol, max_iter, tip, runaway, structured, Ev, Eq,
-                            w_alpha, Winv, Kwk, first, strip, ns, nr, beta, True, Q, V, tw, tw,
-                            iters, q_end, v_end, a_end, abort)
-    return Q, V, iters, status, k, a_end
+        march_cases(order, taken, cases, shared, out, abort)

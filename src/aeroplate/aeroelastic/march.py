@@ -9,8 +9,8 @@ From the static equilibrium (not an impulsive start), each step solves
 with the matrices of :mod:`aeroplate.aeroelastic.linearization`.  They are
 gathered once per run in :class:`~aeroplate.aeroelastic.operators.StepOperators`,
 and the same tuple feeds the compiled loop
-(:func:`aeroplate.aeroelastic.operators.compiled_march`, numba) and its plain-numpy
-reference (:func:`reference_march`), which the tests hold equal.  A run that leaves the
+(:func:`aeroplate.aeroelastic.operators.compiled_march`, numba) and the plain-numpy test
+oracle (:func:`numpy_oracle_march`), which the tests hold equal.  A run that leaves the
 finite numbers or runs away stops with
 :class:`~aeroplate.errors.DivergenceError`; Newton exceeding its iterations
 raises :class:`~aeroplate.errors.ConvergenceError`; both carry the partial
@@ -90,9 +90,14 @@ class MarchResult:
         return self.v @ self.tip_shape
 
 
-def reference_march(q0, v0, a0, n_steps, ops: StepOperators, wg, has_gust, cubic, tol,
-                    max_iter, tip, runaway):
-    """The time loop in plain numpy, step for step the compiled kernel's algorithm.
+def numpy_oracle_march(q0, v0, a0, n_steps, ops: StepOperators, wg, has_gust, cubic, tol,
+                       max_iter, tip, runaway):
+    """The test oracle: the time loop in plain numpy, written from the equations above and
+    not from the compiled step (``march(..., compiled=False)`` runs it).
+
+    It earns its keep as the independent computation the compiled march
+    (:mod:`aeroplate.aeroelastic.kernel`, whose arithmetic is reorganized for speed) is
+    held equal to, to round-off (``tests/test_aeroelastic.py``, ``tests/test_batch.py``).
 
     Returns (Q, V, iterations, status, last step index, final aerodynamic state)
     with the kernel's status codes (0 completed, 1 Newton failed, 2 non-finite,
@@ -269,7 +274,7 @@ def march(system, speed: float, alpha0_deg: float, duration: float, initial=None
         of w_gust at the integer steps; None for no gust
     tol : Newton tolerance on the relative residual of the q' equation
     runaway_over_thickness : |tip deflection| / h beyond which the run stops
-    compiled : the compiled loop (numba); False runs the numpy reference
+    compiled : the compiled loop (numba); False runs the numpy test oracle
 
     Raises
     ------
@@ -295,7 +300,7 @@ def march(system, speed: float, alpha0_deg: float, duration: float, initial=None
     else:
         ops = step_operators(system, speed, alpha0_deg)
         wg_arr = np.zeros((1, nw)) if wg is None else np.ascontiguousarray(wg)
-        Q, V, iters, status, k, a_end = reference_march(
+        Q, V, iters, status, k, a_end = numpy_oracle_march(
             q, v, a, steps, ops, wg_arr, wg is not None,
             s.cubic if system.nonlinear else None, tol, max_iter, tip, runaway)
     result = MarchResult(speed=float(speed), alpha0_deg=float(alpha0_deg), dt=dt,

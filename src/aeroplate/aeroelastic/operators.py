@@ -1,8 +1,10 @@
-"""Everything one compiled step needs, and the compiled single-case march.
+"""Everything one compiled step needs, assembled once, and the compiled single-case march.
 
 :class:`StepOperators` gathers the matrices of the step (docs/model.md section 6.3) once
-per run; the same tuple feeds the compiled loop and its numpy reference
-(:func:`aeroplate.aeroelastic.march.reference_march`).  For the full-order lattice the
+per run; :func:`compiled_inputs` stacks the operators of one case or many into the
+compiled march's structured inputs (one assembly for the single and the batched march),
+and the same operators feed the numpy test oracle
+(:func:`aeroplate.aeroelastic.march.numpy_oracle_march`).  For the full-order lattice the
 compiled loop advances the vortices by the lattice's own structured step (the wake a
 shift register, a solve on the wing rows only, :class:`LatticeStep`) instead of the
 dense 645 x 645 propagator: equal to round-off, about seven times faster.
@@ -101,14 +103,87 @@ def lattice_step(lattice) -> LatticeStep:
                        int(L.wake_rows), float(p.beta))
 
 
-def _no_lattice(nw: int):
-    z = np.zeros((1, 1))
-    return (z, z, z, np.zeros(nw, dtype=np.int64), 1, 1, 0.0)
+def compiled_inputs(systems, ops: list[StepOperators], starts, steps, gusts, speeds, alphas,
+                    *, tol: float, max_iter: int, runaway, structured: bool,
+                    full_history: bool, blocks=None):
+    """The three structured inputs of the compiled march for a list of cases.
 
+    ``systems`` one CoupledSystem per case (they share structure, lattice and aerodynamic
+    state-space: only ``nonlinear`` may differ), ``ops`` their StepOperators, ``starts``
+    their (q, v, a), ``steps`` their step counts, ``gusts`` their (n_steps + 1, n_wing)
+    normal-wash or None, ``speeds`` (m/s) and ``alphas`` (deg) their airspeeds and
+    incidences, ``runaway`` their runaway tip deflections (m); ``blocks`` their SpeedBlocks
+    when the caller has them (a study of more speeds than the blocks' memo holds would
+    build them twice).  Returns (CaseArrays, SharedArrays, Outputs) of
+    :mod:`aeroplate.aeroelastic.kernel`, the outputs NaN until written: the one assembly
+    of the single march (a batch of one) and the batched march.
+    """
+    from .kernel import CaseArrays, Outputs, SharedArrays, jacobian_pairs
 
-def _lattice_args(step: LatticeStep):
-    return (step.wing_inverse, step.wake_influence, step.first_wake_influence, step.strip,
-            step.n_strips, step.wake_rows, step.beta)
+    ref = systems[0]
+    n, na, nw = ref.n_modes, ref.aero.n_states, ref.lattice.n_wing
+    nc = len(ops)
+    c = np.ascontiguousarray
+
+    def rows(arrays):  # stacked on a case axis (one case: a view, no copy)
+        return c(arrays[0][None]) if len(arrays) == 1 else c(np.stack(arrays))
+
+    def stack(name, dense=True):
+        if structured and not dense:
+            return np.zeros((nc, 1, n))
+        return rows([getattr(o, name) for o in ops])
+
+    if blocks is None:
+        blocks = [speed_blocks(sy, u) for sy, u in zip(systems, speeds)]  # memoized
+    wg_start = np.zeros(nc, dtype=np.int64)
+    gust_rows, at = [np.zeros((1, nw))], 1
+    for i, g in enumerate(gusts):
+        if g is not None:
+            wg_start[i] = at
+            gust_rows.append(g)
+            at += g.shape[0]
+    steps = np.asarray(steps, dtype=np.int64)
+    m = int(steps.max())
+    cases = CaseArrays(
+        q0=rows([np.asarray(x[0], dtype=float) for x in starts]),
+        v0=rows([np.asarray(x[1], dtype=float) for x in starts]),
+        a0=rows([np.asarray(x[2], dtype=float) for x in starts]), n_steps=steps,
+        dt=np.array([o.dt for o in ops]), H=stack("H"), Hinv=stack("Hinv"), Rq=stack("Rq"),
+        Rv=stack("Rv"), Ra=stack("Ra"), A_vn=stack("A_vn", False), A_qn=stack("A_qn", False),
+        A_vc=stack("A_vc", False), A_qc=stack("A_qc", False),
+        a_const=np.zeros((nc, na)) if structured else stack("a_const"),
+        f_const=stack("f_const"), Qn=stack("Qn"), Qc=stack("Qc"), wg_start=wg_start,
+        has_gust=np.array([g is not None for g in gusts]),
+        nonlinear=np.array([bool(sy.nonlinear) for sy in systems]),
+        runaway=np.asarray(runaway, dtype=float),
+        Ev=rows([b.Ev for b in blocks]), Eq=rows([b.Eq for b in blocks]),
+        w_alpha=rows([incidence_normalwash(a, nw) for a in alphas]))
+    cubic = ref.structure.cubic
+    if structured:
+        step = lattice_step(ref.lattice)
+        Pa, Gn, Gc = np.zeros((1, 1)), np.zeros((1, nw)), np.zeros((1, nw))
+        lat = (step.wing_inverse, step.wake_influence, step.first_wake_influence, step.strip,
+               step.n_strips, step.wake_rows, step.beta)
+    else:
+        Pa, Gn, Gc = ops[0].Pa, ops[0].Gn, ops[0].Gc
+        z = np.zeros((1, 1))
+        lat = (z, z, z, np.zeros(nw, dtype=np.int64), 1, 1, 0.0)
+    shared = SharedArrays(
+        Pa=Pa, Gn=Gn, Gc=Gc, idx3=c(cubic.cubic_index),
+        wg=gust_rows[0] if len(gust_rows) == 1 else c(np.concatenate(gust_rows)),
+        Nc=c(cubic.coefficients), idx2=c(cubic.quadratic_index),
+        JcP=jacobian_pairs(cubic.jacobian_coefficients), tol=float(tol), max_iter=int(max_iter),
+        tip=c(ref.tip_shape), structured=bool(structured), Winv=lat[0], Kwk=lat[1],
+        first=lat[2], strip=lat[3], ns=int(lat[4]), nr=int(lat[5]), beta=float(lat[6]),
+        full_history=bool(full_history))
+    nan = np.nan
+    Q = np.full((nc, m + 1, n) if full_history else (nc, 1, n), nan)
+    TW = np.full((nc, 1) if full_history else (nc, m + 1), nan)
+    out = Outputs(Q=Q, V=np.full_like(Q, nan), TW=TW, TV=np.full_like(TW, nan),
+                  iters=np.zeros((nc, max(m, 1)), dtype=np.int32), q_end=np.empty((nc, n)),
+                  v_end=np.empty((nc, n)), a_end=np.empty((nc, na)),
+                  status=np.zeros(nc, dtype=np.int64), last=np.zeros(nc, dtype=np.int64))
+    return cases, shared, out
 
 
 IN_PLACE_STEPS = 20_000
@@ -121,19 +196,17 @@ it at once (:func:`~aeroplate.aeroelastic.interruptible.interruptible`), which c
 def compiled_march(system, speed: float, alpha0_deg: float, q0, v0, a0, n_steps: int,
                    wg: np.ndarray | None, tol: float, max_iter: int, tip: np.ndarray,
                    runaway: float, aero_step: str = "auto"):
-    """One case through the batched loop, in march_kernel's form (for ``march``).
+    """One case through the compiled march (a batch of one), for ``march``.
 
-    A drop-in for the ``march_kernel(...)`` call of
-    :func:`aeroplate.aeroelastic.march.march`: from the start state (q0, v0, a0) it
-    returns (Q, V, iterations, status, last step index, final aerodynamic state).
-    ``wg`` is the (n_steps + 1, n_wing) gust normal-wash or None.  With ``aero_step``
-    "dense" (the default for a ROM) applies the aerodynamic state-space as matrices, as
-    march_kernel does (equal to it to round-off: the force products are reorganized,
-    docs/batched-march.md); "structured" (the default for the full-order lattice)
-    advances the lattice by its own step, equal to the dense march to round-off.
+    From the start state (q0, v0, a0) it returns (Q, V, iterations, status, last step
+    index, final aerodynamic state).  ``wg`` is the (n_steps + 1, n_wing) gust normal-wash
+    or None; ``tip`` is the system's tip shape (the runaway test's).  With ``aero_step`` "dense" (the
+    default for a ROM) the aerodynamic state-space is applied as matrices; "structured"
+    (the default for the full-order lattice) advances the lattice by its own step, equal
+    to the dense march to round-off.
     """
     from .interruptible import interruptible
-    from .kernel import jacobian_pairs, march_case_kernel
+    from .kernel import march_cases
 
     if aero_step not in AERO_STEPS:
         raise CaseError(f"aero_step must be one of {', '.join(map(repr, AERO_STEPS))}; "
@@ -143,31 +216,17 @@ def compiled_march(system, speed: float, alpha0_deg: float, q0, v0, a0, n_steps:
         raise CaseError(f"aero_step 'structured' needs the full-order lattice; got "
                         f"{system.aero.describe()}")
     structured = full_order and aero_step != "dense"
-    ops = step_operators(system, speed, alpha0_deg)
-    b = speed_blocks(system, speed)
-    n, nw = system.n_modes, system.lattice.n_wing
-    cubic = system.structure.cubic
-    if structured:
-        z, zw = np.zeros((1, n)), np.zeros((1, nw))
-        dense = (np.zeros((1, 1)), z, z, z, z, np.zeros(1))
-        Gn, Gc = zw, zw
-        lat = _lattice_args(lattice_step(system.lattice))
-    else:
-        dense = (ops.Pa, ops.A_vn, ops.A_qn, ops.A_vc, ops.A_qc, ops.a_const)
-        Gn, Gc = ops.Gn, ops.Gc
-        lat = _no_lattice(nw)
-    wg_arr = np.zeros((1, nw)) if wg is None else np.ascontiguousarray(wg, dtype=float)
-    c = np.ascontiguousarray
+    cases, shared, out = compiled_inputs(
+        [system], [step_operators(system, speed, alpha0_deg)], [(q0, v0, a0)], [int(n_steps)],
+        [None if wg is None else np.ascontiguousarray(wg, dtype=float)], [float(speed)],
+        [float(alpha0_deg)], tol=tol, max_iter=max_iter, runaway=[float(runaway)],
+        structured=structured, full_history=True)
     abort = np.zeros(1, dtype=np.int64)
-    args = (c(q0, dtype=float), c(v0, dtype=float), c(a0, dtype=float), int(n_steps), ops.dt,
-            ops.H, ops.Hinv, ops.Rq, ops.Rv, ops.Ra, *dense, ops.f_const, ops.Qn, ops.Qc, Gn,
-            Gc, wg_arr, wg is not None, bool(system.nonlinear), c(cubic.cubic_index),
-            c(cubic.coefficients), c(cubic.quadratic_index),
-            jacobian_pairs(cubic.jacobian_coefficients), float(tol), int(max_iter), c(tip),
-            float(runaway), structured, c(b.Ev), c(b.Eq), incidence_normalwash(alpha0_deg, nw),
-            *lat, abort)
+    args = (np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64), cases, shared, out, abort)
     if int(n_steps) < IN_PLACE_STEPS:
-        return march_case_kernel(*args)
-    # a long march on the helper thread, which Ctrl-C stops at once (no turn to take: a
-    # single march may run beside others)
-    return interruptible(abort, march_case_kernel, *args, lock=None)
+        march_cases(*args)
+    else:  # a long march on the helper thread, which Ctrl-C stops at once (no turn to take:
+        interruptible(abort, march_cases, *args, lock=None)  # a single march may run beside
+    k = int(out.last[0])                                     # others)
+    return (out.Q[0], out.V[0], out.iters[0, :int(n_steps)], int(out.status[0]), k,
+            out.a_end[0])
