@@ -17,10 +17,10 @@ SRC = Path(__file__).resolve().parent.parent / "src" / "aeroplate"
 
 #: The layers, bottom up; a unit is a top-level module or sub-package of aeroplate.
 LAYERS = (
-    ("foundation", {"errors", "_version", "_arrays", "_toml", "_locks", "_interrupts",
+    ("foundation", {"errors", "_version", "_arrays", "_toml", "_locks",
                     "runtime", "storage", "results", "signals", "reference", "cache"}),
-    ("inputs", {"validation", "geometry", "conventions", "case"}),
-    ("physics", {"structure", "aero", "gusts", "design_gusts", "turbulence", "gust_options"}),
+    ("inputs", {"inputs", "geometry", "conventions", "case"}),
+    ("physics", {"structure", "aero", "gusts"}),
     ("coupled", {"aeroelastic"}),
     ("analyses", {"analyses", "plots"}),
     ("model", {"model"}),

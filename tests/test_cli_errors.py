@@ -140,8 +140,8 @@ def test_a_reproduce_folder_that_cannot_be_written_is_refused_before_the_run(
     # As root every permission check passes (here made so for any user): /proc refused the
     # folder with "cannot read or write '/proc/...'", not naming --out, and /sys/kernel only
     # after the first figure was computed.
-    import aeroplate.validation
-    monkeypatch.setattr(aeroplate.validation.os, "access", lambda *a, **k: True)
+    import aeroplate.inputs
+    monkeypatch.setattr(aeroplate.inputs.os, "access", lambda *a, **k: True)
     assert_clean_error(*run(["reproduce", "F4", "--quick", "--json", "--out", folder],
                             capsys), "--out", folder, "this process can write")
 

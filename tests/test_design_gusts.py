@@ -14,7 +14,7 @@ import pytest
 from scipy import integrate
 
 from aeroplate.analyses.gust_envelope import default_gust_duration_s, gust_envelope, gust_peaks
-from aeroplate.design_gusts import (GRADIENT_RANGE_M, OneMinusCosine, design_gust_velocity,
+from aeroplate.gusts.design import (GRADIENT_RANGE_M, OneMinusCosine, design_gust_velocity,
                                     flight_profile_alleviation, one_minus_cosine,
                                     reference_gust_velocity)
 from aeroplate.errors import CaseError
@@ -226,7 +226,7 @@ def test_gust_envelope(systems, tmp_path):
 def test_docstring_examples():
     import doctest
 
-    import aeroplate.design_gusts as module
+    import aeroplate.gusts.design as module
     res = doctest.testmod(module)
     assert res.failed == 0 and res.attempted > 0
 

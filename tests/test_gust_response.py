@@ -111,7 +111,7 @@ def test_static_start_without_gust_stays_at_equilibrium(linear):
 def test_a_design_gust_beyond_the_small_angle_limit_is_refused(linear):
     # 11.3 m/s at 10 m/s is a 65 deg gust angle (w_g / U): far outside the attached-flow,
     # small-angle lattice; 1 m/s (5.7 deg) runs
-    from aeroplate.design_gusts import OneMinusCosine
+    from aeroplate.gusts.design import OneMinusCosine
     from aeroplate.errors import CaseError
     with pytest.raises(CaseError, match=r"peak angle at U = 10 m/s is 64.7 deg"):
         simulate(linear, 10.0, 1.0, OneMinusCosine(gradient_m=9.0, velocity_m_s=11.3), 0.05)

@@ -149,7 +149,7 @@ def test_harmonic_normalwash_equals_the_generic_one(onset):
 
 
 def test_a_sweep_given_from_high_to_low_runs_down_unless_a_direction_says_otherwise():
-    from aeroplate.gust_options import from_options
+    from aeroplate.gusts.options import from_options
     common = dict(amplitude_deg=0.75, sweep_duration=2.8, onset=0.0)
     down = from_options("sweep", sweep_from=40.0, sweep_to=0.0, **common)
     assert (down.f_start, down.f_end) == (40.0, 0.0)

@@ -19,7 +19,7 @@ from aeroplate.errors import CaseError
 from aeroplate.analyses.random_response import (OUTPUTS, UnstableLinearization, inertia_integrals,
                                        linearize, monte_carlo, psd_response,
                                        turbulence_response)
-from aeroplate.turbulence import turbulence_gust
+from aeroplate.gusts.turbulence import turbulence_gust
 
 RULE = "slowest-excluding-wake-relaxation"
 U, ALPHA0 = 10.0, 1.0

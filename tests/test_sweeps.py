@@ -876,7 +876,7 @@ def test_a_sigterm_while_workers_start_is_raised_once_they_are_up():
     # behind, so the CLI's SIGTERM handler defers inside sigint_ignored (where workers
     # start) and the stop is raised at its end; outside, it raises at once.
     from aeroplate import cli
-    from aeroplate._interrupts import sigint_ignored
+    from aeroplate.runtime import sigint_ignored
     previous = signal.signal(signal.SIGTERM, cli._on_sigterm)
     reached = []
     try:
@@ -902,7 +902,7 @@ def test_a_deferred_sigterm_is_neither_lost_nor_left_pending_nor_moved_to_a_thre
     import threading
 
     from aeroplate import cli
-    from aeroplate._interrupts import _STARTING, sigint_ignored
+    from aeroplate.runtime import _STARTING, sigint_ignored
     previous = signal.signal(signal.SIGTERM, cli._on_sigterm)
     try:
         with pytest.raises(KeyboardInterrupt) as stop:
@@ -946,7 +946,7 @@ def test_a_sigterm_while_the_local_cluster_starts_closes_it(monkeypatch):
     import distributed
 
     from aeroplate import cli
-    from aeroplate._interrupts import _STARTING
+    from aeroplate.runtime import _STARTING
     clusters = []
 
     class Cluster:  # a stand-in that gets the SIGTERM in the middle of its start

@@ -16,7 +16,7 @@ from scipy import integrate, signal
 from scipy.special import gamma
 
 from aeroplate.errors import CaseError
-from aeroplate.turbulence import (SPECTRA, VON_KARMAN_A, Turbulence, gust_psd,
+from aeroplate.gusts.turbulence import (SPECTRA, VON_KARMAN_A, Turbulence, gust_psd,
                                   low_altitude_turbulence, spatial_psd, synthesize,
                                   turbulence_gust, variance_below)
 
@@ -172,6 +172,6 @@ def test_inputs_are_validated(call, match):
 def test_docstring_examples():
     import doctest
 
-    import aeroplate.turbulence as module
+    import aeroplate.gusts.turbulence as module
     res = doctest.testmod(module)
     assert res.failed == 0 and res.attempted > 0

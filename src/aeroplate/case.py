@@ -999,7 +999,7 @@ class Case:
     @classmethod
     def from_toml(cls, path: str | Path) -> "Case":
         """Read a case file (UTF-8 TOML); every problem is a CaseError naming the file."""
-        from .validation import input_path
+        from .inputs import input_path
         p = input_path(path, "a case file path")
         try:
             with p.open("rb") as f:

@@ -166,7 +166,7 @@ def _model(case, progress: Progress | None = None):
 def _onset(value: float) -> float:
     """--gust-onset: 0 (the default) or a finite time within (0, MAX_DURATION] s."""
     from .errors import InputError
-    from .validation import MAX_DURATION, _real
+    from .inputs import MAX_DURATION, _real
     t = _real(value, "--gust-onset", f"a finite time in [0, {MAX_DURATION:g}] s")
     if not 0 <= t <= MAX_DURATION:
         raise InputError(f"--gust-onset must be a finite time in [0, {MAX_DURATION:g}] s; got "
@@ -177,7 +177,7 @@ def _onset(value: float) -> float:
 def _check_turbulence_options(spectrum: str, scale_m, sigma_m_s, seed) -> None:
     """The options of --gust turbulence that do not need the model, before it is built."""
     from .errors import InputError
-    from .turbulence import SPECTRA
+    from .gusts.turbulence import SPECTRA
     if spectrum not in SPECTRA:
         raise InputError(f"--spectrum must be one of {', '.join(SPECTRA)}; got {spectrum!r}")
     if scale_m is None or sigma_m_s is None:
@@ -191,7 +191,7 @@ def _out_file(path: Optional[str], name: str) -> Optional[Path]:
     a figure option (all but --out) must name a .png, .pdf or .svg file."""
     from .errors import InputError
     from .plots.base import PLOT_FORMATS
-    from .validation import output_file
+    from .inputs import output_file
     if path is None:
         return None
     out = output_file(path, name)
@@ -333,7 +333,7 @@ def modes(case: Optional[str] = CaseOption, json_out: bool = JsonOption,
                                             "frequencies (Hz): also fit (E, nu) to them by "
                                             "least squares.")) -> None:
     """Plate bending modes against the published FE and experimental frequencies."""
-    from .validation import parse_list
+    from .inputs import parse_list
     c = _case(case)
     targets = None if fit is None else parse_list(fit, "--fit")
     if targets is not None and (len(targets) < 2 or min(targets) <= 0):
@@ -388,7 +388,7 @@ def aero(alpha0_deg: float = AlphaOption, case: Optional[str] = CaseOption,
          json_out: bool = JsonOption) -> None:
     """Steady aerodynamics of the rigid flat plate on the case's lattice, and its grid limit."""
     from .aero.report import steady_report
-    from .validation import alpha0_deg as check_alpha
+    from .inputs import alpha0_deg as check_alpha
     a = check_alpha(alpha0_deg, "--alpha0-deg")
     data = steady_report(_case(case), a).to_dict()
     if json_out:
@@ -419,7 +419,7 @@ def static(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
            json_out: bool = JsonOption) -> None:
     """Static aeroelastic equilibrium: tip deflection at (U, alpha0)."""
     from .analyses.static import static_report
-    from .validation import alpha0_deg as check_alpha, speed as check_speed
+    from .inputs import alpha0_deg as check_alpha, speed as check_speed
     U, a = check_speed(speed, "--speed"), check_alpha(alpha0_deg, "--alpha0-deg")
     c = _case(case)
     with Progress("static") as progress:
@@ -440,7 +440,7 @@ def stability(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
               case: Optional[str] = CaseOption, aero: str = AeroOption,
               json_out: bool = JsonOption) -> None:
     """Linear stability about the static equilibrium at (U, alpha0)."""
-    from .validation import alpha0_deg as check_alpha, speed as check_speed
+    from .inputs import alpha0_deg as check_alpha, speed as check_speed
     U, a, kind = check_speed(speed, "--speed"), check_alpha(alpha0_deg, "--alpha0-deg"), \
         _aero(aero)
     c = _case(case)
@@ -480,7 +480,7 @@ def flutter(alpha0_deg: str = typer.Option("0,0.5,1,1.5,2", "--alpha0-deg",
 
     Each branch is classified as physical or as a discretization artifact (with the
     evidence); first_physical_onset excludes the artifacts."""
-    from .validation import alpha0_deg as check_alpha, parse_list, parse_range, speed as check_speed
+    from .inputs import alpha0_deg as check_alpha, parse_list, parse_range, speed as check_speed
     U = parse_range(speeds, "--speeds", positive=True, each=check_speed)
     if U.size < 2:
         from .errors import InputError
@@ -568,7 +568,7 @@ def lco(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
         case: Optional[str] = CaseOption, aero: str = AeroOption,
         json_out: bool = JsonOption) -> None:
     """Free response from the perturbed static state: limit-cycle amplitude and frequency."""
-    from .validation import alpha0_deg as check_alpha, duration as check_duration, \
+    from .inputs import alpha0_deg as check_alpha, duration as check_duration, \
         speed as check_speed
     U, a = check_speed(speed, "--speed"), check_alpha(alpha0_deg, "--alpha0-deg")
     T, kind = check_duration(duration, "--duration"), _aero(aero)
@@ -603,7 +603,7 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
     periodic branch by harmonic balance (--method hb)."""
     from .analyses.lco_map import DIRECTIONS
     from .errors import InputError
-    from .validation import alpha0_deg as check_alpha, parse_range, speed as check_speed
+    from .inputs import alpha0_deg as check_alpha, parse_range, speed as check_speed
     a = check_alpha(alpha0_deg, "--alpha0-deg")
     U = parse_range(speeds, "--speeds", positive=True, each=check_speed)
     if direction not in DIRECTIONS:
@@ -683,7 +683,7 @@ SeedOption = typer.Option(0, "--seed", help="Random seed of the turbulence reali
 
 
 def _positive_or_none(value, name):
-    from .validation import positive
+    from .inputs import positive
     return None if value is None else positive(value, name)
 
 
@@ -714,8 +714,8 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
              plot: Optional[str] = typer.Option(None, "--plot", help="Tip history PNG."),
              json_out: bool = JsonOption) -> None:
     """Nonlinear gust response from the static equilibrium; tip statistics."""
-    from . import validation as v
-    from .gust_options import GUST_KINDS, from_options
+    from . import inputs as v
+    from .gusts.options import GUST_KINDS, from_options
     from .errors import InputError
     U, a = v.speed(speed, "--speed"), v.alpha0_deg(alpha0_deg, "--alpha0-deg")
     T, kind = v.duration(duration, "--duration"), _aero(aero)
@@ -803,7 +803,7 @@ def gust_envelope_cmd(speed: float = SpeedOption, alpha0_deg: float = AlphaOptio
                                                           "H, PNG."),
                       json_out: bool = JsonOption) -> None:
     """Peak responses to 1-cosine gusts versus the gust gradient H, and the tuned gust."""
-    from . import validation as v
+    from . import inputs as v
     from .analyses.gust_envelope import gust_envelope
     U, a = v.speed(speed, "--speed"), v.alpha0_deg(alpha0_deg, "--alpha0-deg")
     H = v.parse_range(gradients, "--gradients", positive=True)
@@ -842,7 +842,7 @@ def turbulence_response_cmd(
                                             "PNG."),
         json_out: bool = JsonOption) -> None:
     """RMS response to continuous turbulence: linear PSD beside linear and nonlinear Monte Carlo."""
-    from . import validation as v
+    from . import inputs as v
     from .analyses.random_response import turbulence_response
     from .errors import InputError
     U, a = v.speed(speed, "--speed"), v.alpha0_deg(alpha0_deg, "--alpha0-deg")
@@ -896,7 +896,7 @@ def frequency_response_cmd(
         json_out: bool = JsonOption) -> None:
     """Tip RMS vs gust frequency: stepping the march up or down (each run from the previous
     end), or the periodic solutions by harmonic balance and continuation (--method hb)."""
-    from . import validation as v
+    from . import inputs as v
     from .errors import InputError
     from .studies.response import DIRECTIONS, PHASES, frequency_response
     U, a = v.speed(speed, "--speed"), v.alpha0_deg(alpha0_deg, "--alpha0-deg")
@@ -979,7 +979,7 @@ def reproduce(figures: list[str] = typer.Argument(None, help="F2, F2L, F3 ... F1
     """The reference studies F2-F10 (and F2L, the LCO map): figures, NetCDF data, summary.md."""
     from .runtime import usable_cpus
     from .studies.reproduce import check_workers, figure_names, reproduce as run
-    from .validation import created_output_dir, output_dir
+    from .inputs import created_output_dir, output_dir
     names = figure_names(figures)
     n_workers = check_workers(min(2, usable_cpus()) if workers is None else workers,
                               "--workers")
@@ -1028,10 +1028,10 @@ def sweep(spec: Optional[str] = typer.Argument(None, help="Sweep spec (TOML)."),
         return
     if spec is None or out is None:
         raise InputError("sweep needs SPEC.toml and --out STORE (or --example)")
-    from .validation import input_path
+    from .inputs import input_path
     spec = input_path(spec, "SPEC, the path of a sweep spec (TOML),")  # a file, never text
     load_spec(spec)  # a bad spec is refused before anything runs
-    from .validation import output_dir
+    from .inputs import output_dir
     out = output_dir(out, "--out")
     with Progress("sweep") as progress:
         result = run_sweep(spec, out, scheduler=scheduler, workers=workers, resume=resume,
@@ -1062,7 +1062,7 @@ def measured_synthesize(out: str = typer.Option(..., "--out", help="Folder for t
                         case: Optional[str] = CaseOption, json_out: bool = JsonOption) -> None:
     """Write a clearly labelled SYNTHETIC campaign (manifest + series; truth in the table \\[truth])."""
     from .measured import synthesize_campaign
-    from .validation import output_dir
+    from .inputs import output_dir
     folder = output_dir(out, "--out")
     c = None if case is None else _case(case)
     with Progress("measured synthesize") as progress:
@@ -1085,7 +1085,7 @@ def correlate(campaign: str = typer.Argument(..., help="Campaign folder (campaig
     from .measured import correlate_campaign
     from .measured.campaign import load_campaign
     from .studies.figures import study_case
-    from .validation import output_dir
+    from .inputs import output_dir
     load_campaign(campaign)  # a bad campaign is refused before any model is built
     folder = output_dir(out, "--out")
     c, _ = study_case(_case(case), as_published)
@@ -1127,7 +1127,7 @@ def _on_sigint(signum, frame):
 def _on_sigterm(signum, frame):
     """SIGTERM (``kill``, a batch system's time limit) stops a run as Ctrl-C does: workers
     stopped, partial files removed, what is complete kept; the exit code is then 143."""
-    from ._interrupts import defer_stop
+    from .runtime import defer_stop
     _STATE["interrupted"] = _STATE["terminated"] = True
     if not defer_stop():
         raise KeyboardInterrupt

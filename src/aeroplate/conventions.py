@@ -32,7 +32,7 @@ def gust_normalwash(angle_deg) -> np.ndarray:
 def n_steps(duration: float, dt: float, name: str = "duration") -> int:
     """Number of time steps of a run: round(duration / dt), refused below one step (and a
     duration that is not a finite number of seconds)."""
-    from .validation import _real
+    from .inputs import _real
     steps = int(round(_real(duration, name, "a finite time in s") / float(dt)))
     if steps < 1:
         raise CaseError(f"{name} must cover at least one time step ({dt:.3g} s); got {duration}")

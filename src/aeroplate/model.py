@@ -158,7 +158,7 @@ class Model:
             raise CaseError(f"speeds must be (low, high) in m/s or an ascending grid; got "
                             f"{speeds!r}") from None
         if grid.size == 2:
-            from .validation import positive
+            from .inputs import positive
             step = positive(step, "step", "m/s", maximum=100.0)
             if not 0 < grid[0] < grid[1]:
                 raise CaseError(f"speeds as (low, high) must have 0 < low < high m/s; got "

@@ -35,7 +35,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..case import Lattice as LatticeSettings
-from .. import validation
+from .. import inputs
 from ..conventions import NORMALWASH_PER_RADIAN, richardson
 from ..errors import CaseError
 from ..geometry import Planform
@@ -125,8 +125,8 @@ class VortexLattice:
 
 
 def _positive_speed(speed: float) -> float:
-    """The airspeed checked once for the whole package (:func:`aeroplate.validation.speed`)."""
-    return validation.speed(speed)
+    """The airspeed checked once for the whole package (:func:`aeroplate.inputs.speed`)."""
+    return inputs.speed(speed)
 
 
 @blas_limited

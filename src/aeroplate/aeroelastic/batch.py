@@ -28,7 +28,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .. import validation
+from .. import inputs
 from .._arrays import readonly
 from ..conventions import n_steps as count_steps
 from ..errors import CaseError, ConvergenceError
@@ -121,12 +121,12 @@ def _check_case(i: int, c: BatchCase, system) -> tuple[BatchCase, int]:
     """Case i with its numbers checked, each refusal naming ``cases[i].<field>``, the value
     received and what was expected; and its number of steps."""
     name = f"cases[{i}]"
-    speed = validation.speed(c.speed, f"{name}.speed")
-    validation.alpha0_deg(c.alpha0_deg, f"{name}.alpha0_deg")
+    speed = inputs.speed(c.speed, f"{name}.speed")
+    inputs.alpha0_deg(c.alpha0_deg, f"{name}.alpha0_deg")
     expected = "a finite positive duration in s"
-    duration = validation._real(c.duration, f"{name}.duration", expected)
+    duration = inputs._real(c.duration, f"{name}.duration", expected)
     if duration <= 0:
-        raise CaseError(f"{name}.duration must be {expected}; got {validation._shown(c.duration)}")
+        raise CaseError(f"{name}.duration must be {expected}; got {inputs._shown(c.duration)}")
     steps = count_steps(duration, system.lattice.time_step(speed), f"{name}.duration")
     n = system.n_modes
     both_starts(c.state, c.perturbation, f"{name}.")
@@ -148,17 +148,17 @@ def _check_case(i: int, c: BatchCase, system) -> tuple[BatchCase, int]:
 
 
 def _checked_options(tol, max_iter, runaway_over_thickness, workers):
-    tol = validation.positive(tol, "tol", maximum=1.0)
+    tol = inputs.positive(tol, "tol", maximum=1.0)
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) \
             or max_iter < 1:
         raise CaseError(f"max_iter must be a whole number of Newton iterations >= 1; "
-                        f"got {validation._shown(max_iter)}")
-    runaway = validation.positive(runaway_over_thickness, "runaway_over_thickness",
+                        f"got {inputs._shown(max_iter)}")
+    runaway = inputs.positive(runaway_over_thickness, "runaway_over_thickness",
                                   maximum=1e12)
     if workers is not None and (isinstance(workers, bool)
                                 or not isinstance(workers, (int, np.integer)) or workers < 1):
         raise CaseError(f"workers must be None or a whole number >= 1; "
-                        f"got {validation._shown(workers)}")
+                        f"got {inputs._shown(workers)}")
     return tol, int(max_iter), runaway, workers
 
 

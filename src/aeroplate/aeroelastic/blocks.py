@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..conventions import NORMALWASH_PER_RADIAN
-from ..validation import speed as checked_speed
+from ..inputs import speed as checked_speed
 
 
 @dataclass(frozen=True, eq=False)

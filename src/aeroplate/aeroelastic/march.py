@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..conventions import incidence_normalwash, n_steps as count_steps
-from ..validation import alpha0_deg as checked_alpha0
+from ..inputs import alpha0_deg as checked_alpha0
 from ..errors import CaseError, ConvergenceError, DivergenceError
 from .blocks import speed_blocks
 from .operators import StepOperators, compiled_march, step_operators

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConvergenceError
-from ..validation import alpha0_deg as checked_alpha0
+from ..inputs import alpha0_deg as checked_alpha0
 from ..structure.statics import newton_static
 from .blocks import speed_blocks
 

@@ -450,7 +450,7 @@ def flutter_study(system: CoupledSystem, alpha0_deg, speeds, fine_system=None, b
     per angle.
     """
     U = np.asarray(speeds, dtype=float)
-    from ..validation import alpha0_deg as checked_alpha0
+    from ..inputs import alpha0_deg as checked_alpha0
     alphas = np.array([checked_alpha0(a) for a in np.atleast_1d(np.asarray(alpha0_deg,
                                                                           dtype=object))])
     scans, tracked = [], []

@@ -1,6 +1,6 @@
 """Response to discrete 1-cosine gusts: peak loads through one gust, and the tuned-gust envelope.
 
-The gusts themselves are in :mod:`aeroplate.design_gusts`; this marches them through the
+The gusts themselves are in :mod:`aeroplate.gusts.design`; this marches them through the
 coupled system (docs/design-gusts.md).
 """
 
@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._arrays import readonly as _readonly
-from ..design_gusts import OneMinusCosine, _number, _positive, one_minus_cosine
+from ..gusts.design import OneMinusCosine, _number, _positive, one_minus_cosine
 from ..errors import CaseError
 from ..results import labelled as _labelled, provenance
 from .random_response import march, static_root_loads, time_domain_outputs

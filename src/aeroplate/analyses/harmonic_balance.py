@@ -981,7 +981,7 @@ class _CurveJob:
                 raise CaseError(f"{name} must be a positive number; got {v!r}")
             object.__setattr__(self, name, float(v))
         from ..gusts import Harmonic
-        from ..validation import alpha0_deg as checked_alpha0
+        from ..inputs import alpha0_deg as checked_alpha0
         from .simulation import check_resolved
         object.__setattr__(self, "alpha0_deg", checked_alpha0(self.alpha0_deg))
         if self.f_start == self.f_stop:

@@ -41,7 +41,7 @@ sigma_y^2 = int_0^{f_N} |H_y|^2 Phi_w df, N0 = sqrt(int f^2 |H_y|^2 Phi_w df / s
 (Rice's mean zero up-crossing rate), f_N = 1 / (2 dt) the Nyquist frequency of
 the discrete system: the gust content above f_N is neither represented by the
 lattice's time step nor present in the synthesized gusts
-(:mod:`aeroplate.turbulence`), and its share of the gust variance is reported.
+(:mod:`aeroplate.gusts.turbulence`), and its share of the gust variance is reported.
 The integral uses the trapezoidal rule on the union of a logarithmic grid, a
 uniform grid, and, around every pole z_j of Phi, points f_j + b_j tan(theta)
 for uniform theta (b_j = -ln|z_j| / (2 pi dt), the half-power half-width), on
@@ -77,10 +77,10 @@ import numpy as np
 from scipy import stats
 
 from .._arrays import readonly as _readonly
-from .. import validation
+from .. import inputs
 from ..errors import AeroplateError, CaseError
 from ..results import labelled as _labelled, provenance
-from ..turbulence import SPECTRA, gust_psd, turbulence_gust, variance_below
+from ..gusts.turbulence import SPECTRA, gust_psd, turbulence_gust, variance_below
 from .simulation import check_transient
 from ..runtime import blas_limited
 
@@ -91,13 +91,13 @@ OUTPUTS = ("tip_deflection_m", "tip_velocity_m_s", "root_shear_n", "root_bending
 # ----------------------------------------------------------------------------- helpers
 
 def _positive(name: str, value, unit: str = "") -> float:
-    """A finite positive number (the package's check, :mod:`aeroplate.validation`)."""
-    return validation.positive(value, name, unit.strip(), maximum=math.inf)
+    """A finite positive number (the package's check, :mod:`aeroplate.inputs`)."""
+    return inputs.positive(value, name, unit.strip(), maximum=math.inf)
 
 
 def _finite(name: str, value, unit: str = "") -> float:
-    """A finite number (the package's check, :mod:`aeroplate.validation`)."""
-    return validation.finite(value, name, unit.strip())
+    """A finite number (the package's check, :mod:`aeroplate.inputs`)."""
+    return inputs.finite(value, name, unit.strip())
 
 
 def march(system, speed, alpha0_deg, duration, initial=None, gust_normalwash=None):

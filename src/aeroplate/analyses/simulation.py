@@ -176,7 +176,7 @@ def check_transient(transient_s, duration) -> None:
     statistics are taken after it, so it must leave some of the run."""
     if transient_s is None:
         return
-    from ..validation import _real
+    from ..inputs import _real
     duration = _real(duration, "duration", "a finite time in s")  # as n_steps refuses it
     tr = _real(transient_s, "transient_s", f"a finite time in [0, duration = {duration:g}) s")
     if not 0 <= tr < float(duration):
@@ -213,7 +213,7 @@ def gust_input(system: CoupledSystem, speed: float, gust: Gust | None, duration:
     check_resolved(gust, speed, dt)
     peak = getattr(gust, "peak_angle_deg", None)  # a gust whose angle depends on the speed
     if peak is not None:
-        from ..validation import MAX_ALPHA0_DEG
+        from ..inputs import MAX_ALPHA0_DEG
         angle = float(peak(speed))
         if angle > MAX_ALPHA0_DEG:
             raise CaseError(f"the gust's peak angle at U = {speed:g} m/s is {angle:.3g} deg, "
@@ -330,7 +330,7 @@ def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None
     """
     from ..errors import AeroplateError
 
-    from ..validation import _real, alpha0_deg as checked_alpha0
+    from ..inputs import _real, alpha0_deg as checked_alpha0
 
     runs = list(runs)
     for k, run in enumerate(runs):

@@ -359,7 +359,7 @@ def _run_spec(raw: Any, k: int, channels: Mapping[str, Mapping], source: str) ->
 
 def read_manifest(path: str | Path) -> dict[str, Any]:
     """Parse and validate ``campaign.toml`` (no series are read); returns a plain dict."""
-    from ..validation import input_path
+    from ..inputs import input_path
     p = input_path(path, "a campaign folder path")
     if p.is_dir():
         p = p / MANIFEST

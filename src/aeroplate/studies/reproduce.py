@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from .._interrupts import sigint_ignored
+from ..runtime import sigint_ignored
 from .._locks import exclusive_lock
 from .._version import __version__
 from ..case import Case
@@ -338,7 +338,7 @@ def _exit_with_parent(sentinel) -> None:
 def _start_workers(pool, n: int) -> None:
     """Start the pool's ``n`` processes now, from this thread, with Ctrl-C ignored.
 
-    A spawned process inherits an ignored SIGINT (:func:`.._interrupts.sigint_ignored`),
+    A spawned process inherits an ignored SIGINT (:func:`aeroplate.runtime.sigint_ignored`),
     so a Ctrl-C during its start-up (before the pool's initializer runs) cannot kill it
     with a traceback.  (From a thread other than the main one the signal handler cannot
     change; the initializer alone covers that case.)

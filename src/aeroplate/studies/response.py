@@ -20,7 +20,7 @@ import numpy as np
 from ..aeroelastic import CoupledSystem
 from ..analyses.diagnosis import LeastDampedBranch, least_damped_branch
 from ..analyses.simulation import simulate
-from .. import validation
+from .. import inputs
 from ..errors import AeroplateError, CaseError, Outcome
 from ..gusts import Harmonic, NoGust, Sweep
 from ..results import ModelLabels, model_labels, provenance
@@ -230,7 +230,7 @@ def frequency_response(system: CoupledSystem, speed: float, alpha0_deg: float,
     run at phase zero (a jump of up to 360 deg between steps).
     """
     # refused under this function's own names (frequency_responses names conditions[0])
-    speed, alpha0_deg = validation.speed(speed), validation.alpha0_deg(alpha0_deg)
+    speed, alpha0_deg = inputs.speed(speed), inputs.alpha0_deg(alpha0_deg)
     if direction not in DIRECTIONS:
         raise CaseError(f"direction must be 'up' or 'down'; got {direction!r}")
     return frequency_responses(system, [(speed, alpha0_deg, direction)], frequencies,
@@ -289,8 +289,8 @@ def frequency_responses(system: CoupledSystem, conditions, frequencies,
         if direction not in DIRECTIONS:
             raise CaseError(f"conditions[{j}] direction must be 'up' or 'down'; got "
                             f"{direction!r}")
-        speed = validation.speed(speed, f"conditions[{j}] U")  # before its dt is asked for
-        alpha0_deg = validation.alpha0_deg(alpha0_deg, f"conditions[{j}] alpha0_deg")
+        speed = inputs.speed(speed, f"conditions[{j}] U")  # before its dt is asked for
+        alpha0_deg = inputs.alpha0_deg(alpha0_deg, f"conditions[{j}] alpha0_deg")
         # every frequency must be resolvable at this speed: refused up front, rather than
         # a stepping down that stops at its first (highest) frequency
         check_resolved(Harmonic(frequency=float(f_sorted[-1])), float(speed),

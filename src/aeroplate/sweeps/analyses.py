@@ -2,7 +2,7 @@
 
 Each kind of :data:`ANALYSES` says which point parameters it takes as axes
 (``U``, ``alpha0_deg``, ``gust.frequency_hz``, ``gust.amplitude_deg``), its
-settings (with defaults, checked by :mod:`aeroplate.validation`), and its
+settings (with defaults, checked by :mod:`aeroplate.inputs`), and its
 outputs: scalars per point, or short vectors over an extra dimension that
 the settings fix (the boundaries of a flutter scan, the frequencies of a
 frequency response, the speeds of an LCO map).  :func:`evaluate` runs one
@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import validation
+from .. import inputs
 from ..errors import CaseError
 from ..runtime import blas_limited
 
@@ -61,11 +61,11 @@ class PointParameter:
 
 
 POINT_PARAMETERS: dict[str, PointParameter] = {
-    "U": PointParameter("U", validation.speed, "m/s", None, positive=True),
-    "alpha0_deg": PointParameter("alpha0_deg", validation.alpha0_deg, "deg", 0.0),
-    "gust.frequency_hz": PointParameter("gust.frequency_hz", validation.frequency_hz, "Hz",
+    "U": PointParameter("U", inputs.speed, "m/s", None, positive=True),
+    "alpha0_deg": PointParameter("alpha0_deg", inputs.alpha0_deg, "deg", 0.0),
+    "gust.frequency_hz": PointParameter("gust.frequency_hz", inputs.frequency_hz, "Hz",
                                         10.0),
-    "gust.amplitude_deg": PointParameter("gust.amplitude_deg", validation.amplitude_deg, "deg",
+    "gust.amplitude_deg": PointParameter("gust.amplitude_deg", inputs.amplitude_deg, "deg",
                                          0.75),
 }
 
@@ -132,7 +132,7 @@ def _past_the_probe(value, name):
     """lco-map's time per speed (s): a duration longer than the period probe before the
     settling windows (:data:`aeroplate.analyses.lco_map.PROBE_S`)."""
     from ..analyses.lco_map import PROBE_S
-    v = validation.duration(value, name)
+    v = inputs.duration(value, name)
     if not v > PROBE_S:
         raise CaseError(f"{name} must exceed the {PROBE_S:g} s marched first at each speed to "
                         f"estimate the response period (the settling windows follow it); got "
@@ -151,13 +151,13 @@ def _values(each, positive: bool, ascending: bool = True, at_least: int = 1):
     of at least ``at_least`` points."""
     def check(value, name):
         if isinstance(value, str):
-            pts = [float(v) for v in validation.parse_range(value, name, positive, each=each)]
+            pts = [float(v) for v in inputs.parse_range(value, name, positive, each=each)]
         elif isinstance(value, dict):
             if sorted(value) != ["start", "step", "stop"]:
                 raise CaseError(f"{name} as a table must have exactly the keys start, stop, "
                                 f"step; got {value!r}")
             text = ":".join(repr(value[k]) for k in ("start", "stop", "step"))
-            pts = [float(v) for v in validation.parse_range(text, name, positive, each=each)]
+            pts = [float(v) for v in inputs.parse_range(text, name, positive, each=each)]
         elif isinstance(value, list) and value:
             pts = [each(v, f"{name}[{i}]") for i, v in enumerate(value)]
         else:
@@ -500,9 +500,9 @@ def _none(st):
     return {}
 
 
-_GRID_SPEEDS = _values(validation.speed, True)
-_SCAN_SPEEDS = _values(validation.speed, True, at_least=2)  # a flutter scan brackets
-_GRID_FREQ = _values(validation.frequency_hz, False)
+_GRID_SPEEDS = _values(inputs.speed, True)
+_SCAN_SPEEDS = _values(inputs.speed, True, at_least=2)  # a flutter scan brackets
+_GRID_FREQ = _values(inputs.frequency_hz, False)
 
 ANALYSES: dict[str, AnalysisKind] = {
     "static": AnalysisKind("static", ("U", "alpha0_deg"),
@@ -519,19 +519,19 @@ ANALYSES: dict[str, AnalysisKind] = {
     "simulate": AnalysisKind(
         "simulate", ("U", "alpha0_deg", "gust.frequency_hz", "gust.amplitude_deg"),
         (_AERO, ("nonlinear", True, _bool),
-         ("duration", 2.0, validation.duration),
+         ("duration", 2.0, inputs.duration),
          ("transient_s", None, _optional(_non_negative)),
          ("gust.kind", "harmonic", _choice(("harmonic", "sweep", "none"))),
-         ("gust.f_start_hz", 0.0, validation.frequency_hz),
-         ("gust.f_end_hz", 40.0, validation.frequency_hz),
-         ("gust.sweep_duration", 2.8, validation.duration)),
+         ("gust.f_start_hz", 0.0, inputs.frequency_hz),
+         ("gust.f_end_hz", 40.0, inputs.frequency_hz),
+         ("gust.sweep_duration", 2.8, inputs.duration)),
         lambda st: _SIMULATE_OUT, _none, _run_simulate),
     "frequency-response": AnalysisKind(
         "frequency-response", ("U", "alpha0_deg", "gust.amplitude_deg"),
         (_AERO, ("frequencies", _REQUIRED, _GRID_FREQ),
          ("direction", "up", _choice(("up", "down"))),
-         ("duration", 3.0, validation.duration),
-         ("first_duration", None, _optional(validation.duration))),
+         ("duration", 3.0, inputs.duration),
+         ("first_duration", None, _optional(inputs.duration))),
         _fr_out, lambda st: {"frequency_hz": list(st["frequencies"])},
         _run_frequency_response),
     "lco-map": AnalysisKind(

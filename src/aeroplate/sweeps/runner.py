@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._interrupts import sigint_ignored
+from ..runtime import sigint_ignored
 from ..errors import CaseError, ClusterError
 from . import store as _store
 from .analyses import STATUS_DONE, STATUS_FAILED, evaluate

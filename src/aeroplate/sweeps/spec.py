@@ -53,7 +53,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import validation
+from .. import inputs
 from ..case import Case
 from ..errors import CaseError
 from .analyses import ANALYSES, POINT_PARAMETERS, AnalysisKind
@@ -210,7 +210,7 @@ def _variant_case(spec: SweepSpec, values: dict[str, Any]) -> Case:
 def _grid(name: str, value: Any, positive: bool, each) -> list:
     where = f"axes.{name}"
     if isinstance(value, str):
-        return [float(v) for v in validation.parse_range(value, where, positive, each=each)]
+        return [float(v) for v in inputs.parse_range(value, where, positive, each=each)]
     if isinstance(value, dict):
         keys = ("start", "stop", "step")
         extra = [k for k in value if k not in keys]
@@ -223,7 +223,7 @@ def _grid(name: str, value: Any, positive: bool, each) -> list:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise CaseError(f"{where}.{k} must be a finite number; got {_show(v)}")
             parts.append(repr(float(v)))
-        return [float(v) for v in validation.parse_range(":".join(parts), where, positive,
+        return [float(v) for v in inputs.parse_range(":".join(parts), where, positive,
                                                          each=each)]
     if isinstance(value, list):
         if not value:

@@ -52,10 +52,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.fft
 
-from ._arrays import readonly as _readonly
-from . import validation
-from .errors import CaseError
-from .gusts import Gust
+from .._arrays import readonly as _readonly
+from .. import inputs
+from ..errors import CaseError
+from .deterministic import Gust
 
 SPECTRA = ("von-karman", "dryden")
 VON_KARMAN_A = 1.339
@@ -72,8 +72,8 @@ LOW_ALTITUDE_RULES = ("mil-hdbk-1797", "mil-f-8785c")
 # ----------------------------------------------------------------------------- validation
 
 def _positive(name: str, value, unit: str = "") -> float:
-    """A finite positive number (the package's check, :mod:`aeroplate.validation`)."""
-    return validation.positive(value, name, unit.strip(), maximum=math.inf)
+    """A finite positive number (the package's check, :mod:`aeroplate.inputs`)."""
+    return inputs.positive(value, name, unit.strip(), maximum=math.inf)
 
 
 def _spectrum_name(spectrum) -> str:

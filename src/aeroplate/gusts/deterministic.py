@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .conventions import gust_normalwash
-from .errors import CaseError
+from ..conventions import gust_normalwash
+from ..errors import CaseError
 
 
 # ----------------------------------------------------------------------------- envelopes
@@ -91,7 +91,7 @@ class Tabulated:
 
 def _finite(name: str, value, unit: str, *, minimum: float | None = None) -> None:
     """CaseError unless ``value`` is a finite real number (>= ``minimum`` if given)."""
-    from .validation import _real
+    from ..inputs import _real
     bound = "" if minimum is None else f" >= {minimum:g}"
     expected = f"a finite number{bound} ({unit})"
     v = _real(value, f"gust {name}", expected)
@@ -102,7 +102,7 @@ def _finite(name: str, value, unit: str, *, minimum: float | None = None) -> Non
 def _amplitudes(**amplitudes) -> None:
     """Constant amplitudes (deg): finite, and together within the small-angle limit of the
     lattice (as alpha0); an envelope (a callable) is taken as it is."""
-    from .validation import MAX_ALPHA0_DEG
+    from ..inputs import MAX_ALPHA0_DEG
     constant = {k: v for k, v in amplitudes.items() if not callable(v)}
     for name, value in constant.items():
         _finite(name, value, "deg")

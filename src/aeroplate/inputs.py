@@ -1,4 +1,5 @@
-"""Checks of user inputs made before any model is built.
+"""Checks of user inputs made before any model is built (named ``inputs``: in this field
+"validation" means comparison with tests and other codes).
 
 The command line and the analyses call these on every airspeed, angle,
 duration, list, range and output path they receive, so that a bad value is

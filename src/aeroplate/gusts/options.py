@@ -1,14 +1,14 @@
 """Gusts from command-line style options: the table of gust kinds by name.
 
 Each builder takes keyword options (degrees, Hz, s, m, m/s) and returns a frozen gust of
-:mod:`aeroplate.gusts`, :mod:`aeroplate.design_gusts` or :mod:`aeroplate.turbulence`.
+:mod:`aeroplate.gusts` (deterministic, design or turbulence).
 """
 
 from __future__ import annotations
 
-from .design_gusts import one_minus_cosine
-from .errors import CaseError
-from .gusts import Gust, Harmonic, NoGust, Sweep, TwoHarmonic
+from .design import one_minus_cosine
+from ..errors import CaseError
+from .deterministic import Gust, Harmonic, NoGust, Sweep, TwoHarmonic
 from .turbulence import turbulence_gust
 
 

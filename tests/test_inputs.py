@@ -9,7 +9,7 @@ import os
 import numpy as np
 import pytest
 
-from aeroplate import validation as v
+from aeroplate import inputs as v
 from aeroplate.errors import CaseError
 
 

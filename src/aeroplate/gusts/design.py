@@ -43,9 +43,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import validation
-from .errors import CaseError
-from .gusts import Gust
+from .. import inputs
+from ..errors import CaseError
+from .deterministic import Gust
 
 DESIGNS = ("cs25", "far25")
 GRADIENT_RANGE_M = (9.0, 107.0)
@@ -58,13 +58,13 @@ SEA_LEVEL_DENSITY = 1.225
 
 
 def _number(name: str, value, unit: str = "") -> float:
-    """A finite number (the package's check, :mod:`aeroplate.validation`)."""
-    return validation.finite(value, name, unit.strip())
+    """A finite number (the package's check, :mod:`aeroplate.inputs`)."""
+    return inputs.finite(value, name, unit.strip())
 
 
 def _positive(name: str, value, unit: str = "") -> float:
-    """A finite positive number (the package's check, :mod:`aeroplate.validation`)."""
-    return validation.positive(value, name, unit.strip(), maximum=math.inf)
+    """A finite positive number (the package's check, :mod:`aeroplate.inputs`)."""
+    return inputs.positive(value, name, unit.strip(), maximum=math.inf)
 
 
 def _design(design) -> str:
