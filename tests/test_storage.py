@@ -215,8 +215,8 @@ def test_exit_status_1_a_stopped_computation_keeps_what_it_computed(default_mode
 
 def test_exit_status_70_internal_and_74_cannot_write(default_model, capsys, monkeypatch,
                                                      tmp_path):
-    import aeroplate.cli as cli
-    monkeypatch.setattr(cli, "_model", lambda *a, **k: 1 / 0)  # a bug
+    import aeroplate.cli.coupled as commands
+    monkeypatch.setattr(commands, "_model", lambda *a, **k: 1 / 0)  # a bug
     assert main(["--quiet", "static", "--speed", "20", "--alpha0-deg", "1"]) == \
         errors.EXIT_INTERNAL
     err = capsys.readouterr().err
