@@ -180,16 +180,24 @@ def test_failed_cases_keep_their_partial_history_and_do_not_stop_the_others(rom,
         assert back.tip_deflection.attrs["units"] == "m" and back.speed.attrs["units"] == "m/s"
 
 
-def test_start_state_mirrors_march(rom):
-    # the helper the batch starts from gives march's own first row and aero state
-    c = _mixed_cases(rom)[2]
-    steps = int(round(c.duration / rom.blocks(c.speed).dt))
-    eq, q, v, a = start_state(rom, c.speed, c.alpha0_deg, steps, perturbation=c.perturbation,
-                              wg=c.gust_normalwash)
-    run = rom.march(c.speed, c.alpha0_deg, c.duration, perturbation=c.perturbation,
-                    gust_normalwash=c.gust_normalwash)
-    assert np.array_equal(run.q[0], q) and np.array_equal(run.v[0], v)
-    assert np.array_equal(eq.q, run.static.q)
+def test_the_start_state_is_the_steady_equilibrium_of_the_lattice(default_model):
+    # The state every march starts from (start_state, for the single and the batched march)
+    # checked against the lattice's own steady equation, not against the march that uses
+    # it: at rest at the static equilibrium the vortices solve (A + B) Gamma = T w_eq with
+    # w_eq = W_x q_eq + w_alpha (docs/model.md section 3.2; the full order's state is
+    # Gamma), the modal state is the equilibrium plus the perturbation, and v = 0.
+    # Round-off of the steady solve: 1e-10 of T w_eq.
+    from aeroplate.conventions import incidence_normalwash
+    full = default_model.system("full")
+    pert = np.zeros(full.n_modes)
+    pert[:3] = 2e-5
+    eq, q, v, a = start_state(full, 25.0, 1.0, 10, perturbation=pert)
+    lat = full.lattice
+    w_eq = full.coupling.collocation_slope @ eq.q + incidence_normalwash(1.0, lat.n_wing)
+    rhs = lat.T @ w_eq
+    np.testing.assert_allclose((lat.A + lat.B) @ a, rhs, rtol=0, atol=1e-10 * np.abs(rhs).max())
+    assert np.array_equal(q, eq.q + pert) and not v.any()
+    assert eq.relative_residual < 1e-10
 
 
 def test_structured_full_order_step_equals_the_dense_one(default_model):

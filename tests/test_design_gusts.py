@@ -199,10 +199,32 @@ def test_long_gust_peak_is_the_quasi_static_increment(systems):
 
 def test_gust_envelope(systems, tmp_path):
     nonlinear, _ = systems
-    env = gust_envelope(nonlinear, U, 1.0, [0.5, 1.0, 2.0, 4.0], velocity_m_s=0.05)
+    env = gust_envelope(nonlinear, U, 1.0, [0.25, 0.5, 0.75, 1.0, 2.0, 4.0], velocity_m_s=0.05)
     d = env.to_dict()
-    assert d["tuned_gradient_m"] == env.gradients_m[np.argmax(env.peak_deflection_over_thickness)]
-    assert len(d["gradients_m"]) in (4, 5)  # the refinement may add the parabola's vertex
+    # The tuned gradient against an independent model: one degree of freedom at the
+    # first-mode branch of the linearization (frequency and damping ratio at 10 m/s,
+    # 1 deg), forced by the 1-cosine pulse of duration 2H / U; its peak deflection is
+    # largest at H = 0.624 m, and the plate's envelope tunes at 0.627 m (measured). The
+    # one-mode model leaves out the gust's passage along the chord (c / U = 0.038 s,
+    # 30 % of the 0.125-s pulse) and the lift's lag: 15 %.
+    from scipy.signal import lsim
+
+    from aeroplate.analyses.flutter import stability
+    p = stability(nonlinear, U, 1.0)
+    z, f = p.eigenvalues, p.frequencies_hz()
+    i = int(np.argmax(p.all_participation[:, 0] * (z.imag > 0)))
+    lnr, ang = np.log(abs(z[i])), abs(np.angle(z[i]))
+    w, zeta = 2 * np.pi * f[i], -lnr / np.hypot(lnr, ang)
+    peaks = []
+    for H in np.linspace(0.1, 3.0, 146):
+        td = 2 * H / U
+        t = np.linspace(0.0, td + 1.0, 4000)
+        _, y, _ = lsim(([w * w], [1, 2 * zeta * w, w * w]),
+                       np.where(t <= td, 0.5 * (1 - np.cos(2 * np.pi * t / td)), 0.0), t)
+        peaks.append((np.max(np.abs(y)), H))
+    one_mode = max(peaks)[1]
+    assert d["tuned_gradient_m"] == pytest.approx(one_mode, rel=0.15), (d, one_mode)
+    assert len(d["gradients_m"]) in (6, 7)  # the refinement may add the parabola's vertex
     assert all(p > 0 for p in d["peak_root_bending_moment_n_m"])
     assert d["peak_gust_angle_deg"][0] == pytest.approx(np.degrees(0.05 / U))
     assert env.to_xarray()["peak_deflection_over_thickness"].shape == env.gradients_m.shape
