@@ -597,29 +597,67 @@ def test_a_non_finite_case_has_valid_json(rom_linear):
         assert d["max_abs_tip_deflection_m"] == pytest.approx(np.max(np.abs(w[:-1])), rel=1e-13)
 
 
-def test_ctrl_c_stops_a_long_batch_at_once(rom, ctrl_c):
+def _filled(row) -> int:
+    """How many leading entries of a history row are finite (the steps written so far plus
+    the start), found by bisection: a few reads, while the march may still be running."""
+    lo, hi = 0, row.shape[0]  # row[:lo + 1] finite; row[hi:] not yet written
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if np.isfinite(row[mid]):
+            lo = mid
+        else:
+            hi = mid
+    return lo + 1
+
+
+def _count_steps_at_the_flag(monkeypatch, rows):
+    """Patch the stop of a compiled call so that, right after Ctrl-C sets the abort flag,
+    the steps written so far are counted (``rows(out)``: the history rows of the call's
+    Outputs); returns (counts at the flag, the Outputs) once the call has raised."""
+    from aeroplate.aeroelastic import interruptible as module
+    seen = {}
+    real_call, real_wait = module.interruptible, module._wait_for_the_helper
+
+    def call(abort, kernel, *args, **kw):
+        seen["out"] = args[-2]  # (..., cases, shared, out, abort)
+        return real_call(abort, kernel, *args, **kw)
+
+    def wait():
+        seen["at_flag"] = [_filled(r) for r in rows(seen["out"])]
+        return real_wait()
+
+    monkeypatch.setattr(module, "interruptible", call)
+    monkeypatch.setattr(batch_module, "_interruptible", call)
+    monkeypatch.setattr(module, "_wait_for_the_helper", wait)
+    return seen
+
+
+def test_ctrl_c_stops_a_long_batch_at_once(rom, ctrl_c, monkeypatch):
     # A compiled call returns to the interpreter only at its end, so a Ctrl-C would wait for
-    # the whole batch (here two cases of 1500 s, 1.2-1.3 x 10^6 steps each: 3.5-8 s per case
-    # alone at the 3-6 us per case-step of docs/batched-march.md).  The interrupt, sent 0.5 s
-    # into the march, must stop it within 1.5 s (each worker stops before its next step, a
-    # few microseconds; the rest is the margin of a shared machine), and leave no march
-    # running.  Each case is longer than that limit, so a flag read only when a case starts
-    # (a load hoisted out of the step loop) fails here too, on any machine.
+    # the whole batch (here two cases of 1500 s, 1.2-1.3 x 10^6 steps each).  The interrupt,
+    # sent 0.5 s into the march (only a trigger: nothing is timed), must stop it at once:
+    # counted in steps, each case makes at most one step after the flag is set (the worker
+    # reads the flag before every step), and no march is left running.  Each case is far
+    # longer than that, so a flag read only when a case starts (a load hoisted out of the
+    # step loop) fails here, on any machine and under any load.
     import os
     import signal
     import threading
-    import time
 
     cases = _long_cases(rom, 1500.0)
     march_batch(rom, [BatchCase(20.0, 1.0, 0.01)])  # compiled
+    seen = _count_steps_at_the_flag(monkeypatch, lambda out: list(out.TW))
     timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
-    t0 = time.perf_counter()
     timer.start()
     with pytest.raises(KeyboardInterrupt):
         march_batch(rom, cases, history="tip")
-    elapsed = time.perf_counter() - t0
     timer.join()
-    assert elapsed < 2.0, f"Ctrl-C took {elapsed - 0.5:.1f} s to stop the batch"
+    monkeypatch.undo()
+    at_flag = seen["at_flag"]
+    after = [_filled(r) for r in seen["out"].TW]
+    steps = [int(round(c.duration / rom.blocks(c.speed).dt)) for c in cases]
+    assert max(at_flag) > 1 and all(a < n for a, n in zip(after, steps)), (at_flag, after)
+    assert all(0 <= b - a <= 1 for a, b in zip(at_flag, after)), (at_flag, after)
     # no call still running: the kernel holds the turn (_KERNEL_LOCK) until it returns
     assert not batch_module._KERNEL_LOCK.locked()
     # the next batch is unaffected: bit-identical to the case run alone
@@ -627,28 +665,30 @@ def test_ctrl_c_stops_a_long_batch_at_once(rom, ctrl_c):
     _assert_identical(march_batch(rom, [c]).result(0), _single(rom, c))
 
 
-def test_ctrl_c_stops_a_long_single_march_at_once(rom, ctrl_c):
+def test_ctrl_c_stops_a_long_single_march_at_once(rom, ctrl_c, monkeypatch):
     # system.march runs the same compiled loop for one case; a march of 1500 s (1.2 x 10^6
-    # steps, 3.5-8 s) must stop within 1.5 s of a Ctrl-C sent 0.5 s into it, as a batch
-    # does, and the next march is unaffected: bit-identical to the same case in a batch.
-    # A march shorter than IN_PLACE_STEPS runs in place (at most about 0.1 s).
+    # steps) interrupted 0.5 s into it (a trigger, not a limit) makes at most one step
+    # after the flag, as a batch does, and the next march is unaffected: bit-identical to
+    # the same case in a batch.  A march shorter than IN_PLACE_STEPS runs in place (at most
+    # about 0.1 s).
     import os
     import signal
     import threading
-    import time
 
     from aeroplate.aeroelastic.operators import IN_PLACE_STEPS
 
     c = _long_cases(rom, 1500.0)[0]
-    assert count_steps(c.duration, rom.lattice.time_step(c.speed)) > 50 * IN_PLACE_STEPS
+    steps = count_steps(c.duration, rom.lattice.time_step(c.speed))
+    assert steps > 50 * IN_PLACE_STEPS
+    seen = _count_steps_at_the_flag(monkeypatch, lambda out: [out.Q[0, :, 0]])
     timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
-    t0 = time.perf_counter()
     timer.start()
     with pytest.raises(KeyboardInterrupt):
         _single(rom, c)
-    elapsed = time.perf_counter() - t0
     timer.join()
-    assert elapsed < 2.0, f"Ctrl-C took {elapsed - 0.5:.1f} s to stop the march"
+    monkeypatch.undo()
+    (at_flag,), after = seen["at_flag"], _filled(seen["out"].Q[0, :, 0])
+    assert 1 < at_flag <= after <= at_flag + 1 and after < steps + 1, (at_flag, after)
     # a march past the in-place limit, then one below it, each against the batch
     for duration in (IN_PLACE_STEPS * 1.2 * rom.lattice.time_step(22.0), 0.05):
         short = BatchCase(22.0, 1.0, duration, perturbation=c.perturbation)
