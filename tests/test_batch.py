@@ -611,16 +611,26 @@ def _filled(row) -> int:
 
 
 def _count_steps_at_the_flag(monkeypatch, rows):
-    """Patch the stop of a compiled call so that, right after Ctrl-C sets the abort flag,
-    the steps written so far are counted (``rows(out)``: the history rows of the call's
-    Outputs); returns (counts at the flag, the Outputs) once the call has raised."""
+    """Patch the compiled call so that a Ctrl-C comes 0.5 s after it starts (only a
+    trigger: nothing is timed), and so that, right after Ctrl-C sets the abort flag, the
+    steps written so far are counted (``rows(out)``: the history rows of the call's
+    Outputs); returns {"at_flag": counts, "out": the Outputs} once the call has raised."""
+    import os
+    import signal
+    import threading
+
     from aeroplate.aeroelastic import interruptible as module
     seen = {}
     real_call, real_wait = module.interruptible, module._wait_for_the_helper
 
     def call(abort, kernel, *args, **kw):
         seen["out"] = args[-2]  # (..., cases, shared, out, abort)
-        return real_call(abort, kernel, *args, **kw)
+        timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+        timer.start()
+        try:
+            return real_call(abort, kernel, *args, **kw)
+        finally:
+            timer.join()
 
     def wait():
         seen["at_flag"] = [_filled(r) for r in rows(seen["out"])]
@@ -640,18 +650,12 @@ def test_ctrl_c_stops_a_long_batch_at_once(rom, ctrl_c, monkeypatch):
     # reads the flag before every step), and no march is left running.  Each case is far
     # longer than that, so a flag read only when a case starts (a load hoisted out of the
     # step loop) fails here, on any machine and under any load.
-    import os
-    import signal
-    import threading
 
     cases = _long_cases(rom, 1500.0)
     march_batch(rom, [BatchCase(20.0, 1.0, 0.01)])  # compiled
     seen = _count_steps_at_the_flag(monkeypatch, lambda out: list(out.TW))
-    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
-    timer.start()
     with pytest.raises(KeyboardInterrupt):
         march_batch(rom, cases, history="tip")
-    timer.join()
     monkeypatch.undo()
     at_flag = seen["at_flag"]
     after = [_filled(r) for r in seen["out"].TW]
@@ -671,9 +675,6 @@ def test_ctrl_c_stops_a_long_single_march_at_once(rom, ctrl_c, monkeypatch):
     # after the flag, as a batch does, and the next march is unaffected: bit-identical to
     # the same case in a batch.  A march shorter than IN_PLACE_STEPS runs in place (at most
     # about 0.1 s).
-    import os
-    import signal
-    import threading
 
     from aeroplate.aeroelastic.operators import IN_PLACE_STEPS
 
@@ -681,11 +682,8 @@ def test_ctrl_c_stops_a_long_single_march_at_once(rom, ctrl_c, monkeypatch):
     steps = count_steps(c.duration, rom.lattice.time_step(c.speed))
     assert steps > 50 * IN_PLACE_STEPS
     seen = _count_steps_at_the_flag(monkeypatch, lambda out: [out.Q[0, :, 0]])
-    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
-    timer.start()
     with pytest.raises(KeyboardInterrupt):
         _single(rom, c)
-    timer.join()
     monkeypatch.undo()
     (at_flag,), after = seen["at_flag"], _filled(seen["out"].Q[0, :, 0])
     assert 1 < at_flag <= after <= at_flag + 1 and after < steps + 1, (at_flag, after)

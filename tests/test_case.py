@@ -67,8 +67,9 @@ def test_toml_has_no_float_noise_and_honest_comments():
     assert "REFERENCE.md" not in text and "docs/reference-case.md" in text
     edited = dataclasses.replace(Case.default(), geometry=Geometry(root_chord=0.5))
     text = edited.to_toml()
-    assert "root_chord = 0.5  # m (changed from the published 15 in" in text
-    assert "(15 in, published)" not in text
+    # another wing: its file claims nothing of the reference case's values
+    assert "root_chord = 0.5  # m\n" in text and "published" not in text
+    assert "assumed (typical PMMA)" not in text
     air = tomllib.loads(Case.default().to_toml())
     assert "semi_span" not in air["geometry"]  # derived for a delta
     # the model choices of the study configuration are marked as changed, too
@@ -76,7 +77,15 @@ def test_toml_has_no_float_noise_and_honest_comments():
                            "study-configuration.toml").to_toml()
     assert 'load_point = "centre"  # changed from the default "quarter-chord"' in study
     assert 'selection = "slowest-excluding-wake-relaxation"  # changed from the default' in study
-    assert 'load_point = "quarter-chord"\n' in Case.default().to_toml()
+    # the default case names its model choices once; what they give is not written, so
+    # that a file switched to choices = "recommended" gets every recommended value
+    default = Case.default().to_toml()
+    assert '[model]\nchoices = "reference-work"' in default and "load_point" not in default
+    assert Case.from_toml_string(default).lattice.load_point == "quarter-chord"
+    switched = Case.from_toml_string(default.replace('choices = "reference-work"',
+                                                     'choices = "recommended"'))
+    assert (switched.modes.condensation, switched.lattice.load_point, switched.rom.selection) \
+        == ("full", "centre", "slowest-excluding-wake-relaxation")
 
 
 def test_editing_root_chord_moves_clamp_and_sensors():

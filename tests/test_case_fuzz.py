@@ -30,7 +30,7 @@ _OLD = ("# an old case file: absolute clamp and sensor points\n[geometry]\nroot_
 BASES = [Case.default().to_toml(), _SENSORS.to_toml(), _TRAPEZOID.to_toml(), _OLD]
 
 # a field "section.key", or a table "[name]" (an unknown or misplaced section)
-_FIELD = re.compile(r"\b(geometry|material|fe|modes|damping|air|lattice|rom)\.\S|\[[^\]]+\]")
+_FIELD = re.compile(r"\b(model|geometry|material|fe|modes|damping|air|lattice|rom)\.\S|\[[^\]]+\]")
 _FILE_LEVEL = ("not valid TOML", "not UTF-8", "cannot read case file", "not a readable TOML")
 
 # -- text edits -----------------------------------------------------------------------------

@@ -211,7 +211,8 @@ def test_curve_dictionary_is_the_cli_contract(fold_curve):
     d = fold_curve.to_dict()
     # the contract's keys, and the labels of the model that every analysis result carries
     assert set(d) == {"method", "harmonics", "points", "folds", "peak_frequency_hz", "aero",
-                      "condensation", "condensation_note", "lattice", "package_version"}
+                      "condensation", "condensation_note", "lattice", "package_version",
+                      "model_choices", "warnings"}
     assert d["method"] == "hb" and d["harmonics"] == fold_curve.harmonics
     assert set(d["points"][0]) == {"frequency_hz", "rms_deflection_over_thickness", "stable"}
     assert set(d["folds"][0]) == {"frequency_hz", "rms_deflection_over_thickness"}

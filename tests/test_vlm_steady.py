@@ -28,7 +28,8 @@ DELTA = Case.default().geometry.planform_shape()
 
 def lift_slope(planform, km, kn=None, wall_image=True, leading_edge="trimmed"):
     settings = Lattice(chordwise_elements=km, spanwise_elements=kn or km, total_rows=km + 4,
-                       wall_image=wall_image, leading_edge=leading_edge)
+                       wall_image=wall_image, leading_edge=leading_edge,
+                       load_point="quarter-chord")
     return steady_aerodynamics(build_lattice(planform, settings), planform, 1.0)
 
 
@@ -142,7 +143,8 @@ def test_long_rectangle_root_section_tends_to_two_pi():
     # Lifting-line limit: the root section (with the wall image, the mid-span of a wing
     # of span 2b) of a very long rectangle carries the 2-D lift slope 2 pi.
     pf = Planform(1.0, 100.0, 0.0)
-    settings = Lattice(chordwise_elements=6, spanwise_elements=10, total_rows=8)
+    settings = Lattice(chordwise_elements=6, spanwise_elements=10, total_rows=8,
+                       load_point="quarter-chord")
     res = steady_aerodynamics(build_lattice(pf, settings), pf, 1.0)
     lattice = build_lattice(pf, settings)
     root = lattice.layout.strip == 0
@@ -153,7 +155,8 @@ def test_long_rectangle_root_section_tends_to_two_pi():
 
 def test_positive_incidence_gives_positive_lift_at_the_quarter_chord_in_2d():
     pf = Planform(1.0, 100.0, 0.0)
-    settings = Lattice(chordwise_elements=8, spanwise_elements=10, total_rows=10)
+    settings = Lattice(chordwise_elements=8, spanwise_elements=10, total_rows=10,
+                       load_point="quarter-chord")
     res = steady_aerodynamics(build_lattice(pf, settings), pf, 2.0)
     assert res.lift_coefficient > 0
     # Thin-aerofoil theory: centre of pressure at the quarter chord.

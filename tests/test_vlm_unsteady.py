@@ -34,7 +34,8 @@ def jones_wagner(s):
 def rectangle(aspect_ratio, km, wake_chords, kn=8):
     pf = Planform(1.0, aspect_ratio / 2.0, 0.0)
     return build_lattice(pf, Lattice(chordwise_elements=km, spanwise_elements=kn,
-                                     total_rows=km + wake_chords * km))
+                                     total_rows=km + wake_chords * km,
+                                     load_point="quarter-chord"))
 
 
 def root_section_response(lattice, k):

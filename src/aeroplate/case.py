@@ -52,6 +52,20 @@ LEADING_EDGE_TREATMENTS = ("full", "trimmed")
 LOAD_POINTS = ("quarter-chord", "centre")
 POTENTIAL_JUMPS = ("inclusive", "half-own")
 AERO_MODE_SELECTIONS = ("slowest", "slowest-excluding-wake-relaxation", "participation")
+MODEL_CHOICES = ("reference-work", "recommended")
+
+#: What each named set of model choices (``[model] choices``) gives the fields it governs,
+#: where the case does not set them itself.  "reference-work" is the published model of the
+#: reference case (its 10-in-plane-mode condensation, quarter-chord loads and the "slowest"
+#: ROM rule); "recommended" is what docs/limits.md and docs/model-choices.md measure as
+#: converged or free of the lattice's artifact: the full in-plane stiffness, element-centre
+#: loads, and the ROM rule that excludes the far-wake cluster.
+CHOICE_SETS: dict[str, dict[str, str]] = {
+    "reference-work": {"modes.condensation": "inplane-modes",
+                       "lattice.load_point": "quarter-chord", "rom.selection": "slowest"},
+    "recommended": {"modes.condensation": "full", "lattice.load_point": "centre",
+                    "rom.selection": "slowest-excluding-wake-relaxation"},
+}
 
 #: Most lattice unknowns N (wing + wake elements).  The lattice and its Schur
 #: form hold about nine dense N x N float arrays: 2.6 GB and about 2.5 min of
@@ -181,6 +195,7 @@ FIELD_RANGES: dict[str, FieldRange] = {
 
 #: Options of every choice field, keyed "section.key".
 FIELD_CHOICES: dict[str, tuple] = {
+    "model.choices": MODEL_CHOICES,
     "geometry.planform": PLANFORMS,
     "material.youngs_modulus": ("calibrate",),  # or a modulus in Pa (FIELD_RANGES)
     "fe.element": ELEMENTS,
@@ -264,6 +279,20 @@ def _set(obj, name: str, value) -> None:
     object.__setattr__(obj, name, value)
 
 
+def _chosen(section) -> frozenset[str]:
+    """The fields of a section that the case's named model choices gave (not written by the
+    case itself): a new case, e.g. from ``dataclasses.replace`` with other choices, derives
+    them again.  Kept on the section instance, outside its fields (equality and the
+    written file see only the values)."""
+    return section.__dict__.get("_chosen", frozenset())
+
+
+def _governed(path: str, value: Any) -> Any:
+    """A field governed by ``[model] choices``: None to be derived by the Case, else checked
+    against its options."""
+    return value if value is None else _choice(path, value)
+
+
 # ----------------------------------------------------------------------------- sections
 
 def _relative_point(name: str, x_c: Any, y_b: Any, pf: Planform) -> tuple[float, float]:
@@ -301,11 +330,12 @@ class Geometry:
     ----------
     planform
         ``"delta"`` (zero tip chord, semi-span c / tan(sweep)) or
-        ``"trapezoid"`` (give ``semi_span``; a zero sweep is a rectangle).
+        ``"trapezoid"`` (give ``semi_span``; a zero sweep, its default, is a rectangle).
     root_chord
         Root chord c (m).
     leading_edge_sweep_deg
         Leading-edge sweep from the spanwise axis (deg); the trailing edge is unswept.
+        Default: the reference wing's 45 deg for a delta, 0 (a rectangle) for a trapezoid.
     semi_span
         Semi-span b (m); derived for a delta wing (and derived again by
         ``dataclasses.replace``, so that a new root chord or sweep changes it).
@@ -351,13 +381,15 @@ class Geometry:
     sensor_points: SensorPoints = SensorPoints()
 
     def __init__(self, planform: str = "delta", root_chord: float = ROOT_CHORD,
-                 leading_edge_sweep_deg: float = 45.0, semi_span: float | None = None,
+                 leading_edge_sweep_deg: float | None = None, semi_span: float | None = None,
                  thickness: float = THICKNESS, *, clamp_start_c: float = CLAMP_START_C,
                  clamp_end_c: float = CLAMP_END_C, sensor_points=None,
                  clamp_start: float | None = None, clamp_end: float | None = None,
                  sensors=None) -> None:
         s = "geometry"
         _set(self, "planform", _choice(f"{s}.planform", planform))
+        if leading_edge_sweep_deg is None:  # a generic default, not the delta's for a trapezoid
+            leading_edge_sweep_deg = 45.0 if planform == "delta" else 0.0
         c = _ranged(f"{s}.root_chord", root_chord)
         _set(self, "root_chord", c)
         sweep_key = f"{s}.leading_edge_sweep_deg"
@@ -387,11 +419,12 @@ class Geometry:
             ratio = FIELD_RANGES[f"{s}.semi_span"]
             if sweep > 0 and b > c / tan_deg(sweep):
                 raise CaseError(f"geometry.semi_span of a trapezoid must be <= c / tan(sweep) = "
-                                f"{c / tan_deg(sweep):g} m (a tip chord >= 0); got {b!r}")
+                                f"{c / tan_deg(sweep):g} m at leading_edge_sweep_deg = "
+                                f"{sweep:g} (a tip chord >= 0); got {b!r} m")
             if not ratio.low <= b / c <= ratio.high:
-                raise CaseError(f"geometry.semi_span must be within [{ratio.low:g}, "
-                                f"{ratio.high:g}] root chords = [{ratio.low * c:g}, "
-                                f"{ratio.high * c:g}] m; got {b!r} ({ratio.reason})")
+                raise CaseError(f"geometry.semi_span must be within [{ratio.low * c:g}, "
+                                f"{ratio.high * c:g}] m ({ratio.low:g} to {ratio.high:g} root "
+                                f"chords at root_chord = {c:g} m); got {b!r} m ({ratio.reason})")
         _set(self, "leading_edge_sweep_deg", sweep)
         _set(self, "semi_span", _DerivedSpan(b) if planform == "delta" else float(b))
         h_max = 0.1 * min(c, b)
@@ -590,17 +623,18 @@ class Modes:
     condensation
         ``"inplane-modes"`` (through ``n_inplane`` in-plane modes: the reference
         work's model, not a converged von Karman plate) or ``"full"`` (the full
-        in-plane finite-element stiffness: the converged limit).
+        in-plane finite-element stiffness: the converged limit); None: the case's
+        ``[model] choices`` give it (:data:`CHOICE_SETS`).
     """
 
     n_bending: int = 10
     n_inplane: int = 10
-    condensation: str = "inplane-modes"
+    condensation: str | None = None
 
     def __post_init__(self) -> None:
         _integer("modes.n_bending", self.n_bending)
         _integer("modes.n_inplane", self.n_inplane)
-        _choice("modes.condensation", self.condensation)
+        _governed("modes.condensation", self.condensation)
 
 
 @dataclass(frozen=True)
@@ -659,7 +693,8 @@ class Lattice:
     leading_edge
         Elements cut by the leading edge: ``"full"`` or ``"trimmed"``.
     load_point
-        ``"quarter-chord"`` (on the bound vortex) or ``"centre"`` of the element.
+        ``"quarter-chord"`` (on the bound vortex) or ``"centre"`` of the element; None:
+        the case's ``[model] choices`` give it.
     potential_jump
         ``"inclusive"`` (running sum up to and including the element) or
         ``"half-own"`` (half of the element's own bound circulation).
@@ -676,7 +711,7 @@ class Lattice:
     wake_relaxation: float = 0.995
     wall_image: bool = True
     leading_edge: str = "full"
-    load_point: str = "quarter-chord"
+    load_point: str | None = None
     potential_jump: str = "inclusive"
 
     def __post_init__(self) -> None:
@@ -685,8 +720,9 @@ class Lattice:
         _integer(f"{s}.spanwise_elements", self.spanwise_elements)
         _integer(f"{s}.total_rows", self.total_rows, low=km + 2)
         _set(self, "wake_relaxation", _ranged(f"{s}.wake_relaxation", self.wake_relaxation))
-        for name in ("wall_image", "leading_edge", "load_point", "potential_jump"):
+        for name in ("wall_image", "leading_edge", "potential_jump"):
             _choice(f"{s}.{name}", getattr(self, name))
+        _governed(f"{s}.load_point", self.load_point)
 
     def n_unknowns(self, planform: Planform) -> int:
         """N, the wing plus wake elements of this lattice on a planform."""
@@ -705,18 +741,58 @@ class ReducedOrder:
         unknowns N (checked by :class:`Case`).
     selection
         Rule choosing them: ``"slowest"`` (largest |z|, the reference work),
-        ``"slowest-excluding-wake-relaxation"`` or ``"participation"``.
+        ``"slowest-excluding-wake-relaxation"`` or ``"participation"``; None: the case's
+        ``[model] choices`` give it.
     """
 
     n_aero_modes: int = 9
-    selection: str = "slowest"
+    selection: str | None = None
 
     def __post_init__(self) -> None:
         _integer("rom.n_aero_modes", self.n_aero_modes)
-        _choice("rom.selection", self.selection)
+        _governed("rom.selection", self.selection)
+
+
+@dataclass(frozen=True)
+class ModelChoices:
+    """The named set of model choices of a case (``[model]``).
+
+    Parameters
+    ----------
+    choices
+        ``"reference-work"`` (the reference case's published model: the 10-in-plane-mode
+        condensation, quarter-chord loads, the "slowest" ROM rule; the default case keeps
+        it, to reproduce that work) or ``"recommended"`` (the converged and artifact-free
+        choices: full condensation, element-centre loads, the ROM rule excluding the
+        far-wake cluster; ``aeroplate case new`` writes it).  A field the case sets itself
+        (``modes.condensation``, ``lattice.load_point``, ``rom.selection``) wins over it;
+        :data:`CHOICE_SETS` lists what each gives.
+    """
+
+    choices: str = "reference-work"
+
+    def __post_init__(self) -> None:
+        _choice("model.choices", self.choices)
+
+
+#: Material presets of ``aeroplate case new`` (``--material NAME``): typical handbook values,
+#: with their sources in docs/reference-case.md; a measured material beats every one of them.
+MATERIALS: dict[str, Material] = {
+    # aluminium 6061-T6 (ASM Handbook vol. 2): E 68.9 GPa, nu 0.33, rho 2700 kg/m^3
+    "aluminium": Material(youngs_modulus=68.9e9, poisson_ratio=0.33, density=2700.0),
+    # plain carbon steel, AISI 1020 (ASM Handbook vol. 1): E 200 GPa, nu 0.29, rho 7870
+    "steel": Material(youngs_modulus=200e9, poisson_ratio=0.29, density=7870.0),
+    # PMMA (cast acrylic): the reference case's assumed nu and rho, E as calibrated there
+    "pmma": Material(youngs_modulus=3.27e9, poisson_ratio=0.35, density=1180.0),
+}
+
+#: First-mode damping ratio ``aeroplate case new`` writes when none is given: a stated,
+#: generic value for a clamped plate (the reference wing's measured 0.023 is its own).
+GENERIC_ZETA_1 = 0.02
 
 
 _SECTIONS: dict[str, type] = {
+    "model": ModelChoices,
     "geometry": Geometry,
     "material": Material,
     "fe": FiniteElements,
@@ -773,14 +849,29 @@ _REFERENCE_NOTES: dict[str, tuple[Any, str, str]] = {
 }
 
 _FIXED_NOTES = {
+    "model.choices": "\"reference-work\" or \"recommended\"; [modes], [lattice], [rom] override",
     "geometry.semi_span": "m",
     "geometry.sensors": "name = {x_c = x / c, y_b = y / b}; \"tip\" (1, 1) is implicit",
 }
 
 
-def _comments(body: dict[str, dict[str, Any]]) -> dict[str, str]:
+_NEW_WING_NOTES = {
+    "geometry.root_chord": "m", "geometry.leading_edge_sweep_deg": "deg from the spanwise axis",
+    "geometry.thickness": "m", "geometry.clamp_start_c": "x / root_chord",
+    "geometry.clamp_end_c": "x / root_chord", "damping.zeta_1": "first-mode damping ratio",
+    "air.density": "kg/m^3, assumed (sea level)", "lattice.total_rows": "rows of wing and wake",
+}
+
+
+def _comments(body: dict[str, dict[str, Any]], reference_wing: bool = True) -> dict[str, str]:
+    """The comments of a written case: the reference case's published, assumed and measured
+    values marked (and changes from them) for the reference wing; units alone otherwise."""
     out = dict(_FIXED_NOTES)
+    if not reference_wing:
+        out.update(_NEW_WING_NOTES)
     for path, (reference, same, changed) in _REFERENCE_NOTES.items():
+        if not reference_wing and path not in CHOICE_SETS["reference-work"]:
+            continue  # a new wing's file marks only where it keeps a reference-work choice
         section, name = path.split(".")
         value = body[section].get(name)
         if isinstance(reference, float) and isinstance(value, float):
@@ -794,6 +885,13 @@ def _comments(body: dict[str, dict[str, Any]]) -> dict[str, str]:
     e = body["material"]["youngs_modulus"]
     out["material.youngs_modulus"] = ("Pa, or \"calibrate\" to calibration_frequency_hz"
                                       if e == "calibrate" else "Pa")
+    if e != "calibrate":
+        out["material.calibration_frequency_hz"] = "Hz (used only with youngs_modulus = " \
+                                                   "\"calibrate\")"
+        named = [k for k, m in MATERIALS.items() if Material(**body["material"]) == m]
+        if named and not reference_wing:
+            out["material.youngs_modulus"] = (f"Pa ({named[0]}: typical values, "
+                                              f"docs/reference-case.md; measure yours)")
     return out
 
 
@@ -887,12 +985,20 @@ class Case:
     air: Air = field(default_factory=Air)
     lattice: Lattice = field(default_factory=Lattice)
     rom: ReducedOrder = field(default_factory=ReducedOrder)
+    model: ModelChoices = field(default_factory=ModelChoices)
 
     def __post_init__(self) -> None:
         for name, cls in _SECTIONS.items():
             if not isinstance(getattr(self, name), cls):
                 raise CaseError(f"Case.{name} must be a {cls.__name__}; "
                                 f"got {type(getattr(self, name)).__name__}")
+        for path, value in CHOICE_SETS[self.model.choices].items():
+            section, name = path.split(".")  # what the case does not set, its choices give
+            sec = getattr(self, section)
+            if getattr(sec, name) is None or name in _chosen(sec):
+                new = dataclasses.replace(sec, **{name: value})
+                _set(new, "_chosen", _chosen(sec) | {name})
+                _set(self, section, new)
         g, lat = self.geometry, self.lattice
         pf = g.planform_shape()
         n_wing = lattice_wing_elements(pf, lat.chordwise_elements, lat.spanwise_elements)
@@ -928,8 +1034,88 @@ class Case:
 
     @classmethod
     def default(cls) -> "Case":
-        """The Duke delta-wing wind-tunnel model (``docs/reference-case.md``)."""
+        """The Duke delta-wing wind-tunnel model (``docs/reference-case.md``), with the
+        reference work's model choices (it exists to reproduce that work)."""
         return cls()
+
+    @classmethod
+    def new(cls, planform: str = "trapezoid", root_chord: float = 0.1,
+            semi_span: float | None = None, sweep_deg: float | None = None,
+            thickness: float = 0.0015, clamp: tuple[float, float] = (0.0, 1.0),
+            material: str | Material = "aluminium", zeta_1: float = GENERIC_ZETA_1) -> "Case":
+        """A case for a new wing with the recommended model choices (``aeroplate case new``).
+
+        ``planform`` "delta" or "trapezoid"; lengths in m; ``sweep_deg`` the leading-edge
+        sweep (default 45 for a delta, 0 for a trapezoid: a rectangle); ``clamp`` the
+        clamped part of the root as fractions of the root chord (default the whole root);
+        ``material`` a preset of :data:`MATERIALS` or a :class:`Material`; ``zeta_1`` the
+        first-mode damping ratio (default the generic :data:`GENERIC_ZETA_1`).  The grids
+        are the defaults; ``[model] choices = "recommended"``.
+        """
+        if isinstance(material, str):
+            if material not in MATERIALS:
+                raise CaseError(f"material must be one of {', '.join(map(repr, MATERIALS))} "
+                                f"or a Material; got {material!r}")
+            material = MATERIALS[material]
+        if not isinstance(material, Material):
+            raise CaseError(f"material must be a preset name or a Material; got {material!r}")
+        try:
+            start, end = clamp
+        except (TypeError, ValueError):
+            raise CaseError(f"clamp must be (start, end) fractions of the root chord; got "
+                            f"{clamp!r}") from None
+        geometry = Geometry(planform, root_chord, sweep_deg, semi_span, thickness,
+                            clamp_start_c=start, clamp_end_c=end)
+        return cls(geometry=geometry, material=material, damping=Damping(zeta_1=zeta_1),
+                   model=ModelChoices("recommended"))
+
+    # -- the reference wing and what only it should inherit ----------------------------
+
+    def is_reference_wing(self) -> bool:
+        """The planform, chord, sweep, thickness and clamp of the reference case (its
+        material, grids and model choices may differ: those are assumptions or models of
+        the same wing)."""
+        ref, g = Geometry(), self.geometry
+        return all(math.isclose(float(getattr(g, k)), float(getattr(ref, k)), rel_tol=1e-12)
+                   for k in ("root_chord", "leading_edge_sweep_deg", "semi_span", "thickness",
+                             "clamp_start_c", "clamp_end_c")) and g.planform == ref.planform
+
+    def reference_work_choices(self) -> dict[str, str]:
+        """The fields of this case that hold the reference work's model choice where the
+        recommended one differs ({"modes.condensation": "inplane-modes", ...})."""
+        ref, rec = CHOICE_SETS["reference-work"], CHOICE_SETS["recommended"]
+        out = {}
+        for path, value in ref.items():
+            section, name = path.split(".")
+            if rec[path] != value and getattr(getattr(self, section), name) == value:
+                out[path] = value
+        return out
+
+    def warnings(self) -> tuple[str, ...]:
+        """What a wing other than the reference wing inherited from it: the reference work's
+        model choices (docs/model-choices.md), the calibration to its 7.47-Hz first
+        frequency, its measured damping.  Empty for the reference wing and for a new wing
+        that gives its own (``aeroplate case new`` writes them)."""
+        if self.is_reference_wing():
+            return ()
+        out = []
+        ref = self.reference_work_choices()
+        if ref:
+            named = ", ".join(f"{k} = {v!r}" for k, v in ref.items())
+            out.append(f"this wing is not the reference wing but uses the reference work's "
+                       f"model choices ({named}), which the docs measure as far too stiff and "
+                       f"up to 40 % low on flutter (docs/model-choices.md, docs/limits.md); set "
+                       f"[model] choices = \"recommended\" (aeroplate case new writes it)")
+        m = self.material
+        if m.calibrate and math.isclose(m.calibration_frequency_hz, 7.47):
+            out.append("material.youngs_modulus = 'calibrate' fits E to 7.47 Hz, the reference "
+                       "wing's published first frequency, on another wing: give your "
+                       "material's youngs_modulus in Pa (or your wing's measured first "
+                       "frequency as calibration_frequency_hz)")
+        if math.isclose(self.damping.zeta_1, 0.023):
+            out.append("damping.zeta_1 = 0.023 is the reference wing's measured first-mode "
+                       "damping ratio: give your wing's")
+        return tuple(out)
 
     # -- dictionaries and TOML -------------------------------------------------------
 
@@ -970,15 +1156,24 @@ class Case:
         header = ("# aeroplate case file.  SI units; angles in degrees where the key ends in "
                   "_deg.\n"
                   "# The clamp and the sensor points are fractions of the root chord (x_c) and "
-                  "the\n# semi-span (y_b): they follow an edited root_chord.  Published, assumed "
-                  "and\n# measured values of the reference case are marked: "
-                  "docs/reference-case.md.\n\n")
+                  "the\n# semi-span (y_b): they follow an edited root_chord.")
+        header += ("  Published, assumed and\n# measured values of the reference case are "
+                   "marked: docs/reference-case.md.\n" if self.is_reference_wing() else "\n")
+        if self.is_reference_wing() and self.model.choices == "reference-work":
+            header += ("# This is the reference work's model of its wing (the reference case): "
+                       "for a new wing\n# start from `aeroplate case new`, which writes the "
+                       "recommended model choices.\n")
+        header += "\n"
         body = self.to_dict()
+        for path in CHOICE_SETS[self.model.choices]:  # the ones [model] gives: not written
+            section, name = path.split(".")
+            if name in _chosen(getattr(self, section)):
+                body[section][name] = None
         if body["geometry"]["planform"] == "delta":
             body["geometry"]["semi_span"] = None
         body["geometry"]["sensors"] = {k: _toml.Inline(v)
                                        for k, v in body["geometry"]["sensors"].items()}
-        return header + _toml.dumps(body, _comments(body))
+        return header + _toml.dumps(body, _comments(body, self.is_reference_wing()))
 
     @classmethod
     def from_toml_string(cls, text: str, source: str = "<string>") -> "Case":

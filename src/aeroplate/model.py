@@ -253,6 +253,11 @@ def build(case: Case | None = None, use_cache: bool = True) -> Model:
     if not isinstance(case, Case):
         raise CaseError(f"build needs a Case, a case file path or None; got "
                         f"{type(case).__name__}")
+    import warnings
+
+    from .errors import AeroplateWarning
+    for text in case.warnings():  # shown once per message (one line on the command line)
+        warnings.warn(text, AeroplateWarning, stacklevel=2)
     return Model(case=case, structure=load_or_build(case, use_cache=use_cache),
                  lattice=build_lattice(case.geometry.planform_shape(), case.lattice),
                  use_cache=use_cache)

@@ -30,6 +30,9 @@ class ModelLabels:
     condensation : the von Karman condensation; condensation_note says what it is
     lattice : the lattice settings that define the discretization
     package_version : the aeroplate version
+    model_choices : the case's named model choices ("reference-work" or "recommended")
+    warnings : what a wing other than the reference wing inherited from it (the reference
+        work's model choices, its calibration, its damping: :meth:`aeroplate.Case.warnings`)
     """
 
     aero: str
@@ -37,10 +40,13 @@ class ModelLabels:
     condensation_note: str
     lattice: dict
     package_version: str = __version__
+    model_choices: str = "reference-work"
+    warnings: tuple[str, ...] = ()
 
     def to_dict(self) -> dict:
         return {"aero": self.aero, "condensation": self.condensation,
                 "condensation_note": self.condensation_note, "lattice": dict(self.lattice),
+                "model_choices": self.model_choices, "warnings": list(self.warnings),
                 "package_version": self.package_version}
 
 
@@ -56,7 +62,8 @@ def model_labels(system) -> ModelLabels:
         lattice={"chordwise_elements": lat.chordwise_elements,
                  "spanwise_elements": lat.spanwise_elements, "total_rows": lat.total_rows,
                  "leading_edge": lat.leading_edge, "load_point": lat.load_point,
-                 "wall_image": lat.wall_image})
+                 "wall_image": lat.wall_image},
+        model_choices=c.model.choices, warnings=c.warnings())
 
 
 def labelled(system, result):
@@ -81,6 +88,9 @@ def provenance(case, labels: ModelLabels | None = None, **settings) -> dict:
     if labels is not None:
         out.update({"aero": labels.aero, "condensation": labels.condensation,
                     "condensation_note": labels.condensation_note})
+    out["model_choices"] = case.model.choices
+    if case.warnings():
+        out["warnings"] = "\n".join(case.warnings())
     out["case_toml"] = case.to_toml()
     out["package_version"] = __version__
     return out

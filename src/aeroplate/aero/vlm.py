@@ -131,7 +131,15 @@ def _positive_speed(speed: float) -> float:
 
 @blas_limited
 def build_lattice(planform: Planform, settings: LatticeSettings) -> VortexLattice:
-    """Assemble A, B, T and the load matrices of docs/model.md section 3.2-3.4 for a planform."""
+    """Assemble A, B, T and the load matrices of docs/model.md section 3.2-3.4 for a planform.
+
+    ``settings`` is a case's lattice (its load point given by the case's model choices when
+    the case does not set it); a Lattice made outside a case must name its load point.
+    """
+    if settings.load_point is None:
+        raise CaseError("lattice.load_point must be 'quarter-chord' or 'centre' for a lattice "
+                        "built outside a case (in a case, its [model] choices give it); got "
+                        "None")
     L = layout(planform, settings)
     c = planform.root_chord
     nw, ns, nr = L.n_wing, L.n_strips, L.wake_rows

@@ -47,14 +47,19 @@ def modes(case: Optional[str] = CaseOption, json_out: bool = JsonOption,
         emit(data)
         return
     f = data["frequencies_hz"]
-    pub, ex = data["published_fe_frequencies_hz"], data["experiment_frequencies_hz"]
-    rows = [(str(k + 1), f"{fk:.3f}", f"{fk / f[0]:.3f}",
-             f"{pub[k]:.2f}" if k < len(pub) else "",
-             f"{pub[k] / pub[0]:.3f}" if k < len(pub) else "",
-             f"{ex[k]:.2f}" if k < len(ex) else "") for k, fk in enumerate(f)]
-    _table(f"Bending modes ({data['element']}, mesh level {data['mesh_level']}, "
-           f"{data['n_bending_dofs']} dofs)",
-           ("mode", "f (Hz)", "f/f1", "published FE (Hz)", "FE ratio", "experiment (Hz)"), rows)
+    title = (f"Bending modes ({data['element']}, mesh level {data['mesh_level']}, "
+             f"{data['n_bending_dofs']} dofs)")
+    if data["reference_wing"]:  # the published FE model and the test are of this wing
+        pub, ex = data["published_fe_frequencies_hz"], data["experiment_frequencies_hz"]
+        rows = [(str(k + 1), f"{fk:.3f}", f"{fk / f[0]:.3f}",
+                 f"{pub[k]:.2f}" if k < len(pub) else "",
+                 f"{pub[k] / pub[0]:.3f}" if k < len(pub) else "",
+                 f"{ex[k]:.2f}" if k < len(ex) else "") for k, fk in enumerate(f)]
+        _table(title, ("mode", "f (Hz)", "f/f1", "published FE (Hz)", "FE ratio",
+                       "experiment (Hz)"), rows)
+    else:
+        _table(title, ("mode", "f (Hz)", "f/f1"),
+               [(str(k + 1), f"{fk:.3f}", f"{fk / f[0]:.3f}") for k, fk in enumerate(f)])
     say(f"E = {data['youngs_modulus_pa'] / 1e9:.4f} GPa "
         f"({'calibrated to f1' if data['youngs_modulus_calibrated'] else 'given'}), "
         f"nu = {data['poisson_ratio']}, rho_m = {data['density_kg_m3']} kg/m^3; in-plane dofs "

@@ -52,12 +52,18 @@ class ModesReport:
             "n_bending_dofs": int(s.n_bending_dofs), "n_inplane_dofs": int(s.n_inplane_dofs),
             "element": s.element, "mesh_level": c.fe.mesh_level,
             "frequency_ratios": _floats(f / f[0]),
-            "published_fe_frequencies_hz": list(PUBLISHED_FE_FREQUENCIES_HZ),
-            "experiment_frequencies_hz": list(EXPERIMENT_FREQUENCIES_HZ),
-            "ratio_error_vs_published_fe": _floats(self.ratio_error_vs_published_fe),
+            "reference_wing": c.is_reference_wing(),
+            # the published FE and ground-vibration test are of the reference wing only
+            "published_fe_frequencies_hz": list(PUBLISHED_FE_FREQUENCIES_HZ)
+            if c.is_reference_wing() else None,
+            "experiment_frequencies_hz": list(EXPERIMENT_FREQUENCIES_HZ)
+            if c.is_reference_wing() else None,
+            "ratio_error_vs_published_fe": _floats(self.ratio_error_vs_published_fe)
+            if c.is_reference_wing() else None,
             "inplane_frequencies_hz": _floats(s.inplane_frequencies_hz),
             "damping_ratios": _floats(s.damping_ratios), "condensation": s.condensation,
-            "n_inplane_modes": c.modes.n_inplane, "package_version": __version__}
+            "n_inplane_modes": c.modes.n_inplane, "model_choices": c.model.choices,
+            "warnings": list(c.warnings()), "package_version": __version__}
         if self.convergence is not None:
             cv = self.convergence
             out["convergence"] = {

@@ -189,8 +189,17 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
-def _case_dict(case: Case) -> dict:
-    return tomllib.loads(case.to_toml())
+def _case_dict(case: Case, governed: bool = False) -> dict:
+    """The case as its file reads; ``governed`` adds the fields its ``[model] choices``
+    give (not written in the file, but fields an axis may sweep)."""
+    data = tomllib.loads(case.to_toml())
+    if governed:
+        from ..case import CHOICE_SETS
+        full = case.to_dict()
+        for path in CHOICE_SETS[case.model.choices]:
+            section, key = path.split(".")
+            data.setdefault(section, {})[key] = full[section][key]
+    return data
 
 
 def _variant_case(spec: SweepSpec, values: dict[str, Any]) -> Case:
@@ -270,7 +279,7 @@ def _point_axis(name: str, value: Any) -> Axis:
 
 def _case_axis(name: str, value: Any, base: Case) -> Axis:
     section, _, key = name.partition(".")
-    data = _case_dict(base)
+    data = _case_dict(base, governed=True)
     if section not in data or not key:
         raise CaseError(f"axes.{name}: unknown axis; axes are U, alpha0_deg, gust.frequency_hz, "
                         f"gust.amplitude_deg, or a case field written section.key with a "
