@@ -18,7 +18,7 @@ from aeroplate.cli import main
 README = Path(__file__).resolve().parent.parent / "README.md"
 ROOT = README.parent
 SLOW = ("reproduce all", "--grid-check", "--convergence", "--fit", "measured synthesize",
-        "correlate", "reproduce F3 F7", "sweep example.toml")
+        "correlate", "reproduce F3 F7", "sweep example.toml", "--converge")
 
 
 def _blocks(language: str) -> list[str]:
@@ -125,4 +125,9 @@ def test_the_python_quickstart_runs(default_model, in_tmp):
     for block in code:  # one session: later blocks use the names of earlier ones
         exec(compile(block, "README.md", "exec"), namespace)
     assert namespace["eq"].tip_deflection_over_thickness == pytest.approx(1.388, abs=0.001)
+    onset = namespace["fl"].branches[0].first_physical_onset
+    assert round(onset["speed_m_s"], 1) == 20.2
+    best = namespace["best"].converged[0][0]  # as the README's comment says it
+    assert (round(best.speed_m_s, 1), round(best.uncertainty_m_s, 1),
+            round(best.frequency_hz, 1)) == (40.9, 1.0, 22.0), best
     assert (in_tmp / "run.nc").exists()

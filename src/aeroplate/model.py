@@ -14,6 +14,7 @@ The data flow reads top to bottom::
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 from pathlib import Path
@@ -145,12 +146,15 @@ class Model:
     @blas_limited
     def flutter(self, alpha0_deg=(0.0,), speeds=(5.0, 45.0), step: float = 0.5,
                 aero: str = "rom", grid_check: bool = False, track: bool = True,
-                progress=None) -> FlutterResult:
+                converge: bool = False, progress=None) -> FlutterResult:
         """Flutter scans at each alpha0 (deg) over ``speeds`` (m/s).
 
         ``speeds`` is (low, high), scanned in ``step``, or an explicit ascending grid.
         ``grid_check`` repeats every scan on a lattice twice as fine (slow); ``track``
-        follows and classifies every eigenvalue branch.
+        follows and classifies every eigenvalue branch; ``converge`` also scans on the
+        lattices 4/3 and 2 times as fine and extrapolates each physical onset to the grid
+        limit with its uncertainty (:mod:`aeroplate.analyses.convergence`; slow: the finer
+        lattices' Schur forms, cached on disk).
         """
         try:
             grid = np.asarray(speeds, dtype=float)
@@ -169,8 +173,15 @@ class Model:
             raise CaseError(f"alpha0_deg must be one angle or a list of distinct angles (deg); "
                             f"got {alpha0_deg!r}")
         fine = build(refined_case(self.case)).system(aero) if grid_check else None
-        return flutter_study(self.system(aero), alpha0_deg, grid, fine, build=variant_model,
-                             track=track, progress=progress)
+        result = flutter_study(self.system(aero), alpha0_deg, grid, fine, build=variant_model,
+                               track=track or converge, progress=progress)
+        if converge:
+            from .analyses.convergence import converged_boundaries
+            converged, kms = converged_boundaries(self, [sc.alpha0_deg for sc in result.scans],
+                                                  grid, aero, variant_model, result.branches,
+                                                  progress=progress)
+            result = dataclasses.replace(result, converged=converged, converged_km=kms)
+        return result
 
     @blas_limited
     def lco_map(self, alpha0_deg: float, speeds, direction: str = "up",

@@ -94,3 +94,90 @@ def provenance(case, labels: ModelLabels | None = None, **settings) -> dict:
     out["case_toml"] = case.to_toml()
     out["package_version"] = __version__
     return out
+
+
+#: Units and long names of the variables and coordinates the results' datasets hold, by
+#: name ({name: (units, long_name)}); :func:`described` gives them to a dataset, a
+#: result's own wording (``overrides``) first.  Strings carry a long name only.
+VARIABLES: dict[str, tuple[str, str]] = {
+    "time": ("s", "time from the start of the run (the static state, or the given state)"),
+    "mode": ("1", "natural bending mode (1-based)"),
+    "q": ("m kg^1/2", "mass-normalized modal coordinates"),
+    "q_dot": ("m kg^1/2 / s", "mass-normalized modal velocities"),
+    "final_q": ("m kg^1/2", "modal coordinates at the last step computed"),
+    "gust_angle_deg": ("deg", "gust angle of attack at the apex"),
+    "tip_deflection": ("m", "tip deflection"),
+    "tip_velocity": ("m/s", "tip velocity"),
+    "speed": ("m/s", "airspeed"),
+    "alpha0_deg": ("deg", "steady angle of attack"),
+    "frequency": ("Hz", "gust frequency"),
+    "rms_deflection_over_thickness": ("1", "tip RMS deflection about the mean / plate "
+                                           "thickness h"),
+    "rms_velocity": ("m/s", "tip RMS velocity about the mean"),
+    "mean_deflection": ("m", "tip mean deflection"),
+    "dominant_frequency": ("Hz", "dominant frequency of the tip response"),
+    "settled": ("1", "1 where the run settled (its statistics a steady response), 0 not"),
+    "instantaneous_frequency": ("Hz", "instantaneous frequency of the gust sweep"),
+    "velocity_fft_amplitude": ("m/s", "amplitude spectrum of the tip velocity"),
+    "fft_frequency": ("Hz", "frequency of the spectrum"),
+    "tip_rms_over_thickness": ("1", "tip RMS / h over the last window"),
+    "tip_peak_to_peak_over_thickness": ("1", "tip peak-to-peak / h over the last window"),
+    "growth": ("1", "RMS of the last window over the one before (1: settled)"),
+    "mean_tip_over_thickness": ("1", "tip mean / h over the last window"),
+    "static_tip_over_thickness": ("1", "static tip deflection / h at that speed"),
+    "duration": ("s", "time marched at that speed"),
+    "status": ("1", "outcome of the point (see the dataset's flag meanings or attributes)"),
+    "direction": ("", "direction of the continuation in speed"),
+    "dominant_modes": ("", "natural modes (1-based) with at least 15 % of the energy"),
+    "eigenvalue_real": ("1", "real part of the eigenvalue z of the linearized step"),
+    "eigenvalue_imag": ("1", "imaginary part of the eigenvalue z of the linearized step"),
+    "damping_ratio": ("1", "equivalent continuous-time damping ratio of the eigenvalue"),
+    "participation": ("1", "modal energy share of the eigenvector"),
+    "velocity_m_s": ("m/s", "peak gust velocity"),
+    "gradient_m": ("m", "gust gradient H (distance to the peak velocity)"),
+    "peak_deflection_over_thickness": ("1", "peak tip deflection change / h"),
+    "peak_root_bending_moment_n_m": ("N m", "peak root bending moment change"),
+    "peak_root_shear_n": ("N", "peak root shear force change"),
+    "stable": ("1", "1 stable, 0 unstable (Hill's method), NaN not computed"),
+    "max_multiplier": ("1", "largest Floquet multiplier modulus"),
+    "n_steps": ("1", "time steps asked for"),
+    "steps_done": ("1", "time steps computed"),
+    "case": ("1", "index of the case in the batch"),
+    "step": ("1", "time step index"),
+    "dt": ("s", "time step dt = dx / U"),
+}
+
+
+def described(ds, **overrides):
+    """``ds`` with a long name (and for numbers units) on every variable and coordinate:
+    its own attributes first, then ``overrides`` ({name: (units, long_name)}), then
+    :data:`VARIABLES`; a sensor's histories (``NAME_deflection``, ``NAME_velocity``) are
+    named after their sensor."""
+    for name in list(ds.variables):
+        attrs = ds[name].attrs
+        key = str(name)
+        units, long_name = overrides.get(key) or VARIABLES.get(key) or _sensor(key)
+        attrs.setdefault("long_name", long_name)
+        if ds[name].dtype.kind in "fiub" and units:
+            attrs.setdefault("units", units)
+    return ds
+
+
+def _sensor(name: str) -> tuple[str, str]:
+    for suffix, units in (("_deflection", "m"), ("_velocity", "m/s")):
+        if name.endswith(suffix):
+            return units, f"{suffix[1:]} at the sensor {name[:-len(suffix)]!r}"
+    return "", name.replace("_", " ")
+
+
+def describes(**overrides):
+    """Decorator of a ``to_xarray`` method: its dataset :func:`described` (every variable
+    with its long name and units), ``overrides`` {name: (units, long_name)} first."""
+    import functools
+
+    def wrap(method):
+        @functools.wraps(method)
+        def inner(self, *args, **kwargs):
+            return described(method(self, *args, **kwargs), **overrides)
+        return inner
+    return wrap

@@ -28,6 +28,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ..results import describes
 from .. import inputs
 from .._arrays import readonly
 from ..conventions import n_steps as count_steps
@@ -270,6 +271,7 @@ class BatchMarch:
         return march_error(s, k, float(self.dt[i]), self.tip_deflection[i, k] / self.thickness,
                            self.tol, self.max_iter, self.runaway_over_thickness, part)
 
+    @describes(status=("1", "0 completed, 1 Newton failed, 2 non-finite state, 3 runaway, 5 not marched (no static equilibrium)"))
     def to_xarray(self):
         """Tip histories over (case, step), with each case's speed, incidence, dt, status
         and numbers of steps requested and computed.

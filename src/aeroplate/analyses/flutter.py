@@ -23,12 +23,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..results import describes
 from ..aeroelastic import CoupledSystem, StaticEquilibrium
 from ..aeroelastic.statics import continued_static
 from ..conventions import richardson_two_grids
 from ..errors import ConvergenceError
 from ..results import ModelLabels, labelled as _labelled, model_labels, provenance
-from .branches import BranchScan, track_branches
+from .branches import BranchScan, dominant_modes, track_branches
 from ..runtime import blas_limited
 
 
@@ -65,6 +66,7 @@ class StabilityPoint:
     labels: ModelLabels | None = None
     case: object = None
 
+    @describes(frequency=("Hz", "frequency of the eigenvalue"))
     def to_xarray(self):
         """Every eigenvalue of the linearized step with its frequency, damping and modal
         energy shares (the model labels, the case TOML and the version attached when the
@@ -357,6 +359,9 @@ class FlutterResult:
     branches : per scan, every tracked eigenvalue branch with its onsets, recoveries and
         artifact verdict (:mod:`aeroplate.analyses.branches`), or None
     labels : the model that produced it
+    converged : per scan, each physical onset extrapolated to the grid limit with its
+        uncertainty (:mod:`aeroplate.analyses.convergence`), or None
+    converged_km : the lattices (km) of that sequence
     """
 
     scans: tuple[StabilityScan, ...]
@@ -366,29 +371,91 @@ class FlutterResult:
     km: int = 0
     branches: tuple[BranchScan, ...] | None = None
     case: object = None
+    converged: tuple | None = None
+    converged_km: tuple[int, ...] = ()
 
+    @describes(frequency=("Hz", "frequency of the eigenvalue"))
     def to_xarray(self):
-        """Every boundary as a row (alpha0, speed, frequency, kind, branch, modes) and the
-        largest |z| over (alpha0, speed), with the case and version attached."""
+        """The scan as a dataset, with units and long names on every variable and the case
+        and version attached: every boundary as a row (alpha0, speed, frequency, kind,
+        branch, modes); the largest |z| over (alpha0, speed); and, when the branches were
+        tracked, the V-g data of every branch on the scan's speeds (damping ratio,
+        frequency, |z|, the leading mode, the artifact verdict)."""
         import xarray as xr
         rows = [(sc.alpha0_deg, b) for sc in self.scans for b in sc.boundaries]
         rho = np.full((len(self.scans), self.speeds.size), np.nan)
         for i, sc in enumerate(self.scans):
             rho[i, :sc.max_abs_eigenvalue.size] = sc.max_abs_eigenvalue
-        return xr.Dataset(
-            {"boundary_alpha0_deg": ("boundary", [r[0] for r in rows], {"units": "deg"}),
-             "boundary_speed": ("boundary", [r[1].speed for r in rows], {"units": "m/s"}),
-             "boundary_frequency": ("boundary", [r[1].frequency_hz for r in rows],
-                                    {"units": "Hz"}),
-             "boundary_kind": ("boundary", [r[1].kind for r in rows]),
-             "boundary_branch": ("boundary", [r[1].branch for r in rows]),
-             "boundary_dominant_modes": ("boundary", [",".join(map(str, r[1].dominant_modes))
-                                                      for r in rows]),
-             "max_abs_eigenvalue": (("alpha0_deg", "speed"), rho)},
-            coords={"alpha0_deg": ("alpha0_deg", [sc.alpha0_deg for sc in self.scans],
-                                   {"units": "deg"}),
-                    "speed": ("speed", self.speeds, {"units": "m/s"})},
-            attrs=provenance(self.case, self.labels, km=self.km))
+
+        def col(values, dtype):  # typed also when empty (no boundary at all)
+            return np.array(values, dtype=dtype)
+
+        data = {
+            "boundary_alpha0_deg": ("boundary", col([r[0] for r in rows], float),
+                                    {"units": "deg", "long_name": "steady angle of attack of "
+                                     "the boundary"}),
+            "boundary_speed": ("boundary", col([r[1].speed for r in rows], float),
+                               {"units": "m/s", "long_name": "airspeed of the boundary: an "
+                                "eigenvalue crossing |z| = 1"}),
+            "boundary_frequency": ("boundary", col([r[1].frequency_hz for r in rows], float),
+                                   {"units": "Hz", "long_name": "frequency of the crossing "
+                                    "eigenvalue"}),
+            "boundary_kind": ("boundary", col([r[1].kind for r in rows], str),
+                              {"long_name": "onset (|z| rises through 1) or recovery"}),
+            "boundary_branch": ("boundary", col([r[1].branch for r in rows], str),
+                                {"long_name": "branch family by the leading natural mode"}),
+            "boundary_dominant_modes": ("boundary", col(
+                [",".join(map(str, r[1].dominant_modes)) for r in rows], str),
+                {"long_name": "natural modes (1-based) with at least 15 % of the energy"}),
+            "max_abs_eigenvalue": (("alpha0_deg", "speed"), rho,
+                                   {"units": "1", "long_name": "largest |z| of the linearized "
+                                    "step (> 1: unstable)"})}
+        coords = {"alpha0_deg": ("alpha0_deg", [sc.alpha0_deg for sc in self.scans],
+                                 {"units": "deg", "long_name": "steady angle of attack"}),
+                  "speed": ("speed", self.speeds, {"units": "m/s", "long_name": "airspeed"})}
+        if self.branches is not None:
+            data.update(self._vg_variables())
+        return xr.Dataset(data, coords=coords, attrs=provenance(self.case, self.labels,
+                                                                km=self.km))
+
+    def _vg_variables(self) -> dict:
+        """The tracked branches on the scan's speeds: (alpha0, branch, speed) arrays."""
+        nb = max((len(b.branches) for b in self.branches), default=0)
+        shape = (len(self.branches), nb, self.speeds.size)
+        zeta, freq, absz = (np.full(shape, np.nan) for _ in range(3))
+        lead = np.full(shape, -1, dtype=np.int16)
+        artifact = np.full(shape[:2], -1, dtype=np.int8)
+        kind = np.full(shape[:2], "", dtype=object)
+        for i, scan in enumerate(self.branches):
+            for j, b in enumerate(scan.branches):
+                at = {float(u): k for k, u in enumerate(b.speeds)}
+                for m, u in enumerate(self.speeds):
+                    k = at.get(float(u))
+                    if k is None:
+                        continue
+                    zeta[i, j, m], freq[i, j, m] = b.damping_ratio[k], b.frequency_hz[k]
+                    absz[i, j, m] = b.abs_eigenvalue[k]
+                    modes = dominant_modes(b.participation[k])
+                    lead[i, j, m] = modes[0] if modes else 0
+                artifact[i, j] = int(b.artifact)
+                kind[i, j] = b.kind
+        dims = ("alpha0_deg", "branch", "speed")
+        return {
+            "branch_damping_ratio": (dims, zeta, {"units": "1", "long_name": "equivalent "
+                                                  "damping ratio of the tracked branch "
+                                                  "(negative: unstable): V-g"}),
+            "branch_frequency": (dims, freq, {"units": "Hz", "long_name": "frequency of the "
+                                              "tracked branch: V-f"}),
+            "branch_abs_eigenvalue": (dims, absz, {"units": "1", "long_name": "|z| of the "
+                                                   "tracked branch"}),
+            "branch_lead_mode": (dims, lead, {"units": "1", "long_name": "natural mode "
+                                              "(1-based) leading the branch at that speed; "
+                                              "-1 not tracked there, 0 none above 15 %"}),
+            "branch_artifact": (dims[:2], artifact, {"units": "1", "long_name": "1: the "
+                                                     "branch is a discretization artifact, 0 "
+                                                     "physical, -1 no such branch"}),
+            "branch_kind": (dims[:2], kind.astype(str), {"long_name": "structural (continues "
+                                                        "an in-vacuo mode) or aerodynamic"})}
 
     def to_dict(self) -> dict:
         """The JSON form (keys of ``aeroplate flutter --json``)."""
@@ -407,11 +474,19 @@ class FlutterResult:
                 point["branches"] = tracked["branches"]
                 point["first_physical_onset"] = tracked["first_physical_onset"]
                 point["unstable_at_lowest_speed"] = tracked["unstable_at_lowest_speed"]
+            if self.converged is not None:
+                point["converged"] = [c.to_dict() for c in self.converged[i]]
             points.append(point)
         disc = f"case lattice km={self.km}: boundaries are not grid-converged"
         if self.grid_checks is not None:
             disc += "; grid_shift compares with 2 km"
+        if self.converged is not None:
+            disc += (f"; 'converged' extrapolates the physical onsets over km = "
+                     f"{', '.join(map(str, self.converged_km))} to the grid limit: the numbers "
+                     f"to quote")
         return {"points": points, "discretization": disc,
+                **({"converged_km": list(self.converged_km)} if self.converged is not None
+                   else {}),
                 "speeds_m_s": [float(u) for u in self.speeds], **self.labels.to_dict(),
                 "note": ("boundaries whose dominant modes are not resolved by the time step "
                          "(omega dt >= 1) move with the grid: treat them as discretization "

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..results import describes
 from .._arrays import readonly as _readonly
 from ..gusts.design import OneMinusCosine, _number, _positive, one_minus_cosine
 from ..errors import CaseError
@@ -83,6 +84,7 @@ class GustEnvelope:
                 "tuned_peak_root_bending_moment_n_m": self.tuned_peak_root_bending_moment_n_m,
                 "settings": dict(self.settings)}
 
+    @describes()
     def to_xarray(self):
         import xarray as xr
         H = ("gradient_m", self.gradients_m, {"units": "m"})

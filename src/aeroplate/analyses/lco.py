@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..results import describes
 from ..aeroelastic import CoupledSystem, MarchResult
 from ..errors import ConvergenceError, DivergenceError, Outcome
 from ..results import ModelLabels, model_labels, provenance
@@ -111,6 +112,7 @@ class LimitCycle(Outcome):
         """A completed run whose RMS neither grows nor decays (|growth - 1| < 2 %)."""
         return bool(self.completed and abs(self.growth - 1) < SETTLED_GROWTH)
 
+    @describes()
     def to_xarray(self):
         """The tip history (m) and the modal coordinates, with the case and version attached."""
         import xarray as xr

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..results import describes
 from ..aeroelastic.statics import continued_static
 from .lco import tip_perturbation
 from ..errors import CaseError, ConvergenceError, DivergenceError
@@ -105,6 +106,7 @@ class LcoMap:
     labels: ModelLabels | None = None
     case: object = None  # the case of the system that produced it
 
+    @describes(frequency=("Hz", "dominant (limit-cycle) frequency of the tip over the last window"), status=("", "settled, decayed, not settled, diverged or static lost"))
     def to_xarray(self):
         """The points as a Dataset over ``point`` (in marching order), with the case TOML
         and the package version attached (when the case is known); a value a point does not

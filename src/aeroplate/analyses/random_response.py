@@ -76,6 +76,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import stats
 
+from ..results import describes
 from .._arrays import readonly as _readonly
 from .. import inputs
 from ..errors import AeroplateError, CaseError
@@ -431,6 +432,7 @@ class LinearRandomResponse:
     def n0_hz(self) -> float:
         return self.outputs["tip_deflection_m"].n0_hz
 
+    @describes()
     def to_xarray(self):
         """Dataset of the gust PSD and the tip-deflection PSD against frequency."""
         import xarray as xr
@@ -727,6 +729,7 @@ class TurbulenceResponse:
     labels: object = None  # ModelLabels of the system that produced it
     case: object = None  # the case of that system
 
+    @describes()
     def to_xarray(self):
         """Dataset: the linear PSDs against frequency, per-realization statistics, settings."""
         ds = self.linear.to_xarray()

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..results import describes
 from ..aeroelastic import CoupledSystem, MarchResult, MarchState
 from ..conventions import n_steps as count_steps
 from ..errors import CaseError, Outcome
@@ -114,6 +115,7 @@ class SimulationResult(Outcome):
                 "simulated_s": self.simulated_s,
                 "gust": self.settings["gust"], **self.labels.to_dict()}
 
+    @describes()
     def to_xarray(self):
         """An xarray Dataset with the histories and the settings in its attributes."""
         import xarray as xr

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..results import describes
 from ..aeroelastic import CoupledSystem, StaticEquilibrium
 from ..results import ModelLabels, model_labels, provenance
 from ..runtime import blas_limited
@@ -28,6 +29,7 @@ class StaticReport:
         """The JSON form (keys of ``aeroplate static --json``)."""
         return {**self.equilibrium.to_dict(), **self.labels.to_dict(), "aero": STEADY_AERO}
 
+    @describes()
     def to_xarray(self):
         """The modal coordinates over the mode number, with the case and version attached."""
         import numpy as np

@@ -76,7 +76,11 @@ def flutter(alpha0_deg: str = typer.Option("0,0.5,1,1.5,2", "--alpha0-deg",
             root_locus: Optional[str] = typer.Option(None, "--root-locus", help="Draw the "
                                                       "tracked eigenvalues in the z-plane, "
                                                       "coloured by speed, to a PNG (PDF, SVG "
-                                                      "by the suffix).")
+                                                      "by the suffix)."),
+            converge: bool = Flag(False, "--converge", help="Also scan on lattices 4/3 and 2 "
+                                  "times as fine and extrapolate each physical onset to the "
+                                  "grid limit, with its uncertainty: the number to quote "
+                                  "(slow on a first run).")
             ) -> None:
     """Flutter boundaries: every eigenvalue branch tracked in airspeed, per angle of attack.
 
@@ -100,7 +104,10 @@ def flutter(alpha0_deg: str = typer.Option("0,0.5,1,1.5,2", "--alpha0-deg",
         model = _model(c, progress)
         if check_grid:
             progress.note("scanning the case lattice and a lattice twice as fine (slow)")
-        result = model.flutter(alphas, U, aero=kind, grid_check=check_grid, progress=progress)
+        if converge:
+            progress.note("scanning on three lattices to extrapolate the onsets (slow)")
+        result = model.flutter(alphas, U, aero=kind, grid_check=check_grid, converge=converge,
+                               progress=progress)
     data = result.to_dict()
     from ..plots.branches import plot_root_locus, plot_vg
     from ..plots import plot_flutter
@@ -148,6 +155,19 @@ def flutter(alpha0_deg: str = typer.Option("0,0.5,1,1.5,2", "--alpha0-deg",
            "(evidence under --json: artifact_reason)",
            ["alpha0 (deg)", "branch", "modes", "onsets (m/s)", "recoveries (m/s)", "verdict"],
            rows)
+    if converge:
+        rows = [[f"{pt['alpha0_deg']:g}", c["branch"], ",".join(map(str, c["dominant_modes"])),
+                 ", ".join("-" if g["speed_m_s"] is None else f"{g['speed_m_s']:.2f}"
+                           for g in c["grids"]),
+                 "-" if c["speed_m_s"] is None else
+                 f"{c['speed_m_s']:.2f} +- {c['uncertainty_m_s']:.2f}",
+                 "-" if c["frequency_hz"] is None else f"{c['frequency_hz']:.1f}",
+                 "yes" if c["asymptotic"] else "NO"]
+                for pt in data["points"] for c in pt["converged"]]
+        _table(f"Physical onsets extrapolated to the grid limit (km = "
+               f"{', '.join(map(str, data['converged_km']))}): the numbers to quote",
+               ["alpha0 (deg)", "branch", "modes", "U on each grid (m/s)", "U limit (m/s)",
+                "f limit (Hz)", "asymptotic"], rows or [["-"] * 7])
     for pt in data["points"]:
         f, low = pt["first_physical_onset"], pt["unstable_at_lowest_speed"]
         say(f"alpha0 = {pt['alpha0_deg']:g} deg: first physical onset " +

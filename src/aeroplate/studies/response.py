@@ -17,6 +17,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..results import describes
 from ..aeroelastic import CoupledSystem
 from ..analyses.diagnosis import LeastDampedBranch, least_damped_branch
 from ..analyses.simulation import simulate
@@ -196,6 +197,7 @@ class FrequencyResponse(_Stopped):
                 self.linearization.to_dict(),
                 "summary": self.summary, **self.labels.to_dict()}
 
+    @describes()
     def to_xarray(self):
         import xarray as xr
         return xr.Dataset(
@@ -436,6 +438,7 @@ class SpeedResponse(_Stopped):
                 "unsettled_speeds_m_s": list(self.unsettled_speeds), "stopped": self.stopped,
                 **self.labels.to_dict()}
 
+    @describes()
     def to_xarray(self):
         import xarray as xr
         return xr.Dataset(
@@ -543,6 +546,7 @@ class SweepResponse:
                 "mean_tip_deflection_m": float(self.tip_deflection.mean()),
                 "rms_tip_velocity_m_s": self.rms_tip_velocity, **self.labels.to_dict()}
 
+    @describes()
     def to_xarray(self):
         import xarray as xr
         return xr.Dataset(

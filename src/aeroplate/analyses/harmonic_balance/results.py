@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...results import describes
 from ...results import provenance
 # ----------------------------------------------------------------------------- results
 
@@ -93,6 +94,7 @@ class PeriodicCurve:
     labels: object = None  # ModelLabels of the system that produced it
     case: object = None  # the case of that system
 
+    @describes()
     def to_xarray(self):
         """The curve as a Dataset over its points in continuation order (NetCDF-ready), with
         the case TOML and the package version attached (when the case is known)."""
@@ -164,6 +166,7 @@ class LcoBranch:
     labels: object = None  # ModelLabels of the system that produced it
     case: object = None  # the case of that system
 
+    @describes()
     def to_xarray(self):
         """The branch as a Dataset over its points in continuation order (NetCDF-ready),
         with the case TOML and the package version attached (when the case is known).
