@@ -11,7 +11,7 @@ def main() -> dict:
     case = aeroplate.Case.default()
     model = aeroplate.build(case)
     eq = model.static(speed=20.0, alpha0_deg=1.0)
-    fl = model.flutter(alpha0_deg=[0.0], speeds=(5.0, 45.0), step=1.0)
+    fl = model.flutter(alpha0_deg=[0.0], speeds="5:45:1")
     gust = gusts.Harmonic(amplitude_deg=0.75, frequency=12.0)
     res = model.simulate(speed=20.0, alpha0_deg=1.0, gust=gust, duration=3.0)
     print(f"static tip deflection {eq.tip_deflection_over_thickness:.3f} h")

@@ -11,7 +11,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-from aeroplate import build
 from aeroplate.aero import build_lattice, steady_circulation
 from aeroplate.aero.coupling import (coupling, gust_normalwash, shapes_on_lattice_points,
                                      steady_normalwash)

@@ -240,9 +240,9 @@ def test_compiled_march_equals_the_numpy_loop(default_model, nonlinear):
     (lambda m: m.simulate(10.0, 1.0, None, float("nan")), ["duration", "nan"]),
     (lambda m: m.simulate(10.0, 1.0, None, "1.0"), ["duration", "'1.0'"]),
     (lambda m: m.simulate(10.0, 1.0, None, 0.2, state=np.zeros(3)), ["state", "MarchState"]),
-    (lambda m: m.flutter([0.0], (5.0, 10.0), step=0), ["step", "got 0"]),
-    (lambda m: m.flutter([0.0], (40.0, 5.0)), ["0 < low < high", "(40.0, 5.0)"]),
-    (lambda m: m.flutter([0.0, 0.0], (5.0, 10.0)), ["distinct angles"]),
+    (lambda m: m.flutter([0.0], "5:10:0"), ["speeds", "step > 0", "'5:10:0'"]),
+    (lambda m: m.flutter([0.0], (40.0, 5.0)), ["speeds must be ascending", "(40.0, 5.0)"]),
+    (lambda m: m.flutter([0.0, 0.0], "5:10:1"), ["distinct angles"]),
     (lambda m: m.system("rom", nonlinear="no"), ["nonlinear", "'no'"]),
     (lambda m: m.system("rom", n_aero_modes=2.7), ["n_aero_modes", "2.7"]),
 ])

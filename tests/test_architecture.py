@@ -19,7 +19,7 @@ SRC = Path(__file__).resolve().parent.parent / "src" / "aeroplate"
 LAYERS = (
     ("foundation", {"errors", "_version", "_arrays", "_toml", "_locks",
                     "runtime", "storage", "results", "signals", "reference", "cache"}),
-    ("inputs", {"inputs", "geometry", "conventions", "case"}),
+    ("inputs", {"inputs", "geometry", "conventions", "case", "ranges"}),
     ("physics", {"structure", "aero", "gusts"}),
     ("coupled", {"aeroelastic"}),
     ("analyses", {"analyses", "plots"}),

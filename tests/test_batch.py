@@ -19,6 +19,7 @@ import pytest
 from aeroplate import ConvergenceError, DivergenceError
 from aeroplate.aeroelastic import batch as batch_module
 from aeroplate.aeroelastic.batch import BatchCase, march_batch
+from aeroplate.aeroelastic.interruptible import KERNEL_LOCK
 from aeroplate.aeroelastic.march import start_state
 from aeroplate.aeroelastic.operators import compiled_march
 from aeroplate.conventions import n_steps as count_steps
@@ -439,7 +440,7 @@ def test_a_stepping_without_static_equilibrium_stops_alone_in_a_batch(rom):
     # batched form took result(k) of every case, which raises for one not marched (status
     # 5): a chain at 60 m/s, beyond static divergence, raised out of the whole study,
     # where the chains run alone stop it with the static solve's reason.
-    from aeroplate.studies.response import frequency_responses
+    from aeroplate.analyses.response import frequency_responses
     conditions = [(20.0, 1.0, "up"), (60.0, 0.0, "up")]
     kw = {"frequencies": [5.0, 10.0], "duration": 0.1}
     batched = frequency_responses(rom, conditions, **kw)
@@ -483,7 +484,7 @@ def test_a_stepping_too_short_for_statistics_stops_its_chain_not_the_study(rom, 
     # 3 ms is 2 steps of 1.27 ms at 20 m/s, too few samples for the tip statistics, and 3
     # steps of 1.02 ms at 25 m/s, enough: the first had raised out of the whole study,
     # batched or not; the docstring promises that a chain whose run fails stops there.
-    from aeroplate.studies.response import frequency_responses
+    from aeroplate.analyses.response import frequency_responses
     short, other = frequency_responses(rom, [(20.0, 1.0, "up"), (25.0, 1.0, "up")],
                                        [5.0, 6.0], duration=0.003, first_duration=0.003,
                                        batched=batched)
@@ -510,7 +511,7 @@ def test_a_perturbation_given_with_a_state_is_refused(rom):
 def test_frequency_responses_refuses_no_or_malformed_conditions(rom):
     # No conditions raised IndexError from the progress label, a pair without its direction
     # a bare "not enough values to unpack": both are CaseErrors saying what is expected.
-    from aeroplate.studies.response import frequency_responses
+    from aeroplate.analyses.response import frequency_responses
     with pytest.raises(CaseError, match=r"conditions must hold at least one .*got none"):
         frequency_responses(rom, [], [5.0], duration=0.1)
     with pytest.raises(CaseError, match=r"conditions\[1\] must be \(U m/s, alpha0 deg, 'up' or "
@@ -526,7 +527,7 @@ def test_frequency_response_refuses_under_its_own_argument_names(rom):
     # frequency_response delegates to frequency_responses with one condition: its bad speed
     # had been refused as "conditions[0] U", a name it does not take (before that check it
     # had said "speed"); frequency_responses names the condition of a bad direction too.
-    from aeroplate.studies.response import frequency_response, frequency_responses
+    from aeroplate.analyses.response import frequency_response, frequency_responses
     for speed, alpha, match in ((np.nan, 1.0, r"^speed must be .*got nan"),
                                 (20.0, 11.0, r"^alpha0_deg must be .*got 11")):
         with pytest.raises(CaseError, match=match):
@@ -662,8 +663,8 @@ def test_ctrl_c_stops_a_long_batch_at_once(rom, ctrl_c, monkeypatch):
     steps = [int(round(c.duration / rom.blocks(c.speed).dt)) for c in cases]
     assert max(at_flag) > 1 and all(a < n for a, n in zip(after, steps)), (at_flag, after)
     assert all(0 <= b - a <= 1 for a, b in zip(at_flag, after)), (at_flag, after)
-    # no call still running: the kernel holds the turn (_KERNEL_LOCK) until it returns
-    assert not batch_module._KERNEL_LOCK.locked()
+    # no call still running: the kernel holds the turn (KERNEL_LOCK) until it returns
+    assert not KERNEL_LOCK.locked()
     # the next batch is unaffected: bit-identical to the case run alone
     c = BatchCase(22.0, 1.0, 0.05, perturbation=cases[0].perturbation)
     _assert_identical(march_batch(rom, [c]).result(0), _single(rom, c))
@@ -753,8 +754,8 @@ def test_a_second_ctrl_c_does_not_leave_the_march_running(ctrl_c):
     for t in timers:
         t.join()
     assert abort[0] == 1
-    # no call still running: the kernel holds the turn (_KERNEL_LOCK) until it returns
-    assert not batch_module._KERNEL_LOCK.locked()
+    # no call still running: the kernel holds the turn (KERNEL_LOCK) until it returns
+    assert not KERNEL_LOCK.locked()
     assert elapsed >= 0.6
 
 
@@ -879,7 +880,7 @@ def test_the_case_counter_takes_only_an_int64_array():
 
 
 def test_ctrl_c_while_another_threads_batch_has_the_turn_stops_at_once(ctrl_c):
-    # Batches of several threads take turns (_KERNEL_LOCK).  A Ctrl-C while this thread's
+    # Batches of several threads take turns (KERNEL_LOCK).  A Ctrl-C while this thread's
     # call waited for its turn had waited for the other thread's whole batch (minutes for
     # a large one); it is raised at once, the call not run.  The other batch: the lock
     # held for 3 s by a thread; Ctrl-C at 0.2 s.
@@ -893,7 +894,7 @@ def test_ctrl_c_while_another_threads_batch_has_the_turn_stops_at_once(ctrl_c):
     held, ran = threading.Event(), []
 
     def other_batch():
-        with batch._KERNEL_LOCK:
+        with KERNEL_LOCK:
             held.set()
             time.sleep(3.0)
 
@@ -913,8 +914,8 @@ def test_ctrl_c_while_another_threads_batch_has_the_turn_stops_at_once(ctrl_c):
         other.join()
     assert abort[0] == 1 and ran == []
     assert elapsed < 1.5, elapsed
-    # no call still running: the kernel holds the turn (_KERNEL_LOCK) until it returns
-    assert not batch_module._KERNEL_LOCK.locked()
+    # no call still running: the kernel holds the turn (KERNEL_LOCK) until it returns
+    assert not KERNEL_LOCK.locked()
 
 
 def _exit_code_of_forked(check, alarm_s: int) -> int:

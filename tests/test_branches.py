@@ -328,7 +328,7 @@ def test_a_grid_check_classifies_with_the_finer_lattice(default_model):
     # 0.5 deg the mode-7 branch was "gone" on 2 km in the grid check yet "physical" in the
     # branch table (a newcomer's report).  Here, on the published case at 0 deg, the
     # verdicts agree with the refined-lattice evidence of the test above.
-    res = default_model.flutter([0.0], (5.0, 25.0), step=1.0, grid_check=True)
+    res = default_model.flutter([0.0], "5:25:1", grid_check=True)
     scan = res.branches[0]
     onsets = [(c, ev) for b in scan.branches for c, ev in zip(b.onsets, b.onset_evidence)]
     assert onsets

@@ -193,7 +193,7 @@ def test_phase_continuous_stepping_continues_the_excitation(linear):
 def test_batched_steppings_equal_the_steppings_run_alone():
     # The steppings of F3 run as chains through the batched march: every run is bit-identical
     # to the same run alone, so the curves are identical, not merely close.
-    from aeroplate.studies.response import frequency_responses
+    from aeroplate.analyses.response import frequency_responses
     case, _ = study_case(Case.default())
     system = build(case).system("rom")
     freqs = [6.0, 9.0, 12.0]
@@ -212,7 +212,7 @@ def test_batched_speed_scans_and_sweeps_equal_the_runs_alone(monkeypatch):
     # scan at that speed, as the one-by-one scan did.
     from aeroplate.analyses import simulation
     from aeroplate.gusts import Sweep
-    from aeroplate.studies.response import (responses_vs_speed, sweep_response,
+    from aeroplate.analyses.response import (responses_vs_speed, sweep_response,
                                             sweep_responses)
     case, _ = study_case(Case.default())
     system = build(case).system("rom")

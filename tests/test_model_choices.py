@@ -123,11 +123,11 @@ def test_a_branch_unstable_at_the_lowest_speed_is_reported(study, default_model)
 
 def test_the_sweep_dominant_frequency_is_the_f10_one(study, default_model):
     # The sweep column is the reference work's F10 quantity, the peak above 1 Hz of the
-    # tip-velocity spectrum over the whole sweep (aeroplate.studies.response.sweep_response),
+    # tip-velocity spectrum over the whole sweep (aeroplate.analyses.response.sweep_response),
     # not the dominant deflection frequency of the steady window (for a sweep, which never
     # settles, the last half of the run: 0.25-0.5 s here, the sweep's 20-40 Hz).
     from aeroplate.gusts import Sweep
-    from aeroplate.studies.response import sweep_response
+    from aeroplate.analyses.response import sweep_response
 
     study, _ = study
     r = sweep_response(default_model.system("rom"), 20.0, 0.0,

@@ -80,7 +80,9 @@ def _run(line: str, tmp_path: Path, capsys) -> int:
     out = capsys.readouterr()
     assert code == (1 if line in STOPS else 0), (line, code, out.err)
     if line in STOPS:
-        assert out.err.startswith("stopped: "), (line, out.err)
+        # exactly one "stopped:" line, the last one; result warnings may precede it
+        lines = out.err.splitlines()
+        assert [x for x in lines if x.startswith("stopped: ")] == lines[-1:], (line, out.err)
     if redirect is not None:
         (tmp_path / redirect).write_text(out.out)
     if "--json" in argv:

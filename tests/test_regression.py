@@ -108,7 +108,7 @@ def test_results_become_netcdf_with_their_provenance(default_model, tmp_path):
     system = default_model.system("rom")
     results = {"static": static_report(system, 20.0, 1.0),
                "stability": default_model.stability(20.0, 0.0),
-               "flutter": default_model.flutter([0.0], (15.0, 25.0), step=5.0, track=False),
+               "flutter": default_model.flutter([0.0], "15:25:5", track=False),
                "lco": default_model.limit_cycle(30.0, 0.0, duration=0.2)}
     for name, res in results.items():
         path = tmp_path / f"{name}.nc"

@@ -31,7 +31,7 @@ from aeroplate.studies import frequency_response
 m = aeroplate.build(aeroplate.Case.default())
 out = {}
 out["static_tip_over_h"] = m.static(20.0, 1.0).tip_deflection_over_thickness
-on = m.flutter(alpha0_deg=[0.0], speeds=(5.0, 45.0)).branches[0].first_physical_onset
+on = m.flutter(alpha0_deg=[0.0], speeds="5:45:0.5").branches[0].first_physical_onset
 out["onset_speed_m_s"], out["onset_frequency_hz"] = on["speed_m_s"], on["frequency_hz"]
 r = frequency_response(m.system("rom"), 20.0, 1.0, [11.5, 12.0, 12.5], "up")
 out["fr_peak_hz"], out["fr_peak_rms"] = r.peak_frequency_hz, r.peak_rms_over_thickness

@@ -17,7 +17,7 @@ def _datasets(model):
     from aeroplate.analyses.gust_envelope import gust_envelope
     from aeroplate.analyses.lco_map import lco_map
     from aeroplate.analyses.static import static_report
-    from aeroplate.studies.response import frequency_response, response_vs_speed, \
+    from aeroplate.analyses.response import frequency_response, response_vs_speed, \
         sweep_response
     s = model.system("rom")
     yield "simulate", model.simulate(20.0, 1.0, Harmonic(frequency=10.0), 0.3).to_xarray()
@@ -30,7 +30,7 @@ def _datasets(model):
     yield "lco-map", lco_map(s, 0.0, [30.0], max_duration=0.6).to_xarray()
     yield "lco", model.limit_cycle(30.0, 0.0, 0.3).to_xarray()
     yield "stability", model.stability(20.0, 1.0).to_xarray()
-    yield "flutter", model.flutter([0.0], (18.0, 21.0), step=1.0).to_xarray()
+    yield "flutter", model.flutter([0.0], "18:21:1").to_xarray()
     yield "static", static_report(s, 20.0, 1.0).to_xarray()
     yield "gust-envelope", gust_envelope(s, 20.0, 1.0, [0.5, 1.0],
                                          velocity_m_s=0.05).to_xarray()
@@ -61,7 +61,7 @@ def test_every_variable_of_every_result_file_has_a_long_name_and_units(default_m
 def test_the_flutter_file_holds_the_vg_data_of_every_branch(default_model, tmp_path):
     # the newcomer had to rebuild the V-g curves from `branches`; the file holds them on
     # the scan's speeds, equal to the branches' own values there
-    fl = default_model.flutter([0.0, 1.0], (5.0, 30.0), step=1.0)
+    fl = default_model.flutter([0.0, 1.0], "5:30:1")
     ds = fl.to_xarray()
     for i, scan in enumerate(fl.branches):
         for j, b in enumerate(scan.branches):
@@ -78,7 +78,7 @@ def test_the_flutter_file_holds_the_vg_data_of_every_branch(default_model, tmp_p
     art = ds.branch_artifact.values[0] == 1
     assert art.any() and (ds.branch_damping_ratio.values[0, art, -1] < 0).any()
     # a scan without boundaries keeps the types of its (empty) boundary variables
-    empty = default_model.flutter([0.0], (5.0, 6.0), step=1.0, track=False).to_xarray()
+    empty = default_model.flutter([0.0], [5.0, 6.0], track=False).to_xarray()
     assert empty.sizes["boundary"] == 0 and empty.boundary_kind.dtype.kind == "U"
     empty.to_netcdf(tmp_path / "empty.nc", engine="h5netcdf")
 
@@ -95,11 +95,34 @@ def test_a_converged_onset_lies_where_a_finer_lattice_puts_it(tmp_path):
     from aeroplate.case import Case
     study = Case.from_toml(str(__import__("pathlib").Path(__file__).resolve().parent.parent /
                                "examples" / "cases" / "study-configuration.toml"))
-    fl = aeroplate.build(study).flutter([0.0], (30.0, 50.0), converge=True)
+    fl = aeroplate.build(study).flutter([0.0], "30:50:0.5", converge=True)
     (c,) = [c for c in fl.converged[0] if c.branch == "modes 1-3"]
     assert c.asymptotic and c.uncertainty_m_s < 0.05 * c.speed_m_s, c
     (km40,) = grid_sequence(study, (40 / 15,))
-    fine = aeroplate.build(km40).flutter([0.0], (30.0, 50.0)).branches[0].first_physical_onset
+    fine = aeroplate.build(km40).flutter([0.0], "30:50:0.5").branches[0].first_physical_onset
     finest = c.grids[-1][1]
     assert finest < fine["speed_m_s"] <= c.speed_m_s + c.uncertainty_m_s, (c, fine)
+    assert abs(fine["speed_m_s"] - c.speed_m_s) <= c.uncertainty_m_s, (c, fine)
+
+
+@pytest.mark.slow
+def test_a_converged_onset_on_a_new_wing_lies_where_a_finer_lattice_puts_it():
+    # the same promise on another planform, converging from above: a PMMA rectangle
+    # (0.10 m chord, 0.30 m span, 1.5 mm, mesh level 2) gives 24.46, 24.41, 24.31 m/s at
+    # km = 15, 20, 30 (limit 24.06 +- 0.31 m/s, observed order 0.89); km = 40 must lie
+    # between the finest grid and the limit's band (measured 24.20 m/s)
+    import dataclasses
+
+    import aeroplate
+    from aeroplate.analyses.convergence import grid_sequence
+    from aeroplate.case import Case, FiniteElements
+    wing = Case.new(root_chord=0.10, semi_span=0.30, thickness=0.0015, material="pmma")
+    wing = dataclasses.replace(wing, fe=FiniteElements(mesh_level=2))
+    fl = aeroplate.build(wing).flutter([0.0], "10:40:1", converge=True)
+    (c,) = [c for c in fl.converged[0] if c.branch == "modes 1-3" and c.kind == "onset"]
+    (km40,) = grid_sequence(wing, (40 / 15,))
+    fine = aeroplate.build(km40).flutter([0.0], "10:40:1").branches[0].first_physical_onset
+    finest = c.grids[-1][1]
+    low, high = sorted((finest, c.speed_m_s))
+    assert low - c.uncertainty_m_s <= fine["speed_m_s"] <= high, (c, fine)
     assert abs(fine["speed_m_s"] - c.speed_m_s) <= c.uncertainty_m_s, (c, fine)

@@ -57,6 +57,12 @@ SIMULATE = ["--quiet", "simulate", "--speed", "20", "--alpha0-deg", "1", "--gust
             "--gust-frequency", "10", "--duration", "1"]
 
 
+def _verdict(stderr: str) -> list[str]:
+    """The lines of stderr that are not the result's ``warning:`` lines (a run beyond the
+    verified amplitude says so before its outcome)."""
+    return [x for x in stderr.strip().splitlines() if not x.startswith("warning: ")]
+
+
 def test_a_full_disk_under_a_result_file_is_a_clean_error_with_nothing_left(
         default_model, tmp_path, capsys):
     # on a 100 kB disk the run's NetCDF (about 300 kB) cannot be written: one line naming the
@@ -70,7 +76,7 @@ def test_a_full_disk_under_a_result_file_is_a_clean_error_with_nothing_left(
     with small_disk(tmp_path / "disk", 100) as (disk, preexec):
         done = _aeroplate([*SIMULATE, "--out", str(disk / f"sim{suffix}")], preexec=preexec)
         assert done.returncode == errors.EXIT_IO, (done.returncode, done.stderr)
-        lines = done.stderr.strip().splitlines()
+        lines = _verdict(done.stderr)
         assert len(lines) == 1 and lines[0].startswith(f"error: cannot write '{disk}/sim"), lines
         assert "No space left on device" in lines[0] or "File too large" in lines[0], lines
         assert "Traceback" not in done.stderr and done.stdout == ""
@@ -203,7 +209,7 @@ def test_exit_status_1_a_stopped_computation_keeps_what_it_computed(default_mode
     import json
     data = json.loads(captured.out)
     assert data["completed"] is False and data["computed_hz"] == [6.0, 8.0]
-    assert captured.err.startswith("stopped: the stepping stopped at 10 Hz")
+    assert _verdict(captured.err)[0].startswith("stopped: the stepping stopped at 10 Hz")
     import xarray as xr
     with xr.open_dataset(out, engine="h5netcdf") as ds:
         assert np.isfinite(ds.rms_deflection_over_thickness.values[:2]).all()
@@ -229,7 +235,8 @@ def test_exit_status_70_internal_and_74_cannot_write(default_model, capsys, monk
     monkeypatch.setattr(storage, "write_bytes", full)
     code = main(["--quiet", *SIMULATE[1:], "--duration", "0.2", "--out", str(tmp_path / "s.nc")])
     assert code == errors.EXIT_IO
-    assert capsys.readouterr().err.startswith(f"error: cannot write '{tmp_path}/s.nc'")
+    assert _verdict(capsys.readouterr().err)[0].startswith(
+        f"error: cannot write '{tmp_path}/s.nc'")
 
 
 def test_the_error_classes_map_to_their_statuses():

@@ -20,6 +20,7 @@ _LAZY = {
     "Case": ("case", "Case"),
     "Model": ("model", "Model"),
     "build": ("model", "build"),
+    "Range": ("inputs", "Range"),
     "gusts": ("gusts", None),
     "AeroplateError": ("errors", "AeroplateError"),
     "CaseError": ("errors", "CaseError"),

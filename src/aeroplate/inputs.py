@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -208,6 +209,72 @@ def parse_list(text: Any, name: str,
             raise CaseError(f"{expected}; got {item!r} in {text!r}")
         values.append(each(v, name) if each is not None else v)
     return values
+
+
+@dataclass(frozen=True)
+class Range:
+    """An inclusive grid start, start + step, ..., <= stop: the command line's
+    ``"start:stop:step"`` in Python (``stop`` is a point when it lies on the grid).
+
+    Every function of the package that takes a grid (speeds, frequencies) reads it with
+    :func:`grid`: a Range, its text, or an explicit sequence of points, one meaning each.
+
+    >>> Range(5.0, 7.0, 0.5).values().tolist()
+    [5.0, 5.5, 6.0, 6.5, 7.0]
+    >>> str(Range(2, 20, 0.5))
+    '2:20:0.5'
+    """
+
+    start: float
+    stop: float
+    step: float
+
+    def values(self, name: str = "range", positive: bool = False, each=None) -> np.ndarray:
+        return parse_range(str(self), name, positive, each=each)
+
+    def __str__(self) -> str:
+        return f"{self.start:g}:{self.stop:g}:{self.step:g}" if all(
+            float(f"{v:g}") == v for v in (self.start, self.stop, self.step)) else \
+            f"{self.start!r}:{self.stop!r}:{self.step!r}"
+
+
+def grid(value: Any, name: str, *, positive: bool = False,
+         each: Callable[[float, str], float] | None = None,
+         at_least: int = 1) -> np.ndarray:
+    """The points of a grid, read one way everywhere: a :class:`Range`, its text
+    ``"start:stop:step"``, or an explicit sequence (list, tuple, array) of points, each a
+    point (``(2.0, 20.0)`` is the two points 2 and 20, never a range).
+
+    Raises
+    ------
+    CaseError
+        Naming ``name``, the value and the three forms, for anything else (a number alone,
+        a text that is not a range, non-finite points, fewer than ``at_least`` points).
+    """
+    forms = ("a Range(start, stop, step), its text 'start:stop:step', or a list of points")
+    if isinstance(value, Range):
+        points = value.values(name, positive, each)
+    elif isinstance(value, str):
+        points = parse_range(value, name, positive, each=each)
+    else:
+        try:
+            points = np.array(value, dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise CaseError(f"{name} must be {forms}; got {value!r}") from None
+        if np.ndim(value) == 0:
+            raise CaseError(f"{name} must be {forms}; got the single number {value!r} "
+                            f"(give [{value!r}] for one point)")
+        if not np.all(np.isfinite(points)):
+            raise CaseError(f"{name} must hold finite points; got {value!r}")
+        if positive and np.any(points <= 0):
+            raise CaseError(f"{name} must hold positive points; got {value!r}")
+        if each is not None:
+            for v in points:
+                each(float(v), name)
+    if points.size < at_least:
+        raise CaseError(f"{name} must hold at least {at_least} points; got {value!r} "
+                        f"({points.size})")
+    return points
 
 
 def parse_range(text: Any, name: str, positive: bool = False, *,

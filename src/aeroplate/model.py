@@ -5,7 +5,7 @@ The data flow reads top to bottom::
     case = aeroplate.Case.default()
     model = aeroplate.build(case)               # modes, lattice: built once, cached on disk
     eq = model.static(speed=20.0, alpha0_deg=1.0)
-    fl = model.flutter(alpha0_deg=[0, 1, 2], speeds=(5.0, 40.0))
+    fl = model.flutter(alpha0_deg=[0, 1, 2], speeds="5:40:0.5")
     res = model.simulate(speed=20.0, alpha0_deg=1.0, gust=gust, duration=4.0)
 
 :meth:`Model.system` is the one way to build a coupled system; the analyses
@@ -36,6 +36,7 @@ from .analyses.lco import LimitCycle, limit_cycle
 from .analyses.simulation import SimulationResult, simulate
 from .case import Case
 from .errors import CaseError
+from .inputs import Range
 from .structure import StructuralModel, load_or_build
 from .runtime import blas_limited
 
@@ -144,41 +145,33 @@ class Model:
         return stability(self.system(aero), speed, alpha0_deg, labelled=True)
 
     @blas_limited
-    def flutter(self, alpha0_deg=(0.0,), speeds=(5.0, 45.0), step: float = 0.5,
+    def flutter(self, alpha0_deg=(0.0,), speeds: Range | str | object = Range(5.0, 45.0, 0.5),
                 aero: str = "rom", grid_check: bool = False, track: bool = True,
                 converge: bool = False, progress=None) -> FlutterResult:
-        """Flutter scans at each alpha0 (deg) over ``speeds`` (m/s).
+        """Flutter scans at each alpha0 (deg) over ``speeds`` (m/s): a :class:`Range`
+        (default 5-45 m/s in 0.5), its text ``"5:45:0.5"``, or an ascending list of speeds.
 
-        ``speeds`` is (low, high), scanned in ``step``, or an explicit ascending grid.
         ``grid_check`` repeats every scan on a lattice twice as fine (slow); ``track``
         follows and classifies every eigenvalue branch; ``converge`` also scans on the
         lattices 4/3 and 2 times as fine and extrapolates each physical onset to the grid
         limit with its uncertainty (:mod:`aeroplate.analyses.convergence`; slow: the finer
         lattices' Schur forms, cached on disk).
         """
-        try:
-            grid = np.asarray(speeds, dtype=float)
-        except (TypeError, ValueError):
-            raise CaseError(f"speeds must be (low, high) in m/s or an ascending grid; got "
-                            f"{speeds!r}") from None
-        if grid.size == 2:
-            from .inputs import positive
-            step = positive(step, "step", "m/s", maximum=100.0)
-            if not 0 < grid[0] < grid[1]:
-                raise CaseError(f"speeds as (low, high) must have 0 < low < high m/s; got "
-                                f"{speeds!r}")
-            grid = np.arange(grid[0], grid[1] + 1e-9 * grid[1], step)
+        from .inputs import grid as read_grid, speed as check_speed
+        U = read_grid(speeds, "speeds", positive=True, each=check_speed, at_least=2)
+        if np.any(np.diff(U) <= 0):
+            raise CaseError(f"speeds must be ascending; got {speeds!r}")
         alphas = np.atleast_1d(alpha0_deg)
         if alphas.size == 0 or len(set(alphas.tolist())) != alphas.size:
             raise CaseError(f"alpha0_deg must be one angle or a list of distinct angles (deg); "
                             f"got {alpha0_deg!r}")
-        fine = build(refined_case(self.case)).system(aero) if grid_check else None
-        result = flutter_study(self.system(aero), alpha0_deg, grid, fine, build=variant_model,
+        fine = variant_model(refined_case(self.case)).system(aero) if grid_check else None
+        result = flutter_study(self.system(aero), alpha0_deg, U, fine, build=variant_model,
                                track=track or converge, progress=progress)
         if converge:
             from .analyses.convergence import converged_boundaries
             converged, kms = converged_boundaries(self, [sc.alpha0_deg for sc in result.scans],
-                                                  grid, aero, variant_model, result.branches,
+                                                  U, aero, variant_model, result.branches,
                                                   progress=progress)
             result = dataclasses.replace(result, converged=converged, converged_km=kms)
         return result
@@ -202,6 +195,78 @@ class Model:
                     aero: str = "rom") -> LimitCycle:
         """Free response from the perturbed static state (:func:`aeroplate.analyses.lco.limit_cycle`)."""
         return limit_cycle(self.system(aero), speed, alpha0_deg, duration)
+
+    @blas_limited
+    def lco(self, speed: float, alpha0_deg: float, duration: float = 4.0,
+            aero: str = "rom") -> LimitCycle:
+        """``aeroplate lco``: the free response from the perturbed static state (the same
+        as :meth:`limit_cycle`)."""
+        return self.limit_cycle(speed, alpha0_deg, duration, aero)
+
+    @blas_limited
+    def frequency_response(self, speed: float, alpha0_deg: float, frequencies,
+                           direction: str = "up", amplitude_deg: float = 0.75,
+                           run_duration: float = 3.0, method: str = "march",
+                           phase: str = "continuous", aero: str = "rom", progress=None, **hb):
+        """``aeroplate frequency-response``: tip RMS against gust frequency.
+
+        ``frequencies`` (Hz): a :class:`Range`, its text ``"2:30:0.5"`` or a list.
+        ``method="march"`` steps the nonlinear march through them (each run from the last
+        one's end, ``direction`` up or down, ``run_duration`` s each;
+        :func:`aeroplate.analyses.response.frequency_response`); ``"hb"`` continues the
+        periodic solutions by harmonic balance over their range (``hb``: the options of
+        :func:`aeroplate.analyses.harmonic_balance.frequency_response_hb`).
+        """
+        from .inputs import grid
+        if method not in ("march", "hb"):
+            raise CaseError(f"method must be 'march' or 'hb'; got {method!r}")
+        system = self.system(aero)
+        if method == "hb":
+            from .analyses.harmonic_balance import frequency_response_hb
+            f = grid(frequencies, "frequencies")
+            hb.setdefault("stability", aero == "rom")
+            return frequency_response_hb(system, speed, alpha0_deg, float(f.min()),
+                                         float(f.max()), amplitude_deg=amplitude_deg, **hb)
+        if hb:
+            raise CaseError(f"{', '.join(hb)} appl{'ies' if len(hb) == 1 else 'y'} to "
+                            f"method='hb'")
+        from .analyses.response import frequency_response
+        return frequency_response(system, speed, alpha0_deg, frequencies, direction,
+                                  amplitude_deg, run_duration, progress=progress, phase=phase)
+
+    @blas_limited
+    def gust_envelope(self, speed: float, alpha0_deg: float, gradients_m, **options):
+        """``aeroplate gust-envelope``: peak responses to 1-cosine gusts over gust gradients
+        H (m), and the tuned gust (:func:`aeroplate.analyses.gust_envelope.gust_envelope`)."""
+        from .analyses.gust_envelope import gust_envelope
+        return gust_envelope(self.system("rom"), speed, alpha0_deg, gradients_m, **options)
+
+    @blas_limited
+    def turbulence_response(self, speed: float, alpha0_deg: float, scale_m: float,
+                            sigma_m_s: float, spectrum: str = "von-karman",
+                            realizations: int = 16, duration: float = 30.0, seed: int = 0,
+                            transient_s: float | None = None):
+        """``aeroplate turbulence-response``: the tip's response to continuous turbulence,
+        linear PSD beside linear and nonlinear Monte Carlo
+        (:func:`aeroplate.analyses.random_response.turbulence_response`)."""
+        from .analyses.random_response import turbulence_response
+        return turbulence_response(self.system("rom"), self.system("rom", nonlinear=False),
+                                   speed, alpha0_deg, spectrum, scale_m, sigma_m_s,
+                                   realizations, duration, seed, transient_s)
+
+    @blas_limited
+    def modes(self, convergence: bool = False, fit_targets_hz=None):
+        """``aeroplate modes``: the plate's modes (against the published FE model and test
+        for the reference wing), optionally their mesh convergence and an (E, nu) fit."""
+        from .structure.report import modes_report
+        return modes_report(self.case, self.structure, convergence, fit_targets_hz)
+
+    @blas_limited
+    def aero(self, alpha0_deg: float):
+        """``aeroplate aero``: the rigid plate's steady lift and centre of pressure beside
+        their grid limit (:func:`aeroplate.aero.report.steady_report`)."""
+        from .aero.report import steady_report
+        return steady_report(self.case, alpha0_deg)
 
     @blas_limited
     def steady_aerodynamics(self, alpha0_deg: float) -> SteadyAerodynamics:
@@ -243,13 +308,17 @@ def _system(model: Model, aero: str, n_aero_modes: int, rule: str,
 
 @functools.lru_cache(maxsize=8)
 def variant_model(case: Case) -> Model:
-    """The model of a variant case (another load point, a finer lattice), memoized."""
-    return build(case)
+    """The model of a variant case (another load point, a finer lattice), memoized; the
+    analyses build these themselves, so the variant's case warnings are not the user's."""
+    return build(case, warn=False)
 
 
 @blas_limited
-def build(case: Case | None = None, use_cache: bool = True) -> Model:
+def build(case: Case | None = None, use_cache: bool = True, warn: bool = True) -> Model:
     """Build (or load from the disk cache) the model of a case; the default case if None.
+
+    With ``warn`` the case's warnings (:meth:`aeroplate.Case.warnings`: what a wing other
+    than the reference wing inherited from it) are issued, once per message.
 
     Examples
     --------
@@ -267,8 +336,8 @@ def build(case: Case | None = None, use_cache: bool = True) -> Model:
     import warnings
 
     from .errors import AeroplateWarning
-    for text in case.warnings():  # shown once per message (one line on the command line)
-        warnings.warn(text, AeroplateWarning, stacklevel=2)
+    for text in case.warnings() if warn else ():  # once per message (one CLI line)
+        warnings.warn(text, AeroplateWarning, stacklevel=3)
     return Model(case=case, structure=load_or_build(case, use_cache=use_cache),
                  lattice=build_lattice(case.geometry.planform_shape(), case.lattice),
                  use_cache=use_cache)

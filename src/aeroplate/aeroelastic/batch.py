@@ -34,7 +34,7 @@ from .._arrays import readonly
 from ..conventions import n_steps as count_steps
 from ..errors import CaseError, ConvergenceError
 from .blocks import speed_blocks
-from .interruptible import KERNEL_LOCK as _KERNEL_LOCK, interruptible as _interruptible
+from .interruptible import interruptible as _interruptible
 from .march import STATUS_MESSAGES as MARCH_MESSAGES, MarchResult, MarchState, both_starts, \
     gust_array, march_error, real_part, start_state
 from .operators import AERO_STEPS, compiled_inputs, step_operators

@@ -45,6 +45,7 @@ class StaticEquilibrium:
     relative_residual: float
     iterations: int
     nonlinear: bool
+    warnings: tuple[str, ...] = ()
 
     def to_dict(self) -> dict:
         """The JSON form (SI units; keys of ``aeroplate static --json``)."""
@@ -52,7 +53,8 @@ class StaticEquilibrium:
                 "tip_deflection_m": self.tip_deflection,
                 "tip_deflection_over_thickness": self.tip_deflection_over_thickness,
                 "modal_coordinates": [float(v) for v in self.q], "nonlinear": self.nonlinear,
-                "relative_residual": self.relative_residual, "newton_iterations": self.iterations}
+                "relative_residual": self.relative_residual, "newton_iterations": self.iterations,
+                "warnings": list(self.warnings)}
 
 
 def static_equilibrium(system, speed: float, alpha0_deg: float, q0: np.ndarray | None = None,
@@ -72,16 +74,32 @@ def static_equilibrium(system, speed: float, alpha0_deg: float, q0: np.ndarray |
     sol = newton_static(K, cubic, b.Qalpha * np.radians(float(alpha0_deg)), q0=q0,
                         load_steps=steps, tol=tol, max_iter=max_iter, where=where)
     tangent = K if cubic is None else K + cubic.jacobian(sol.q)
+    # One criterion of static divergence at every incidence: the linear aeroelastic stiffness
+    # K - Kaero losing definiteness.  At alpha0 = 0 the flat equilibrium is then unstable (and
+    # refused); at alpha0 != 0 the von Karman stiffening may hold a stable equilibrium, which
+    # is returned with a warning that names the same criterion.
+    beyond = bool(np.min(np.linalg.eigvals(K).real) <= 0)
     if np.min(np.linalg.eigvals(tangent).real) <= 0:
-        raise ConvergenceError(f"the equilibrium {where} is statically unstable (the aeroelastic "
-                               "stiffness has lost definiteness: beyond static divergence)",
+        raise ConvergenceError(f"the equilibrium {where} is statically unstable: beyond static "
+                               "divergence (the linear aeroelastic stiffness K - Kaero has lost "
+                               "definiteness" + (", and the von Karman stiffening does not "
+                                                 "restore it" if cubic is not None and beyond
+                                                 else "") + ")",
                                last_iterate=sol.q, residual=sol.relative_residual)
     w_tip = float(system.tip_shape @ sol.q)
+    from .. import ranges
+    notes = ranges.deflection(w_tip / s.thickness, "the static tip deflection") + \
+        ranges.mach(speed)
+    if beyond:
+        notes.append(f"U = {speed:g} m/s is beyond the static divergence speed (the linear "
+                     f"aeroelastic stiffness K - Kaero has lost definiteness): this equilibrium "
+                     f"at alpha0 = {alpha0_deg:g} deg is held by the von Karman stiffening alone "
+                     f"(at alpha0 = 0 the flat plate is refused here)")
     return StaticEquilibrium(speed=float(speed), alpha0_deg=float(alpha0_deg), q=sol.q,
                              tip_deflection=w_tip,
                              tip_deflection_over_thickness=w_tip / s.thickness,
                              relative_residual=sol.relative_residual, iterations=sol.iterations,
-                             nonlinear=bool(system.nonlinear))
+                             nonlinear=bool(system.nonlinear), warnings=tuple(notes))
 
 
 def continued_static(system, speed: float, alpha0_deg: float,

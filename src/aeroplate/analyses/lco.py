@@ -144,7 +144,13 @@ class LimitCycle(Outcome):
                "dt_s": self.march.dt, "n_steps": int(self.march.q.shape[0] - 1),
                "linearization": None if self.linearization is None else
                self.linearization.to_dict(), "summary": self.summary()}
-        return out | ({} if self.labels is None else self.labels.to_dict())
+        out |= {} if self.labels is None else self.labels.to_dict()
+        from .. import ranges
+        out["warnings"] = list(out.get("warnings", [])) + ranges.deflection(
+            self.peak_to_peak_tip_deflection / 2 / self.march.thickness,
+            "the tip amplitude (half the peak-to-peak)") if self.settled else \
+            list(out.get("warnings", []))
+        return out
 
 
 def tip_perturbation(system: CoupledSystem, over_thickness: float = 0.05) -> np.ndarray:

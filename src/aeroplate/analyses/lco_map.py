@@ -58,7 +58,9 @@ class LcoPoint:
     tip_rms_over_thickness : RMS of the tip deflection about its mean over the last window / h
     tip_peak_to_peak_over_thickness : peak-to-peak over the last window / h
     frequency_hz : dominant frequency of the tip deflection over the last window
-    settled : the settling criterion was met (limit cycle, near-neutral or decayed)
+    settled : the response settled on a limit cycle (or near-neutral): status "settled";
+        a decayed response (no limit cycle) is not settled
+    criterion_met : the settling criterion was met, settled or decayed
     dominant_modes : modes (1-based) with at least 15 % of the oscillation's modal energy
     status : ``"settled"``, ``"decayed"``, ``"not settled"``, ``"diverged"`` or ``"static lost"``
     message : for a diverged or lost point, the error message
@@ -82,12 +84,18 @@ class LcoPoint:
     mean_tip_over_thickness: float | None
     static_tip_over_thickness: float | None
 
+    @property
+    def criterion_met(self) -> bool:
+        """The settling criterion was met: a limit cycle (or near-neutral) or a decay."""
+        return self.status in ("settled", "decayed")
+
     def to_dict(self) -> dict:
         return {"alpha0_deg": self.alpha0_deg, "direction": self.direction,
                 "speed_m_s": self.speed,
                 "tip_rms_over_thickness": self.tip_rms_over_thickness,
                 "tip_peak_to_peak_over_thickness": self.tip_peak_to_peak_over_thickness,
                 "frequency_hz": self.frequency_hz, "settled": self.settled,
+                "criterion_met": self.criterion_met,
                 "dominant_modes": list(self.dominant_modes), "status": self.status,
                 "message": self.message, "growth": self.growth, "duration_s": self.duration_s,
                 "mean_tip_over_thickness": self.mean_tip_over_thickness,
@@ -168,8 +176,10 @@ def lco_map(system, alpha0_deg: float, speeds, direction: str = "up", *,
     ----------
     system : the coupled nonlinear system
     alpha0_deg : deg
-    speeds : airspeeds, m/s; sorted ascending for "up", descending for "down"; "both"
-        goes up and then down again from the top end state
+    speeds : airspeeds, m/s: a :class:`~aeroplate.inputs.Range`, its text
+        ``"start:stop:step"``, or a list of speeds (:func:`aeroplate.inputs.grid`); sorted
+        ascending for "up", descending for "down"; "both" goes up and then down again from
+        the top end state
     direction : ``"up"``, ``"down"`` or ``"both"``
     perturbation_over_thickness : tip perturbation of the first point, in h
     window_periods : periods per settling window
@@ -191,9 +201,8 @@ def lco_map(system, alpha0_deg: float, speeds, direction: str = "up", *,
     """
     if direction not in DIRECTIONS:
         raise CaseError(f"direction must be one of {', '.join(DIRECTIONS)}; got {direction!r}")
-    u = np.asarray(speeds, dtype=float).ravel()
-    if u.size < 1 or not np.all(np.isfinite(u)) or np.any(u <= 0):
-        raise CaseError(f"speeds must be positive airspeeds in m/s; got {speeds!r}")
+    from ..inputs import grid
+    u = grid(speeds, "speeds", positive=True)  # a Range, "a:b:c" or a list of speeds
     for name, val in (("window_periods", window_periods), ("settle_tol", settle_tol),
                       ("floor_over_thickness", floor_over_thickness), ("probe_s", probe_s),
                       ("max_duration", max_duration)):
@@ -216,8 +225,8 @@ def lco_map(system, alpha0_deg: float, speeds, direction: str = "up", *,
     carry = None  # (end state, equilibrium q, equilibrium aero state) of the previous speed
     q_prev = None
     pert = tip_perturbation(system, perturbation_over_thickness)
-    for leg, grid in legs:
-        for U in grid:
+    for leg, leg_speeds in legs:
+        for U in leg_speeds:
             if progress is not None:
                 progress(f"lco map alpha0 = {alpha0_deg:g} deg, {leg} {U:.2f} m/s")
             p, carry, q_prev = _point(system, float(U), float(alpha0_deg), leg, carry, q_prev,
@@ -285,7 +294,7 @@ def _point(system, U, alpha0_deg, leg, carry, q_prev, pert, window_periods, sett
         tip_rms_over_thickness=rms_about_mean(w) / h,
         tip_peak_to_peak_over_thickness=float(np.ptp(w)) / h,
         frequency_hz=dominant_frequency(w, last.dt) if w.size >= 4 else None,
-        settled=status in ("settled", "decayed"), dominant_modes=_modes(system, last),
+        settled=status == "settled", dominant_modes=_modes(system, last),
         status=status, message="", growth=None if growth is None else float(growth),
         duration_s=float(t), mean_tip_over_thickness=float(w.mean()) / h,
         static_tip_over_thickness=static_tip)

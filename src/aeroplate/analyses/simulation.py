@@ -76,6 +76,7 @@ class SimulationResult(Outcome):
     case: object = None
     completed: bool = True
     message: str = "completed"
+    warnings: tuple[str, ...] = ()
 
     @property
     def status(self) -> str:
@@ -113,7 +114,8 @@ class SimulationResult(Outcome):
                 "steady_from_s": float(self.time[self.steady_from]), "settled": self.settled,
                 "status": self.status, "completed": self.completed, "message": self.message,
                 "simulated_s": self.simulated_s,
-                "gust": self.settings["gust"], **self.labels.to_dict()}
+                "gust": self.settings["gust"], **self.labels.to_dict(),
+                "warnings": list(self.labels.warnings) + list(self.warnings)}
 
     @describes()
     def to_xarray(self):
@@ -243,11 +245,19 @@ def simulation_result(system: CoupledSystem, speed: float, alpha0_deg: float, gu
     settings = {"speed_m_s": float(speed), "alpha0_deg": float(alpha0_deg),
                 "gust": repr(gust), "duration_s": float(duration), "dt_s": dt,
                 "nonlinear": bool(system.nonlinear)}
+    from .. import ranges
+    notes = ranges.deflection(np.nanmax(np.abs(w_tip)) / s.thickness if w_tip.size else 0.0,
+                              "the largest tip deflection of the run") + ranges.mach(speed)
+    if gust.highest_frequency_hz() > 0:
+        notes += ranges.resolution(gust.highest_frequency_hz(), speed, dt,
+                                   "the gust's highest frequency")
+    if transient_s is None:
+        notes += ranges.unsettled(settled)
     return SimulationResult(time=t, q=run.q, v=run.v, sensors=sensors,
                             gust_angle_deg=gust.angle_deg(t, speed), steady_from=start,
                             settled=settled, tip=statistics(w_tip, v_tip, dt, start, s.thickness),
                             march=run, settings=settings, labels=model_labels(system),
-                            case=system.case)
+                            case=system.case, warnings=tuple(notes))
 
 
 @blas_limited

@@ -27,7 +27,8 @@ class StaticReport:
 
     def to_dict(self) -> dict:
         """The JSON form (keys of ``aeroplate static --json``)."""
-        return {**self.equilibrium.to_dict(), **self.labels.to_dict(), "aero": STEADY_AERO}
+        return {**self.equilibrium.to_dict(), **self.labels.to_dict(), "aero": STEADY_AERO,
+                "warnings": list(self.labels.warnings) + list(self.equilibrium.warnings)}
 
     @describes()
     def to_xarray(self):

@@ -203,6 +203,18 @@ def _write(path: Optional[Path], writer, data: dict, key: str) -> None:
         data[key] = str(path)
 
 
+def _warn(data: dict, case) -> None:
+    """The result's own warnings (where it leaves what the package verifies), one
+    ``warning: ...`` line each on stderr; the case's are printed when its model is built."""
+    import warnings
+
+    from ..errors import AeroplateWarning
+    inherited = set(case.warnings())
+    for text in data.get("warnings", ()):
+        if text not in inherited:
+            warnings.warn(text, AeroplateWarning, stacklevel=2)
+
+
 def _outcome(completed: bool, message: str) -> None:
     """End a command whose computation stopped (its outputs already written and printed):
     one ``stopped: ...`` line on stderr and exit status 1 (the failure contract,

@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from .common import (_aero, AeroOption, AlphaOption, app, _case, CaseOption,
+from .common import (_aero, AeroOption, _warn, AlphaOption, app, _case, CaseOption,
                      _check_turbulence_options, emit, Flag, JsonOption, _model, _netcdf, _onset,
                      _out_file, _outcome, Progress, say, SpeedOption, _table, _write)
 
@@ -28,6 +28,7 @@ def static(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
         model = _model(c, progress)
         report = static_report(model.system("rom", nonlinear=not linear), U, a)
     data = report.to_dict()
+    _warn(data, c)
     if json_out:
         emit(data)
         return
@@ -198,6 +199,7 @@ def lco(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
     with Progress("lco") as progress:
         lc = _model(c, progress).limit_cycle(U, a, T, kind)
     data = lc.to_dict()
+    _warn(data, c)
     stopped = (f"the march stopped at t = {lc.simulated_s:.4g} s of {T:g} s: {lc.message}; "
                f"what it computed is reported")
     if json_out:
@@ -381,6 +383,7 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
         # a march that stops early keeps what it computed: written, reported, flagged
         r = model.simulate(U, a, g, T, aero=kind, transient_s=transient, keep_partial=True)
     data = r.to_dict()
+    _warn(data, c)
     from ..plots import plot_history
     _write(out, lambda p: _netcdf(p, r.to_xarray()), data, "out")
     _write(plot, lambda p: plot_history(r, p), data, "plot")
@@ -520,7 +523,7 @@ def frequency_response_cmd(
     end), or the periodic solutions by harmonic balance and continuation (--method hb)."""
     from .. import inputs as v
     from ..errors import InputError
-    from ..studies.response import DIRECTIONS, PHASES, frequency_response
+    from ..analyses.response import DIRECTIONS, PHASES, frequency_response
     U, a = v.speed(speed, "--speed"), v.alpha0_deg(alpha0_deg, "--alpha0-deg")
     f = v.parse_range(frequencies, "--frequencies", each=v.frequency_hz)
     if method == "hb":  # the march's options mean nothing to the continued curve
@@ -567,6 +570,7 @@ def frequency_response_cmd(
         fr = frequency_response(system, U, a, f, direction, amp, T, progress=progress,
                                 phase=phase)
     data = {"method": "march", **fr.to_dict()}
+    _warn(data, c)
     from ..plots import plot_frequency_response
     _write(out, lambda p: _netcdf(p, fr.to_xarray()), data, "out")
     _write(plot, lambda p: plot_frequency_response(fr, p), data, "plot")

@@ -19,7 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 import skfem
-from skfem.helpers import ddot, dd, eye, sym_grad, trace
+from skfem.helpers import ddot, dd, sym_grad, trace
 
 from ..errors import CaseError, ConvergenceError
 

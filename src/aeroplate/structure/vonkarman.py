@@ -35,7 +35,7 @@ import skfem
 from skfem.helpers import ddot, sym_grad, trace
 
 from .._arrays import readonly
-from ..case import CONDENSATIONS  # one source of truth
+from ..case import CONDENSATIONS  # noqa: F401 (re-exported: one source of truth)
 
 
 def monomial_index(n: int, degree: int) -> np.ndarray:

@@ -39,7 +39,7 @@ from ..model import build, variant_model
 from ..plots import figures as draw
 from ..results import model_labels, provenance
 from ..signals import amplitude_spectrum
-from .response import frequency_responses, responses_vs_speed, sweep_responses
+from ..analyses.response import frequency_responses, responses_vs_speed, sweep_responses
 from ..runtime import blas_limited
 
 GUST_DEG = 0.75

@@ -7,7 +7,7 @@ outputs: scalars per point, or short vectors over an extra dimension that
 the settings fix (the boundaries of a flutter scan, the frequencies of a
 frequency response, the speeds of an LCO map).  :func:`evaluate` runs one
 point through the library (the analyses of :mod:`aeroplate.analyses` and
-:func:`aeroplate.studies.response.frequency_response`) and returns its
+:func:`aeroplate.analyses.response.frequency_response`) and returns its
 outputs as plain floats, with ``status`` 1 (done) or 2 (failed: the error
 message, and the partial result where the analysis keeps one).
 
@@ -398,7 +398,7 @@ def _run_simulate(model, p, st):
     as ``aeroplate simulate`` does: its statistics up to ``simulated_s``, failed, with
     the reason."""
     from ..analyses.simulation import simulate
-    from ..studies.response import velocity_spectrum_peak
+    from ..analyses.response import velocity_spectrum_peak
     system = _system(model, st, st["nonlinear"])
     r = simulate(system, p["U"], p["alpha0_deg"], _gust(p, st), st["duration"],
                  transient_s=st.get("transient_s"), keep_partial=True)
@@ -433,7 +433,7 @@ _SIMULATE_OUT = [
 # -- frequency response -------------------------------------------------------------------
 
 def _run_frequency_response(model, p, st):
-    from ..studies.response import frequency_response
+    from ..analyses.response import frequency_response
     r = frequency_response(_system(model, st), p["U"], p["alpha0_deg"], st["frequencies"],
                            st["direction"], p["gust.amplitude_deg"], st["duration"],
                            st.get("first_duration"))

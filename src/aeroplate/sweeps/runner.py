@@ -202,6 +202,7 @@ def run_sweep(spec, store, scheduler: str = "local", workers: int | None = None,
         On a bad spec, scheduler, worker count or store path, before anything runs.
     """
     t0 = time.perf_counter()
+    _not_in_a_worker_start()
     sweep = load_spec(spec)
     _check_scheduler(scheduler, workers)
     exists = _store.check_path(store, resume)
@@ -229,6 +230,23 @@ def run_sweep(spec, store, scheduler: str = "local", workers: int | None = None,
                 session.close()
             tornado_log.removeFilter(_sync_cancel_noise)
             client_log.removeFilter(_cancelled_reconnect)
+
+
+MAIN_GUARD = ("if run_sweep is called from a script, put the call under `if __name__ == "
+              "\"__main__\":`: dask starts each local worker by importing the script again, "
+              "and an unguarded call runs the sweep once more in every worker")
+
+
+def _not_in_a_worker_start() -> None:
+    """Refuse a call made while a worker process imports the caller's script (a script
+    without a main guard: the worker would start a sweep of its own, and the store's lock
+    refused it as "being written by another run")."""
+    import multiprocessing
+    import sys
+    main = sys.modules.get("__main__")
+    if multiprocessing.parent_process() is not None and \
+            getattr(main, "__name__", "") == "__mp_main__":
+        raise CaseError(f"run_sweep was called while a worker process started: {MAIN_GUARD}")
 
 
 def _sync_cancel_noise(record: logging.LogRecord) -> bool:
@@ -413,9 +431,12 @@ def _connect(scheduler: str, workers: int | None) -> _Session:
             client = Client(cluster)
             client.register_plugin(_quiet_local_worker_plugin())
             return _Session(client, cluster, n)
-        except BaseException:
+        except BaseException as exc:
             if cluster is not None:
                 cluster.close()
+            if "failed to start" in str(exc):  # e.g. a script without a main guard
+                raise ClusterError(f"the local dask workers failed to start ({exc}); "
+                                   f"{MAIN_GUARD}") from exc
             raise
     _probe(scheduler)
     try:

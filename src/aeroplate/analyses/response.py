@@ -19,8 +19,8 @@ import numpy as np
 
 from ..results import describes
 from ..aeroelastic import CoupledSystem
-from ..analyses.diagnosis import LeastDampedBranch, least_damped_branch
-from ..analyses.simulation import simulate
+from .diagnosis import LeastDampedBranch, least_damped_branch
+from .simulation import simulate
 from .. import inputs
 from ..errors import AeroplateError, CaseError, Outcome
 from ..gusts import Harmonic, NoGust, Sweep
@@ -195,7 +195,23 @@ class FrequencyResponse(_Stopped):
                 "computed_hz": None if computed is None else list(computed),
                 "linearization": None if self.linearization is None else
                 self.linearization.to_dict(),
-                "summary": self.summary, **self.labels.to_dict()}
+                "summary": self.summary, **self.labels.to_dict(),
+                "warnings": list(self.labels.warnings) + self.warnings}
+
+    @property
+    def warnings(self) -> list[str]:
+        """Where the stepping leaves what the package verifies: the largest settled RMS
+        beyond the verified deflections, gust frequencies the time step does not resolve,
+        the runs that did not settle (:mod:`aeroplate.ranges`)."""
+        from .. import ranges
+        out = ranges.deflection(np.sqrt(2) * self.peak_rms_over_thickness,
+                                "the largest settled tip amplitude (sqrt 2 RMS)") \
+            if np.isfinite(self.peak_rms_over_thickness) else []
+        out += ranges.mach(self.speed)
+        if self.unsettled_hz:
+            out.append(f"{len(self.unsettled_hz)} run(s) did not settle "
+                       f"({_hz_list(self.unsettled_hz)}): listed in unsettled_hz, not peaks")
+        return out
 
     @describes()
     def to_xarray(self):
@@ -270,11 +286,12 @@ def frequency_responses(system: CoupledSystem, conditions, frequencies,
     what it computed; the others go on.
     """
     from ..aeroelastic.batch import BatchCase, march_batch
-    from ..analyses.simulation import check_resolved, gust_input, simulation_result
+    from .simulation import check_resolved, gust_input, simulation_result
 
     if phase not in PHASES:
         raise CaseError(f"phase must be one of {', '.join(PHASES)}; got {phase!r}")
-    f_sorted = np.asarray(sorted(float(v) for v in frequencies), dtype=float)
+    from ..inputs import grid  # a Range, "a:b:c" or a list of frequencies, as everywhere
+    f_sorted = np.sort(grid(frequencies, "frequencies"))
     if f_sorted.size == 0 or np.any(f_sorted < 0):
         raise CaseError(f"frequencies must be a non-empty list of values >= 0 Hz; "
                         f"got {f_sorted}")
@@ -475,9 +492,10 @@ def responses_vs_speed(system: CoupledSystem, conditions, speeds, amplitude_deg:
     :func:`response_vs_speed` each, all their runs through the batched march in chunks
     (:func:`aeroplate.analyses.simulation.simulate_batch`; each run bit-identical to
     ``simulate`` of it alone)."""
-    from ..analyses.simulation import simulate_batch
+    from .simulation import simulate_batch
 
-    U = np.asarray(sorted(float(v) for v in speeds))
+    from ..inputs import grid
+    U = np.sort(grid(speeds, "speeds", positive=True))
     conditions = [(float(f), float(a)) for f, a in conditions]
     h = system.structure.thickness
     runs = [(u, a, Harmonic(amplitude_deg=amplitude_deg, frequency=f), duration)
@@ -582,7 +600,7 @@ def sweep_responses(system: CoupledSystem, conditions, max_frequency_hz: float =
     batched march; per condition its :class:`SweepResponse` (equal to
     :func:`sweep_response` of it) or the :class:`~aeroplate.errors.AeroplateError` of its
     run."""
-    from ..analyses.simulation import simulate_batch
+    from .simulation import simulate_batch
 
     conditions = [(float(u), float(a), sw) for u, a, sw in conditions]
     def response(i, r):  # the SweepResponse of run i (its march histories freed chunk by chunk)
