@@ -45,6 +45,7 @@ nav:
       - Aerodynamics: api/aero.md
       - Gusts and signals: api/gusts-signals.md
       - Coupled system, analyses, studies: api/coupled.md
+      - Figures and measured data: api/plots-measured.md
 
 markdown_extensions:
   - toc:

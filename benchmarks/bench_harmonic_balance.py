@@ -11,13 +11,18 @@ HB is timed with and without the Hill stability of the points.  A warm-up of bot
 
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from aeroplate import Case, build
 from aeroplate.analyses.harmonic_balance import frequency_response_hb
 from aeroplate.studies import frequency_response
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _unit import machine_unit_s, settings  # noqa: E402
 
 try:
     from aeroplate.studies.figures import study_case
@@ -49,6 +54,10 @@ def main():
     print(f"march stepping ({grid.size} frequencies x 3 s) {t_march:8.2f} s")
     print(f"ratio march / HB: {t_march / t_hb:.2f} (with stability), "
           f"{t_march / t_hb_nostab:.2f} (without)")
+    unit = machine_unit_s()
+    print(f"machine unit {unit:.3f} s (benchmarks/_unit.py); HB {t_hb / unit:.3f} units with "
+          f"stability, {t_hb_nostab / unit:.3f} without; march {t_march / unit:.3f} units; "
+          f"settings {settings()}")
 
 
 if __name__ == "__main__":

@@ -453,13 +453,13 @@ def test_every_image_says_its_configuration_and_quick_or_full(tmp_path, monkeypa
 
     import aeroplate.studies.reproduce as rp
     from aeroplate._version import __version__
-    from aeroplate.plots.base import pyplot
+    from aeroplate.plots.base import subplots
     from aeroplate.studies.figures import Figure, StudySettings
 
     drawn = []
 
     def fake(settings):
-        fig, ax = pyplot().subplots(figsize=(3, 2))
+        fig, ax = subplots(figsize=(3, 2))
         ax.set_xlabel("U (m/s)")
         drawn.append(fig)
         return Figure("F4", xr.Dataset({"x": ("i", [1.0])}), fig, (("F4", "case", "row"),))

@@ -1414,3 +1414,24 @@ def test_dasks_cancelled_reconnect_record_is_dropped_and_nothing_else():
     assert _cancelled_reconnect(record(failing)) is True
     assert _cancelled_reconnect(logging.LogRecord("distributed.client", logging.ERROR,
                                                   __file__, 1, "plain", (), None)) is True
+
+
+def test_the_eta_counts_the_builds_of_the_variants_still_to_come():
+    # 8 points of 4 case variants on 2 workers: the first variant's first point came back
+    # after a 12-s build and 1 s of analysis, its second after 1 s; three variants are
+    # still unbuilt, six points are left: (6 x 1 s + 3 x 12 s) / 2 = 21 s.  The rate of
+    # the points done alone (elapsed / done x left) counts the first build only, once.
+    from aeroplate.sweeps.runner import _Progress
+    seen = []
+    prog = _Progress(lambda i, n, text: seen.append(text), 8, 0, variants_pending=4,
+                     parallel=2)
+    prog.step({"U": 1.0}, "variant A", {"build_s": 12.0, "compute_s": 1.0})
+    prog.step({"U": 2.0}, "variant A", {"build_s": 1e-6, "compute_s": 1.0})
+    assert prog.eta() == pytest.approx(21.0)
+    assert "ETA 21 s" in seen[-1]
+    prog.step({"U": 1.0}, "variant B", {"build_s": 10.0, "compute_s": 1.0})
+    # builds seen: 12 and 10 s (mean 11); two variants unbuilt, five points left
+    assert prog.eta() == pytest.approx((5 * 1.0 + 2 * 11.0) / 2)
+    # a model from the disk cache (0.3 s) is not a build
+    prog.step({"U": 2.0}, "variant C", {"build_s": 0.3, "compute_s": 1.0})
+    assert prog.n_builds == 2

@@ -341,8 +341,11 @@ class Geometry:
         ``dataclasses.replace``, so that a new root chord or sweep changes it).
     thickness
         Plate thickness h (m).
-    clamp_start_c, clamp_end_c
-        The root y = 0 is clamped for clamp_start_c <= x / c <= clamp_end_c.
+    clamp_start_c
+        Where the clamp of the root y = 0 starts, x / c: the root is clamped for
+        clamp_start_c <= x / c <= clamp_end_c.
+    clamp_end_c
+        Where the clamp ends, x / c.
     sensor_points
         Named sensor points {name: (x / c, y / b)}, besides ``"tip"``.
     clamp_start, clamp_end
@@ -576,8 +579,12 @@ class FiniteElements:
         converges from above).
     mesh_level
         Refinement level L, 0-5 (default 3: 80 divisions, 6 grading levels).
-    base_divisions, grading, grading_radius
-        See above.
+    base_divisions
+        Element edges along the root chord at level 0.
+    grading
+        Nested refinements around each clamp end at level 0.
+    grading_radius
+        Radius of the outermost refinement, in root chords.
     """
 
     element: str = "morley"
@@ -678,6 +685,11 @@ class Air:
 class Lattice:
     """Vortex-lattice settings (``docs/model.md``, the lattice).
 
+    The lattice has N = wing + kn (kmm - km) unknowns; the wing count depends
+    on the planform, so :class:`Case` checks N <= :data:`MAX_LATTICE_UNKNOWNS`
+    (the limit of a built model, whose aerodynamic eigenmodes need the dense
+    Schur form).  A lattice alone, e.g. for a frequency response, may be larger.
+
     Parameters
     ----------
     chordwise_elements
@@ -698,11 +710,6 @@ class Lattice:
     potential_jump
         ``"inclusive"`` (running sum up to and including the element) or
         ``"half-own"`` (half of the element's own bound circulation).
-
-    The lattice has N = wing + kn (kmm - km) unknowns; the wing count depends
-    on the planform, so :class:`Case` checks N <= :data:`MAX_LATTICE_UNKNOWNS`
-    (the limit of a built model, whose aerodynamic eigenmodes need the dense
-    Schur form).  A lattice alone, e.g. for a frequency response, may be larger.
     """
 
     chordwise_elements: int = 15

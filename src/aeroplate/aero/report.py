@@ -19,7 +19,8 @@ class SteadyReport:
 
     Attributes
     ----------
-    case : the case; steady : loads on the case lattice at alpha0
+    case : the case
+    steady : loads on the case lattice at alpha0
     convergence : lift slope on km, 2 km, 4 km and the limit
     n_wing_elements, n_wake_elements : size of the case lattice
     """

@@ -172,7 +172,8 @@ class ReducedAerodynamics:
     Attributes
     ----------
     Z : (R, R) reduced dynamics T11 (quasi-triangular)
-    X : (N, R) right basis; W : (N, R) left basis, W^T X = I
+    X : (N, R) right basis
+    W : (N, R) left basis, W^T X = I
     S, G : (N, n_wing) static correction and input maps
     eigenvalues : (R,) retained eigenvalues
     rule, n_modes : how they were chosen

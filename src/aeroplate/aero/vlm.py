@@ -372,10 +372,12 @@ def march(lattice: VortexLattice, normalwash: np.ndarray, speed: float, air_dens
 
     Parameters
     ----------
+    lattice : the vortex lattice (:func:`aeroplate.aero.lattice.build_lattice`)
     normalwash : (n_steps + 1, n_wing) w / U at the integer steps; row 0 is the state
         the march starts from (used only when gamma0 is None: Gamma starts at rest).
-    speed : U, m/s; air_density : rho, kg/m^3
-    gamma0 : (N,) initial Gamma / (U c), default zero (impulsive start)
+    speed : U, m/s
+    air_density : rho, kg/m^3
+    gamma0 : (N,) initial Gamma / (U c); None starts from zero (impulsive start)
     load_shapes : (n_wing, n_modes) mode values at the load points, for the
         generalized forces Q_k = sum_i F_i W_k(load point i)
     """

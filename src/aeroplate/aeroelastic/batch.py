@@ -171,7 +171,8 @@ class BatchMarch:
     ----------
     cases : the cases, in order
     speed, alpha0_deg, dt : (n_cases,) m/s, deg, s
-    n_steps : (n_cases,) steps requested; steps_done : (n_cases,) last step index computed
+    n_steps : (n_cases,) steps requested
+    steps_done : (n_cases,) last step index computed
         (0 for a case not marched, whose step 0 is NaN too)
     status : (n_cases,) 0 completed, 1 Newton failed, 2 non-finite state, 3 runaway,
         5 not marched: no static equilibrium to start from (``error(i)`` says why)
@@ -182,7 +183,10 @@ class BatchMarch:
     final_q, final_v : (n_cases, n); final_aero : (n_cases, n_states) last state computed
     newton_iterations : (n_cases, max_steps) per step
     statics : the equilibrium each case started from (None for a case without one)
-    tip_shape : (n,); thickness : h, m; aero : description; aero_step : "dense" or
+    tip_shape : (n,)
+    thickness : h, m
+    aero : description
+    aero_step : "dense" or
         "structured"; tol, max_iter, runaway_over_thickness : the settings used
     static_errors : per case, the ConvergenceError of a static solve that failed, or None
     """
@@ -439,7 +443,9 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
         and aerodynamic state-space (e.g. ``model.system("rom")`` and
         ``model.system("rom", nonlinear=False)``: only ``nonlinear`` may differ)
     cases : :class:`BatchCase` objects (or mappings of their fields)
-    tol, max_iter, runaway_over_thickness : as in :func:`aeroplate.aeroelastic.march.march`
+    tol : Newton tolerance, as in :func:`aeroplate.aeroelastic.march.march`
+    max_iter : Newton iterations allowed per step, as there
+    runaway_over_thickness : |tip deflection| / h beyond which a case stops, as there
     history : "full" stores q and v of every step (``result(i)`` gives each case's
         MarchResult); "tip" stores only the tip deflection and velocity and the final state
     aero_step : "dense" applies the aerodynamic state-space as matrices (bit-identical

@@ -24,7 +24,8 @@ class SpeedBlocks:
 
     Attributes
     ----------
-    speed : U, m/s; dt : the time step dx / U, s
+    speed : U, m/s
+    dt : the time step dx / U, s
     Ev, Eq : (n_wing, n) normal-wash per modal velocity and per modal displacement
     Qa, Qn, Qc : generalized force per aerodynamic state, per w at t + dt, per w at t
     Kaero : (n, n) steady aerodynamic stiffness, Q = Kaero q + Qalpha alpha0 (per rad)

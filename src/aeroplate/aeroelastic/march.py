@@ -47,9 +47,12 @@ class MarchResult:
 
     Attributes
     ----------
-    speed : m/s; alpha0_deg : deg; dt : s
+    speed : m/s
+    alpha0_deg : deg
+    dt : s
     q, v : (n_steps + 1, n) modal displacement and velocity
-    tip_shape : (n,) mode values at the tip sensor; thickness : h, m
+    tip_shape : (n,) mode values at the tip sensor
+    thickness : h, m
     static : the equilibrium the run started from
     newton_iterations : (n_steps,) per step
     aero : description of the aerodynamics
@@ -264,7 +267,9 @@ def march(system, speed: float, alpha0_deg: float, duration: float, initial=None
 
     Parameters
     ----------
-    speed, alpha0_deg : airspeed (m/s) and angle of attack (deg)
+    system : the coupled system (``model.system("rom")`` or ``"full"``)
+    speed : airspeed, m/s
+    alpha0_deg : angle of attack, deg
     duration : s
     initial : the static equilibrium to start from (computed if None)
     perturbation : (n,) added to the static modal coordinates at t = 0 (not with ``state``)
@@ -273,6 +278,7 @@ def march(system, speed: float, alpha0_deg: float, duration: float, initial=None
     gust_normalwash : (n_steps + 1, n_wing) array, or callable(step index) -> (n_wing,),
         of w_gust at the integer steps; None for no gust
     tol : Newton tolerance on the relative residual of the q' equation
+    max_iter : Newton iterations allowed per step
     runaway_over_thickness : |tip deflection| / h beyond which the run stops
     compiled : the compiled loop (numba); False runs the numpy test oracle
 

@@ -79,7 +79,8 @@ class LatticeStep:
     Attributes
     ----------
     wing_inverse : (n_wing, n_wing) inverse of the reduced wing matrix K_ww - K_w0 S
-    wake_influence : (n_wing, n_wake) K_wk; first_wake_influence : (n_wing, n_strips) K_w0
+    wake_influence : (n_wing, n_wake) K_wk
+    first_wake_influence : (n_wing, n_strips) K_w0
     strip : (n_wing,) strip index of each wing element
     n_strips, wake_rows, beta : wake layout and far-wake relaxation
     """

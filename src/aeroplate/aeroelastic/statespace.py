@@ -60,7 +60,9 @@ class ReducedAero:
     ----------
     Pa : (R, R) the quasi-triangular reduced dynamics T11
     Gn, Gc : (R, n_wing) W^T (G - S) and T11 W^T S
-    Xa : (N, R) right basis; Sa : (N, n_wing) the static map S; Wa : (N, R) left basis
+    Xa : (N, R) right basis
+    Sa : (N, n_wing) the static map S
+    Wa : (N, R) left basis
     rule, n_modes, sep : how the modes were chosen and the conditioning of the projection
     """
 

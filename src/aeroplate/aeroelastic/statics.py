@@ -30,7 +30,8 @@ class StaticEquilibrium:
 
     Attributes
     ----------
-    speed : U, m/s; alpha0_deg : steady angle of attack, deg
+    speed : U, m/s
+    alpha0_deg : steady angle of attack, deg
     q : (n,) modal coordinates (m kg^0.5)
     tip_deflection : m, at the tip sensor; tip_deflection_over_thickness
     relative_residual, iterations : Newton convergence

@@ -58,6 +58,7 @@ class CoupledSystem:
 
     @property
     def n_modes(self) -> int:
+        """The number of bending modes of the structure, n."""
         return self.structure.n_modes
 
     @property

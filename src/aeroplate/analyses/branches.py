@@ -124,6 +124,9 @@ def spectrum(system, speed: float, q_static: np.ndarray, solver: str = "auto") -
 
     Parameters
     ----------
+    system : the coupled system
+    speed : airspeed, m/s
+    q_static : (n,) modal coordinates of the static equilibrium linearized about
     solver : ``"dense"`` (LAPACK, every eigenvalue), ``"arnoldi"`` (the largest-|z|
         eigenvalues by implicitly restarted Arnoldi on Phi, for the full order) or
         ``"auto"`` (dense for the ROM, Arnoldi for the full order)

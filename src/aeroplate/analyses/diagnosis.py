@@ -34,13 +34,15 @@ class LeastDampedBranch:
 
     Attributes
     ----------
-    speed : m/s; alpha0_deg : deg
+    speed : m/s
+    alpha0_deg : deg
     stable : every eigenvalue inside the unit circle
     frequency_hz : its frequency, Hz
     damping_ratio : its equivalent continuous-time damping ratio (negative: growing)
     growth_rate_per_s : ln|z| / dt, 1/s (positive: a disturbance grows as exp(sigma t))
     dominant_modes : natural modes (1-based) with at least 15 % of its energy
-    omega_dt : 2 pi f dt of its frequency; resolved : omega dt < 1
+    omega_dt : 2 pi f dt of its frequency
+    resolved : omega dt < 1
     static_lost : empty, or why there is no static equilibrium (then nothing else holds)
     """
 

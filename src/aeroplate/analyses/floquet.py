@@ -113,7 +113,8 @@ def hill_stability(system, speed: float, omega: float, coefficients: np.ndarray,
     Parameters
     ----------
     system : the coupled system the solution belongs to
-    speed : m/s; omega : rad/s, the fundamental angular frequency
+    speed : airspeed, m/s
+    omega : the fundamental angular frequency, rad/s
     coefficients : [Q_0; a_1; b_1; ...] as in :mod:`.harmonic_balance`
     hill_harmonics : H_s (default: the solution's H + 1).  At H_s = H, mu = 1 is an
         eigenvalue exactly where the HB Jacobian is singular (the Hill problem at mu = 1 is
@@ -123,6 +124,8 @@ def hill_stability(system, speed: float, omega: float, coefficients: np.ndarray,
         both classes to H; larger H_s moved |mu| by up to 1e-3 near folds without a
         consistent trend (the orbit itself is truncated at H).
     autonomous : drop the trivial multiplier (closest to 1) of a limit cycle
+    n_time : time samples per period for the harmonics of the tangent stiffness (None:
+        max(64, 8 max(H_s, H) + 8))
     """
     X = np.asarray(coefficients, dtype=float)
     Hn = (X.shape[0] - 1) // 2

@@ -55,10 +55,12 @@ class GustEnvelope:
     case: object = None  # the case of that system
     @property
     def tuned_peak_deflection_over_thickness(self) -> float:
+        """The tuned gust's peak tip deflection over h, max |w_tip - w_static| / h."""
         return float(np.max(self.peak_deflection_over_thickness))
 
     @property
     def tuned_peak_root_bending_moment_n_m(self) -> float:
+        """The largest peak root bending moment of the gusts run, N m."""
         return float(np.max(self.peak_root_bending_moment_n_m))
 
     def to_dict(self) -> dict:
@@ -151,13 +153,20 @@ def gust_envelope(system, speed: float, alpha0_deg: float, gradients_m,
 
     Parameters
     ----------
+    system : the coupled system (nonlinear or not)
+    speed : airspeed, m/s
+    alpha0_deg : incidence, deg
     gradients_m : H values, m (at least one; the design velocity needs 9 .. 107 m)
     velocity_m_s : U_ds for every H, m/s; or ``design`` with ``altitude_m`` and ``fg``
         (U_ds from the standard, converted to TAS at the case's air density)
+    design : the standard whose design gust velocity to use (instead of ``velocity_m_s``)
+    altitude_m : the altitude of that design velocity, m
+    fg : the standard's flight profile alleviation factor, 0 < fg <= 1
     duration : march length per gust, s (default :func:`default_gust_duration_s`)
     max_gust_angle_deg : largest peak gust angle U_ds / U accepted (deg): the lattice is
         linear in the gust angle and the package's small-angle limit is 10 deg
         (docs/cli.md); a CS-25 design gust at a small wing's airspeed exceeds it by far
+    refine : run one more gust at the parabolic vertex of the largest peak (in log H)
     """
     U = _positive("speed", speed, " m/s")
     a0 = _number("alpha0_deg", alpha0_deg, " deg")

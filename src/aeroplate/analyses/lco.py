@@ -35,9 +35,14 @@ SETTLED_GROWTH = 0.02
 class LimitCycle(Outcome):
     """Tip response of a free (no gust) run.
 
+    The statistics describe the last half of what was computed; only a settled run's are a
+    limit-cycle amplitude (:attr:`lco_rms_over_thickness`, :attr:`status`).
+
     Attributes
     ----------
-    speed : m/s; alpha0_deg : deg; duration : requested simulated time, s
+    speed : m/s
+    alpha0_deg : deg
+    duration : requested simulated time, s
     mean_tip_deflection : m, over the last half
     rms_tip_deflection : m, about that mean; rms_tip_deflection_over_thickness
     peak_to_peak_tip_deflection : m
@@ -48,9 +53,6 @@ class LimitCycle(Outcome):
     linearization : for a run that did not settle, the least-damped branch of the
         linearization at (U, alpha0) (:mod:`aeroplate.analyses.diagnosis`): why, and what
         to try
-
-    The statistics describe the last half of what was computed; only a settled run's are a
-    limit-cycle amplitude (:attr:`lco_rms_over_thickness`, :attr:`status`).
     """
 
     speed: float

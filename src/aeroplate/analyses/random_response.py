@@ -410,8 +410,11 @@ class LinearRandomResponse:
     ----------
     outputs : {name: SpectralStatistics} for ``OUTPUTS`` (m, m/s, N, N m)
     thickness : plate thickness h, m
-    frequency : (n_f,) Hz; gust_psd : (n_f,) (m/s)^2/Hz; tip_psd : (n_f,) m^2/Hz
-    nyquist_hz : upper limit of the integral; gust_variance_resolved : share of sigma^2 below it
+    frequency : (n_f,) Hz
+    gust_psd : (n_f,) (m/s)^2/Hz
+    tip_psd : (n_f,) m^2/Hz
+    nyquist_hz : upper limit of the integral
+    gust_variance_resolved : share of sigma^2 below it
     max_abs_eigenvalue : stability margin of the linearized step (< 1)
     """
 
@@ -780,8 +783,11 @@ def turbulence_response(system_nonlinear, system_linear, speed: float, alpha0_de
     system_nonlinear, system_linear : the coupled system with and without the von Karman
         terms (same lattice and aerodynamic reduction)
     speed, alpha0_deg : airspeed (m/s) and incidence (deg)
-    spectrum : ``"von-karman"`` or ``"dryden"``; scale_m : L (m); sigma_m_s : sigma_w (m/s)
+    spectrum : ``"von-karman"`` or ``"dryden"``
+    scale_m : the turbulence scale L, m
+    sigma_m_s : the RMS vertical gust velocity sigma_w, m/s
     realizations : N >= 1 (seeds seed .. seed + N - 1)
+    seed : the first realization's seed
     duration : length of each realization, s (including the transient)
     transient_s : discarded start, s (default :func:`default_transient_s`)
     """

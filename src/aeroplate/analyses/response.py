@@ -82,8 +82,11 @@ class FrequencyResponse(_Stopped):
 
     Attributes
     ----------
-    frequency : (n,) Hz; rms_deflection_over_thickness : (n,) tip w_rms / h
-    rms_velocity : (n,) m/s; mean_deflection : (n,) m; dominant_frequency : (n,) Hz
+    frequency : (n,) Hz
+    rms_deflection_over_thickness : (n,) tip w_rms / h
+    rms_velocity : (n,) m/s
+    mean_deflection : (n,) m
+    dominant_frequency : (n,) Hz
     settled : (n,) whether each run's steady-window rule held
     peak_frequency_hz : frequency of the largest RMS of the settled runs (NaN when none
         settled; when the stepping stopped, of the range it covered, see ``completed``):
@@ -535,7 +538,8 @@ class SweepResponse:
     ----------
     time : (n,) s; tip_deflection (m), tip_velocity (m/s), gust_angle_deg,
     instantaneous_frequency (Hz): (n,) each
-    fft_frequency : (m,) Hz; velocity_fft_amplitude : (m,) m/s
+    fft_frequency : (m,) Hz
+    velocity_fft_amplitude : (m,) m/s
     dominant_frequency_hz : the FFT peak of the tip velocity above 1 Hz
     """
 

@@ -51,7 +51,8 @@ class SimulationResult(Outcome):
     q, v : (n_steps + 1, n_modes) modal coordinates and velocities
     sensors : {name: (deflection (m), velocity (m/s))} time histories
     gust_angle_deg : (n_steps + 1,) gust angle at the apex
-    steady_from : index where the steady window starts; settled : the window rule held
+    steady_from : index where the steady window starts
+    settled : the window rule held
     tip : statistics of the tip sensor over the steady window
     march : the underlying MarchResult (final state for continuation)
     settings : what produced it (speed, alpha0, gust, duration, dt)
@@ -269,8 +270,12 @@ def simulate(system: CoupledSystem, speed: float, alpha0_deg: float,
     Parameters
     ----------
     system : the coupled system (``model.system("rom")`` or ``"full"``)
+    speed : airspeed, m/s
+    alpha0_deg : angle of attack, deg
     gust : a gust of :mod:`aeroplate.gusts` (None: no gust)
     duration : simulated time, s
+    state : start from this state (the end of a previous run at the same speed and
+        incidence) instead of the static equilibrium
     transient_s : discard this much from the start instead of the window-RMS rule
     keep_partial : when the march stops early (Newton fails, the state runs away), return
         what it computed up to its last finite state (``completed`` and ``settled`` False,
@@ -319,6 +324,7 @@ def simulate_batch(system: CoupledSystem, runs, transient_s: float | None = None
 
     Parameters
     ----------
+    system : the coupled system every run uses
     runs : [(speed m/s, alpha0 deg, gust or None, duration s), ...]
     transient_s : as in :func:`simulate`, for every run
     max_case_steps : runs go to :func:`aeroplate.aeroelastic.batch.march_batch` in chunks

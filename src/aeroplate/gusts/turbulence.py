@@ -146,7 +146,17 @@ def variance_below(spectrum: str, frequency: float, speed: float, scale_m: float
 
 @dataclass(frozen=True)
 class TurbulenceParameters:
-    """Scale length and intensity of vertical turbulence (m, m/s) and where they came from."""
+    """Scale length and intensity of vertical turbulence (m, m/s) and where they came from.
+
+    Attributes
+    ----------
+    spectrum : ``"von-karman"`` or ``"dryden"``
+    scale_m : the scale length L_w, m
+    sigma_m_s : the RMS vertical gust velocity sigma_w, m/s
+    altitude_m : the height above ground they were derived for, m (None: given)
+    wind_20ft_m_s : the wind speed at 20 ft they were derived from, m/s (None: given)
+    rule : the rule that derived them, or ``"given"``
+    """
 
     spectrum: str
     scale_m: float
@@ -174,7 +184,8 @@ def low_altitude_turbulence(spectrum: str, altitude_m: float, wind_20ft_m_s: flo
     ----------
     spectrum : ``"von-karman"`` or ``"dryden"``
     altitude_m : height above ground, m (0 < h <= 304.8 m)
-    wind_20ft_m_s : wind speed at 20 ft, m/s; or ``severity`` light / moderate / severe
+    wind_20ft_m_s : wind speed at 20 ft, m/s (or give ``severity``)
+    severity : ``"light"``, ``"moderate"`` or ``"severe"`` (or give ``wind_20ft_m_s``)
     rule : ``"mil-hdbk-1797"`` (default) or ``"mil-f-8785c"``
 
     Examples
@@ -253,7 +264,9 @@ def synthesize(spectrum: str, scale_m: float, sigma_m_s: float, speed: float, dt
 
     Parameters
     ----------
-    spectrum, scale_m (m), sigma_m_s (m/s) : the vertical-gust spectrum
+    spectrum : ``"von-karman"`` or ``"dryden"``, the vertical-gust spectrum
+    scale_m : its scale L, m
+    sigma_m_s : its RMS velocity sigma_w, m/s
     speed : airspeed U, m/s (sets the time scale and the grid X = U t)
     dt : time step of the coupled system, s; the field is band-limited to 1 / (2 dt)
     duration : length of the run it must cover, s

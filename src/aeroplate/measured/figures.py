@@ -23,13 +23,8 @@ THEORY_STYLE = {"color": "tab:red", "linewidth": 0.9, "linestyle": "--"}
 
 
 def _figure(width=8.0, height=5.0, rows=1, cols=1):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height))
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(rows, cols, squeeze=False)
-    return fig, axes
+    from ..plots.base import subplots
+    return subplots(rows, cols, figsize=(width, height), squeeze=False)
 
 
 def _save(fig, path: Path, title: str, synthetic: bool) -> Path:
@@ -41,8 +36,8 @@ def _save(fig, path: Path, title: str, synthetic: bool) -> Path:
     fig.subplots_adjust(left=0.11, right=0.97, bottom=0.1 if n_rows == 1 else 0.07,
                         top=0.9 if n_rows == 1 else 0.93, hspace=0.38)
     path.parent.mkdir(parents=True, exist_ok=True)
-    from ..storage import write_figure
-    return write_figure(path, fig, dpi=100, format="png")
+    from ..plots.base import save
+    return save(fig, path, dpi=100)
 
 
 def _safe(text: str) -> str:

@@ -10,16 +10,15 @@ from pathlib import Path
 import numpy as np
 
 from ..structure import StructuralModel
-from .base import finish, pyplot, save
+from .base import figure, finish, save, subplots
 
 __all__ = ["plot_flutter", "plot_frequency_response", "plot_history", "plot_mode_shapes",
-           "pyplot", "save"]
+           "figure", "save", "subplots"]
 
 
 def plot_mode_shapes(structure: StructuralModel, path: str | Path, n_modes: int = 6,
                      clamp: tuple[float, float] | None = None) -> Path:
     """Contour plots of the first mode shapes on the planform, written to ``path`` (PNG)."""
-    plt = pyplot()
     import matplotlib.tri as mtri
 
     n = min(n_modes, structure.n_modes)
@@ -28,7 +27,7 @@ def plot_mode_shapes(structure: StructuralModel, path: str | Path, n_modes: int 
     values = structure.vertex_values()
     cols = 3
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 3.8 * rows), squeeze=False)
+    fig, axes = subplots(rows, cols, figsize=(4 * cols, 3.8 * rows), squeeze=False)
     for k, ax in enumerate(axes.flat):
         if k >= n:
             ax.axis("off")
@@ -56,10 +55,9 @@ def plot_flutter(scans, path: str | Path, title: str = "") -> Path:
 
 def plot_history(result, path: str | Path) -> Path:
     """Tip deflection and gust angle of a SimulationResult (PNG)."""
-    plt = pyplot()
     w, v = result.sensors["tip"]
     h = result.tip.rms_deflection_m / max(result.tip.rms_deflection_over_thickness, 1e-300)
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    fig, (ax1, ax2) = subplots(2, 1, figsize=(9, 5), sharex=True)
     ax1.plot(result.time, w / h if np.isfinite(h) and h > 0 else w)
     ax1.axvline(result.time[result.steady_from], color="k", ls=":", lw=0.8)
     ax1.set_ylabel("tip deflection / h")
@@ -72,8 +70,7 @@ def plot_history(result, path: str | Path) -> Path:
 
 def plot_frequency_response(result, path: str | Path) -> Path:
     """Tip RMS / h against gust frequency of a FrequencyResponse (PNG)."""
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = subplots(figsize=(7, 4))
     f, rms, ok = result.frequency, result.rms_deflection_over_thickness, result.settled
     ax.plot(f, rms, "-", color="C0", lw=1)
     ax.plot(f[ok], rms[ok], "o", ms=3, color="C0", label="settled")

@@ -5,14 +5,25 @@ from __future__ import annotations
 from pathlib import Path
 
 
-def pyplot():
-    """matplotlib.pyplot on the non-interactive Agg backend."""
-    import matplotlib
+def figure(width: float, height: float, layout: str | None = None):
+    """A matplotlib figure of ``width`` x ``height`` inches on an Agg canvas of its own.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    The package draws with matplotlib's object API: no pyplot state, so no backend is
+    switched (a notebook keeps its own) and figures drawn on several threads do not meet."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    return plt
+    fig = Figure(figsize=(width, height), layout=layout)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def subplots(*args, figsize: tuple[float, float] = (6.4, 4.8), layout: str | None = None,
+             **kwargs):
+    """``(figure, axes)`` as ``matplotlib.pyplot.subplots`` returns them, on a
+    :func:`figure` of its own."""
+    fig = figure(*figsize, layout=layout)
+    return fig, fig.subplots(*args, **kwargs)
 
 
 def finish(fig, path: str | Path, dpi: int = 100) -> Path:
@@ -26,15 +37,13 @@ PLOT_FORMATS = ("png", "pdf", "svg")
 
 
 def save(fig, path: str | Path, dpi: int = 100, bbox_inches: str | None = None) -> Path:
-    """Write a figure atomically (PNG, or PDF / SVG by the suffix: :data:`PLOT_FORMATS`) and
-    close it;
+    """Write a figure atomically (PNG, or PDF / SVG by the suffix: :data:`PLOT_FORMATS`);
     ``bbox_inches="tight"`` fits the image to what is drawn (text outside the axes too)."""
     from ..storage import write_figure
     out = Path(path)
     fmt = out.suffix.lstrip(".").lower()
-    try:  # atomically, through the package's one writer
-        write_figure(out, fig, dpi=dpi, format=fmt if fmt in PLOT_FORMATS else "png",
-                     bbox_inches=bbox_inches)
-    finally:
-        pyplot().close(fig)
+    # atomically, through the package's one writer; a figure of :func:`figure` holds no
+    # pyplot state, so there is nothing to close
+    write_figure(out, fig, dpi=dpi, format=fmt if fmt in PLOT_FORMATS else "png",
+                 bbox_inches=bbox_inches)
     return out

@@ -20,20 +20,14 @@ ARTIFACT_ALPHA = 0.3
 
 
 def _figure(width: float, height: float):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
+    from .base import figure
+    return figure(width, height, layout="constrained")
 
 
 def _save(fig, path):
     if path is not None:
-        from ..storage import write_figure
-        from .base import PLOT_FORMATS
-        fmt = Path(path).suffix.lstrip(".").lower()
-        write_figure(Path(path), fig, dpi=130, format=fmt if fmt in PLOT_FORMATS else "png")
+        from .base import save
+        save(fig, path, dpi=130)
     return fig
 
 
@@ -73,14 +67,14 @@ def distinct_colours(n: int) -> list:
 def plot_vg(scans, path=None, only_near: float | None = 0.98):
     """V-g and V-f diagrams: damping ratio and frequency versus airspeed per branch.
 
+    Onsets are marked by filled circles, recoveries by open ones; g = 0 is the
+    stability boundary.
+
     Parameters
     ----------
     scans : a BranchScan or several (one column each, e.g. one per alpha0)
     path : file to save to (PNG, PDF, SVG by suffix), or None
     only_near : draw only branches whose |z| reaches this (None: all)
-
-    Onsets are marked by filled circles, recoveries by open ones; g = 0 is the
-    stability boundary.
     """
     scans = _as_list(scans)
     fig = _figure(4.2 * len(scans), 6.0)
@@ -114,6 +108,7 @@ def plot_root_locus(scans, path=None, plane: str = "z", only_near: float | None 
     Parameters
     ----------
     scans : a BranchScan or several (one panel each, e.g. one per alpha0)
+    path : file to save to (PNG, PDF, SVG by suffix), or None
     plane : ``"z"`` (discrete eigenvalues with the unit circle) or ``"s"``
         (continuous s = ln z / dt: decay rate (1/s) against frequency (Hz))
     only_near : draw only branches whose |z| reaches this (None: all)

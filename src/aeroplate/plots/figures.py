@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import pyplot
+from .base import subplots
 
 
 def draw_f2(scans, title: str):
     """Flutter boundary speed and frequency against alpha0, per branch."""
-    plt = pyplot()
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+    fig, (ax1, ax2) = subplots(1, 2, figsize=(10, 4))
     markers = {"modes 1-3": "o", "modes 4-6": "s", "modes 7+": "x"}
     seen = set()
     for sc in scans:
@@ -69,8 +68,7 @@ def draw_f3(curves: dict, speeds, alphas, periodic: dict | None = None):
     """Tip RMS against gust frequency; ``curves[(U, alpha0)] = (up, down)`` FrequencyResponses
     as points, over the harmonic-balance curves ``periodic[(U, alpha0)]`` (unstable dashed)."""
     from .periodic import draw_periodic_curve
-    plt = pyplot()
-    fig, axes = plt.subplots(1, len(speeds), figsize=(13, 4), sharey=True, squeeze=False)
+    fig, axes = subplots(1, len(speeds), figsize=(13, 4), sharey=True, squeeze=False)
     periodic = periodic or {}
     for ax, U in zip(axes[0], speeds):
         unsettled = False
@@ -102,8 +100,7 @@ def draw_f3(curves: dict, speeds, alphas, periodic: dict | None = None):
 
 def draw_f4(runs: dict, thickness: float, max_frequency_hz: float = 60.0):
     """Tip histories and spectra; ``runs[gust frequency] = (SimulationResult, (f, A))``."""
-    plt = pyplot()
-    fig, axes = plt.subplots(len(runs), 2, figsize=(11, 8), squeeze=False)
+    fig, axes = subplots(len(runs), 2, figsize=(11, 8), squeeze=False)
     for row, (f, (r, (fr, A))) in enumerate(runs.items()):
         w, _ = r.sensors["tip"]
         axes[row, 0].plot(r.time, w / thickness)
@@ -120,9 +117,8 @@ def draw_f4(runs: dict, thickness: float, max_frequency_hz: float = 60.0):
 
 def draw_vs_speed(name: str, responses: dict, variable: str, label: str):
     """A quantity against airspeed; ``responses[(gust frequency, alpha0)] = SpeedResponse``."""
-    plt = pyplot()
     freqs = sorted({k[0] for k in responses})
-    fig, axes = plt.subplots(1, len(freqs), figsize=(11, 4), squeeze=False)
+    fig, axes = subplots(1, len(freqs), figsize=(11, 4), squeeze=False)
     for ax, f in zip(axes[0], freqs):
         for (fk, a), r in responses.items():
             if fk == f:
@@ -142,8 +138,7 @@ def draw_vs_speed(name: str, responses: dict, variable: str, label: str):
 
 def draw_f7(sweeps: dict):
     """Tip velocity in the sweeps; ``sweeps[label] = SweepResponse``."""
-    plt = pyplot()
-    fig, axes = plt.subplots(len(sweeps), 1, figsize=(10, 9), sharex=True, squeeze=False)
+    fig, axes = subplots(len(sweeps), 1, figsize=(10, 9), sharex=True, squeeze=False)
     for ax, (k, r) in zip(axes[:, 0], sweeps.items()):
         ax.plot(r.time, r.tip_velocity, lw=0.6)
         ax.set_ylabel("tip velocity (m/s)")
@@ -156,8 +151,7 @@ def draw_f7(sweeps: dict):
 
 def draw_f8(sweeps: dict, thickness: float):
     """Sweep response against the instantaneous gust frequency."""
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(9, 4))
+    fig, ax = subplots(figsize=(9, 4))
     for k, r in sweeps.items():
         w = r.tip_deflection
         ax.plot(r.instantaneous_frequency, (w - w.mean()) / thickness, lw=0.5, label=k)
@@ -171,8 +165,7 @@ def draw_f8(sweeps: dict, thickness: float):
 
 def draw_f9(spectra: dict, alphas, speeds_shown):
     """Spectra of the sweep responses; ``spectra[(alpha0, U)] = SweepResponse``."""
-    plt = pyplot()
-    fig, axes = plt.subplots(1, len(alphas), figsize=(13, 4), sharey=True, squeeze=False)
+    fig, axes = subplots(1, len(alphas), figsize=(13, 4), sharey=True, squeeze=False)
     for ax, a in zip(axes[0], alphas):
         for U in speeds_shown:
             r = spectra[(a, U)]
@@ -188,8 +181,7 @@ def draw_f9(spectra: dict, alphas, speeds_shown):
 
 def draw_f10(speeds, dominant: np.ndarray, alphas):
     """Dominant response frequency in the sweep against airspeed, per alpha0."""
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = subplots(figsize=(7, 4))
     for k, a in enumerate(alphas):
         ax.plot(speeds, dominant[k], "o-", label=f"alpha0 = {a:g} deg")
     ax.set_xlabel("U (m/s)")

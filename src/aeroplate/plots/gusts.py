@@ -6,13 +6,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import finish, pyplot
+from .base import finish, subplots
 
 
 def plot_gust_envelope(envelope, path: str | Path) -> Path:
     """Peak tip deflection and root bending moment against the 1-cosine gust gradient H."""
-    plt = pyplot()
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
+    fig, (a1, a2) = subplots(1, 2, figsize=(10, 4))
     H = np.asarray(envelope.gradients_m)
     a1.plot(H, envelope.peak_deflection_over_thickness, "o-", ms=3)
     a1.axvline(envelope.tuned_gradient_m, color="k", ls=":", lw=0.8)
@@ -27,9 +26,8 @@ def plot_gust_envelope(envelope, path: str | Path) -> Path:
 
 def plot_turbulence_response(response, path: str | Path) -> Path:
     """PSD of the linear tip response and of the gust, with the RMS answers in the title."""
-    plt = pyplot()
     lin = response.linear
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
+    fig, (a1, a2) = subplots(1, 2, figsize=(10, 4))
     f = np.asarray(lin.frequency)
     keep = f > 0
     a1.loglog(f[keep], np.asarray(lin.gust_psd)[keep])

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import finish, pyplot
+from .base import finish, subplots
 
 
 def _segments(x, y, stable):
@@ -35,8 +35,7 @@ def draw_periodic_curve(ax, curve, color=None, label=None):
 
 def plot_periodic_curve(curve, path: str | Path) -> Path:
     """Tip RMS / h against gust frequency by harmonic balance (unstable dashed, folds x)."""
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = subplots(figsize=(7, 4))
     draw_periodic_curve(ax, curve)
     ax.set_xlabel("gust frequency (Hz)")
     ax.set_ylabel("tip w_rms / h")
@@ -47,8 +46,7 @@ def plot_periodic_curve(curve, path: str | Path) -> Path:
 
 def plot_lco_branch(branch, path: str | Path) -> Path:
     """LCO amplitude and frequency against airspeed by harmonic balance."""
-    plt = pyplot()
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
+    fig, (a1, a2) = subplots(1, 2, figsize=(10, 4))
     u = np.asarray(branch.speed)
     stable = np.asarray(branch.stable) if branch.stability_computed else np.ones(u.size, bool)
     for x, y, st in _segments(u, np.asarray(branch.rms_deflection_over_thickness), stable):

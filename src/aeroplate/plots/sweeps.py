@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from .base import finish, pyplot
+from .base import finish, subplots
 
 __all__ = ["model_choices_figure"]
 
@@ -26,10 +26,9 @@ def model_choices_figure(mc, path=None):
     Dashed lines mark the reference's values.  Returns the matplotlib Figure, or writes it
     to ``path`` (PNG) and returns the path.
     """
-    plt = pyplot()
     names = [v.name for v in mc.variants]
     y = {name: len(names) - 1 - i for i, name in enumerate(names)}
-    fig, axes = plt.subplots(1, 4, figsize=(15.0, 0.32 * len(names) + 2.6), sharey=True,
+    fig, axes = subplots(1, 4, figsize=(15.0, 0.32 * len(names) + 2.6), sharey=True,
                              gridspec_kw={"width_ratios": [1.0, 2.2, 1.2, 1.2]})
     ref = mc.variants[0]
     ax = axes[0]

@@ -100,16 +100,20 @@ class StructuralModel:
     mesh_triangles : (3, n_elements)
     element : bending element name
     youngs_modulus : Pa (calibrated when the case asks for it)
-    poisson_ratio, density (kg/m^3), thickness (m)
+    poisson_ratio : nu
+    density : kg/m^3
+    thickness : m
     omega : (n_bending,) rad/s
     modes : (n_bending_dofs, n_bending) mass-normalized bending dof vectors
     mode_integrals : (n_bending,) int W_k dA (m^3 kg^-0.5): the modal load of a unit
         uniform pressure
     inplane_omega : (n_inplane,) rad/s, in-plane vibration modes
-    n_bending_dofs, n_inplane_dofs : int
+    n_bending_dofs : int, bending degrees of freedom of the mesh
+    n_inplane_dofs : int, in-plane degrees of freedom
     cubic_inplane_modes, cubic_full : the two condensations (docs/model.md section 2.2)
     condensation : the one the case selects
-    zeta_1, damping_rule : modal damping (docs/model.md section 2.3)
+    zeta_1 : the first mode's damping ratio (docs/model.md section 2.3)
+    damping_rule : how the other modes' damping follows from it
     calibrated : whether E was calibrated to the first frequency
     build_seconds : wall time of the build that produced the data
     """
@@ -137,14 +141,17 @@ class StructuralModel:
 
     @property
     def n_modes(self) -> int:
+        """The number of bending modes, n."""
         return self.omega.size
 
     @property
     def frequencies_hz(self) -> np.ndarray:
+        """(n_bending,) natural frequencies of the bending modes, Hz."""
         return self.omega / (2 * np.pi)
 
     @property
     def inplane_frequencies_hz(self) -> np.ndarray:
+        """(n_inplane,) natural frequencies of the in-plane modes, Hz."""
         return self.inplane_omega / (2 * np.pi)
 
     @property
@@ -166,6 +173,7 @@ class StructuralModel:
 
     @property
     def damping_ratios(self) -> np.ndarray:
+        """(n_bending,) modal damping ratios zeta_n of the damping rule."""
         return np.diag(self.damping_matrix) / (2 * self.omega)
 
     @functools.cached_property

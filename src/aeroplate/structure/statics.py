@@ -44,7 +44,9 @@ def newton_static(stiffness: np.ndarray, cubic: CubicStiffness | None, load: np.
     q0 : start of the Newton iterations; when given the full load is applied at
         once (continuation from a nearby solution), else the load rises in
         ``load_steps`` equal steps from q = 0
+    load_steps : the number of equal load steps from q = 0 (without ``q0``)
     tol : tolerance on |K q + F_N(q) - load| / max(|load|, |K q0|)
+    max_iter : Newton iterations allowed per load step
     where : text naming the state, for error messages (e.g. "at U = 20 m/s")
 
     Raises

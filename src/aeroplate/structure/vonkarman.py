@@ -92,6 +92,7 @@ class CubicStiffness:
 
     @property
     def n_modes(self) -> int:
+        """The number of modal coordinates the cubic stiffness acts on, n."""
         return self.coefficients.shape[0]
 
     def force(self, q: np.ndarray) -> np.ndarray:

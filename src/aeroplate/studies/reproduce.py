@@ -41,11 +41,14 @@ class Reproduction:
 
     Attributes
     ----------
-    out : the folder; figures : the names run or found complete, in order
+    out : the folder
+    figures : the names run or found complete, in order
     timings_s : seconds per figure (0 for a skipped one; with workers, figures overlap,
         so these add up to more than the wall time); skipped : found complete
-    configuration : which configuration ran; rows : the summary rows
-    elapsed_s : wall time of the whole run, s; workers : processes that computed figures
+    configuration : which configuration ran
+    rows : the summary rows
+    elapsed_s : wall time of the whole run, s
+    workers : processes that computed figures
         (1 when the workers could not start or died before computing any)
     """
 

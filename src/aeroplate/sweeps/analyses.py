@@ -546,19 +546,25 @@ ANALYSES: dict[str, AnalysisKind] = {
 
 @blas_limited
 def evaluate(analysis: str, case_toml: str, parameters: dict, settings: dict) -> dict:
-    """Run one point: {"values": {output: float or list}, "status": 1 or 2, "error": str}.
+    """Run one point: {"values": {output: float or list}, "status": 1 or 2, "error": str,
+    "build_s": s, "compute_s": s} (the wall time of getting the model, which is a build only
+    for a worker's first point of a case variant, and of the analysis; they feed the ETA).
 
     Any exception of the point is caught and recorded (status 2, ``"Type: message"``)
     so that a failing point does not stop the sweep; an analysis that keeps a
     partial result (a frequency stepping that stopped) returns it with status 2.
     """
+    import time
     kind = ANALYSES[analysis]
+    t0 = time.perf_counter()
     try:
         model = model_for(case_toml)
+        t1 = time.perf_counter()
         out = kind.run(model, parameters, settings)
     except Exception as exc:  # noqa: BLE001 - a failing point is data, not a stop
         return {"values": {}, "status": STATUS_FAILED,
                 "error": f"{type(exc).__name__}: {exc}"}
+    timing = {"build_s": t1 - t0, "compute_s": time.perf_counter() - t1}
     values, error = out[0], out[1]
     failed = len(out) > 2 and out[2]
     clean = {}
@@ -566,4 +572,4 @@ def evaluate(analysis: str, case_toml: str, parameters: dict, settings: dict) ->
         a = np.asarray(v, dtype=float)
         clean[k] = float(a) if a.ndim == 0 else [float(x) for x in a]
     return {"values": clean, "status": STATUS_FAILED if failed else STATUS_DONE,
-            "error": error}
+            "error": error, **timing}

@@ -41,9 +41,14 @@ PENDING = "not computed"  # the note of a point an interrupted run has not compu
 class Boundary:
     """One |z| = 1 crossing of a tracked branch.
 
-    speed_m_s : m/s; frequency_hz : Hz; onset : True for an onset, False for a recovery;
+    Attributes
+    ----------
+    speed_m_s : m/s
+    frequency_hz : Hz
+    onset : True for an onset, False for a recovery
     artifact : True / False for an onset judged a discretization artifact or physical,
-    None for a recovery; lead_mode : natural mode (1-based) leading the crossing
+        None for a recovery
+    lead_mode : natural mode (1-based) leading the crossing
     """
 
     speed_m_s: float

@@ -156,11 +156,28 @@ def _label(values: dict) -> str:
 
 
 class _Progress:
-    """Points done / total with an ETA from this run's rate."""
+    """Points done / total with an ETA.
 
-    def __init__(self, callback, n_total, n_already):
+    The ETA counts the two costs of what is left apart, as measured in this run: the
+    analysis of each remaining point (the mean compute time of the points done) and the
+    model build of each case variant that no result has come back from yet (the mean of
+    the builds seen); both divided among the workers.  Before any build is seen it is the
+    elapsed time per point (the first points of a sweep carry its first build, and an ETA
+    from them alone had said 33 s where 58 s remained: the later variants' builds were not
+    in it)."""
+
+    #: a model taken from a worker's memory takes microseconds, from the disk cache tenths
+    #: of a second; longer is a build
+    BUILD_S = 1.0
+
+    def __init__(self, callback, n_total, n_already, variants_pending: int = 0,
+                 parallel: int = 1):
         self.callback, self.n, self.done0 = callback, n_total, n_already
         self.count, self.t0 = 0, time.perf_counter()
+        self.variants_pending, self.parallel = variants_pending, max(1, parallel)
+        self.seen: set = set()
+        self.compute = self.builds = 0.0
+        self.n_builds = 0
 
     def start(self):
         if self.callback is not None:
@@ -170,14 +187,30 @@ class _Progress:
         if self.callback is not None:
             self.callback(self.done0 + self.count, self.n, label)
 
-    def step(self, values):
+    def eta(self) -> float:
+        """Seconds left, by the rule of the class docstring."""
+        left = self.n - self.done0 - self.count
+        if self.n_builds == 0:
+            return (time.perf_counter() - self.t0) / max(self.count, 1) * left
+        unbuilt = max(self.variants_pending - len(self.seen), 0)
+        return (self.compute / self.count * left +
+                self.builds / self.n_builds * unbuilt) / self.parallel
+
+    def step(self, values, variant=None, result=None):
         self.count += 1
+        result = result or {}
+        self.compute += float(result.get("compute_s", 0.0))
+        build = float(result.get("build_s", 0.0))
+        if build > self.BUILD_S:
+            self.builds += build
+            self.n_builds += 1
+        if variant is not None:
+            self.seen.add(variant)
         if self.callback is None:
             return
         i = self.done0 + self.count
-        rate = (time.perf_counter() - self.t0) / self.count
-        eta = rate * (self.n - i)
-        self.callback(i, self.n, f"{i}/{self.n} points, ETA {eta:.0f} s ({_label(values)})")
+        self.callback(i, self.n, f"{i}/{self.n} points, ETA {self.eta():.0f} s "
+                                 f"({_label(values)})")
 
 
 @blas_limited
@@ -321,7 +354,9 @@ def _run(sweep, store, multi: bool, parts, session, scheduler: str, progress, t0
         n_tasks += int(np.count_nonzero(status != STATUS_DONE))
         groups[name] = (group, sp.kind.outputs(sp.settings_dict()))
     tasks = _pending_tasks(parts, statuses)
-    prog = _Progress(progress, sweep.n_points, skipped)
+    pending_variants = sum(1 for _ in _variants(parts, statuses))
+    prog = _Progress(progress, sweep.n_points, skipped, pending_variants,
+                     session.n_workers if session is not None else 1)
     prog.start()
     if session is not None and n_tasks and session.n_workers == 0:
         # dask waits for workers to join (a batch system may start them later): say so
@@ -331,7 +366,8 @@ def _run(sweep, store, multi: bool, parts, session, scheduler: str, progress, t0
     def write(task, result):
         group, outputs = groups[task.study]
         _store.write_point(group, task.index, result, outputs)
-        prog.step(task.values if not multi else {"study": task.study, **task.values})
+        prog.step(task.values if not multi else {"study": task.study, **task.values},
+                  task.case_toml, result)
 
     if not n_tasks:
         n_workers = 0  # nothing left to compute: no worker ran
@@ -368,24 +404,38 @@ def _pending_tasks(parts, statuses):
     case TOML across the studies, so that a worker reuses the model it built, and within a
     variant in C order of the other axes.  One case TOML per variant (building it cost
     1.5 ms; it had been built per point)."""
-    variants: dict[str, list] = {}
-    for k, (_, sp, _) in enumerate(parts):
-        case_axes = [a for a in sp.axes if a.kind in ("case", "variant")]
-        for combo in itertools.product(*(range(a.size) for a in case_axes)):
-            fixed = {a.name: i for a, i in zip(case_axes, combo)}
-            toml = sp.case_toml({a.name: a.values[i] for a, i in zip(case_axes, combo)})
-            variants.setdefault(toml, []).append((k, fixed))
+    variants = _variants(parts, statuses)
     for toml in sorted(variants):
         for k, fixed in variants[toml]:
             name, sp, _ = parts[k]
             status, settings = statuses[k], sp.settings_dict()
-            ranges = [(fixed[a.name],) if a.name in fixed else range(a.size) for a in sp.axes]
-            for idx in itertools.product(*ranges):
+            for idx in _indices(sp, fixed):
                 if status[idx] == STATUS_DONE:
                     continue
                 values = {a.name: a.values[i] for a, i in zip(sp.axes, idx)}
                 yield _Task(toml, name, idx, values, sp.analysis, sp.parameters(values),
                             settings)
+
+
+def _indices(sp, fixed: dict):
+    """The point indices of a study with its case axes fixed."""
+    ranges = [(fixed[a.name],) if a.name in fixed else range(a.size) for a in sp.axes]
+    return itertools.product(*ranges)
+
+
+def _variants(parts, statuses) -> dict[str, list]:
+    """{case TOML: [(study number, {case axis: index})]} of the case variants that have a
+    point not marked done."""
+    variants: dict[str, list] = {}
+    for k, (_, sp, _) in enumerate(parts):
+        case_axes = [a for a in sp.axes if a.kind in ("case", "variant")]
+        for combo in itertools.product(*(range(a.size) for a in case_axes)):
+            fixed = {a.name: i for a, i in zip(case_axes, combo)}
+            if all(statuses[k][idx] == STATUS_DONE for idx in _indices(sp, fixed)):
+                continue
+            toml = sp.case_toml({a.name: a.values[i] for a, i in zip(case_axes, combo)})
+            variants.setdefault(toml, []).append((k, fixed))
+    return variants
 
 
 @dataclass(frozen=True)
