@@ -492,3 +492,53 @@ def test_the_sweep_progress_bar_counts_points_on_a_terminal(monkeypatch):
         task = progress.bar.tasks[0]
         assert (task.completed, task.total) == (3, 12)
         assert task.description == "sweep: 3/12 points, ETA 9 s (U=10)"
+
+
+def test_a_harmonic_balance_curve_cut_short_exits_1_with_its_points(default_model, capsys,
+                                                                      tmp_path):
+    # The step limit stops the continuation short of 14 Hz: a stopped computation (exit 1)
+    # whose points are printed and written, with where and why it stopped and what to try.
+    nc = tmp_path / "hb.nc"
+    assert main(["frequency-response", "--speed", "20", "--alpha0-deg", "0",
+                 "--frequencies", "10:14:1", "--method", "hb", "--case", STUDY,
+                 "--harmonics", "5", "--max-steps", "8", "--out", str(nc), "--json"]) == 1
+    out, err = capsys.readouterr()
+    data = json.loads(out)
+    assert (data["status"], data["completed"], data["steps"]) == ("stopped", False, 8)
+    assert len(data["points"]) == 9 and data["points"][-1]["frequency_hz"] < 14.0
+    assert "step limit" in data["message"] and "--max-steps" in data["message"]
+    assert data["harmonics"] == 5
+    lines = err.strip().splitlines()
+    assert lines[-1].startswith("stopped: ") and "written" in lines[-1]
+    import xarray as xr
+    with xr.open_dataset(nc) as ds:
+        assert ds.sizes["point"] == 9 and ds.attrs["completed"] == 0
+
+
+def test_harmonic_balance_shows_its_progress_and_takes_its_options(default_model, capsys):
+    # Without --quiet and piped (not a terminal), the continuation reports every 25 steps
+    # the H, the frequency reached and the folds; --step 0.05 (half the default first step)
+    # and the 0.1-Hz --frequencies step (which bounds the step in frequency) need more steps
+    # than the default's 10-14 Hz curve.
+    assert main(["frequency-response", "--speed", "20", "--alpha0-deg", "0",
+                 "--frequencies", "10:14:1", "--method", "hb", "--case", STUDY,
+                 "--harmonics", "5", "--json"]) == 0
+    coarse = json.loads(capsys.readouterr().out)
+    assert main(["frequency-response", "--speed", "20", "--alpha0-deg", "0",
+                 "--frequencies", "10:14:0.1", "--method", "hb", "--case", STUDY,
+                 "--harmonics", "5", "--step", "0.05", "--json"]) == 0
+    out, err = capsys.readouterr()
+    fine = json.loads(out)
+    assert fine["completed"] and fine["steps"] > coarse["steps"]
+    assert np.max(np.diff([p["frequency_hz"] for p in fine["points"]])) <= 0.1 + 1e-9
+    assert "25/2000 H = 5: " in err and " Hz, " in err
+
+
+@pytest.mark.parametrize("option, value", [("--harmonics", "0"), ("--max-steps", "0"),
+                                           ("--max-folds", "-1"), ("--step", "0"),
+                                           ("--max-harmonics", "99")])
+def test_harmonic_balance_options_are_checked(option, value, capsys):
+    assert main(["frequency-response", "--speed", "20", "--alpha0-deg", "0", "--frequencies",
+                 "10:14:1", "--method", "hb", option, value]) == 2
+    err = capsys.readouterr().err
+    assert option in err and value in err

@@ -212,8 +212,14 @@ def test_curve_dictionary_is_the_cli_contract(fold_curve):
     # the contract's keys, and the labels of the model that every analysis result carries
     assert set(d) == {"method", "harmonics", "points", "folds", "peak_frequency_hz", "aero",
                       "condensation", "condensation_note", "lattice", "package_version",
-                      "model_choices", "warnings"}
+                      "model_choices", "warnings", "status", "completed", "message",
+                      "harmonics_converged", "steps", "convergence"}
     assert d["method"] == "hb" and d["harmonics"] == fold_curve.harmonics
+    # the 11.8-12.8 Hz curve covers its range; H = 5 is fixed there and the criterion's
+    # verdict is reported, not imposed
+    assert (d["status"], d["completed"], d["message"]) == ("completed", True, "completed")
+    assert d["steps"] == len(d["points"]) - 1
+    assert d["harmonics_converged"] == d["convergence"]["converged"]
     assert set(d["points"][0]) == {"frequency_hz", "rms_deflection_over_thickness", "stable"}
     assert set(d["folds"][0]) == {"frequency_hz", "rms_deflection_over_thickness"}
     json.dumps(d)
@@ -458,3 +464,52 @@ def test_a_curve_file_carries_its_case_and_version(rom, fold_curve, tmp_path):
         assert Case.from_toml_string(back.attrs["case_toml"]) == rom.case
         assert back.attrs["package_version"] == __version__
         np.testing.assert_array_equal(back["frequency"].values, fold_curve.frequency_hz)
+
+
+def test_a_failed_harmonic_check_keeps_the_curve(rom, monkeypatch):
+    # The H + 2 solve at the peak is made to fail: the continued curve is kept (it covered
+    # its range), with the harmonic criterion reported as not verified, not discarded.
+    def fail(*args, **kwargs):
+        raise ConvergenceError("injected")
+    monkeypatch.setattr(hb.curves, "_raise_harmonics", fail)
+    c = hb.frequency_response_hb(rom, SPEED, 0.0, 11.8, 12.8, stability=False)
+    assert c.completed and c.status == "completed" and c.harmonics == 5
+    assert not c.harmonics_converged and np.isnan(c.convergence.rms_change)
+    assert any("not verified" in w and "injected" in w for w in c.warnings)
+    d = c.to_dict()
+    assert d["convergence"]["rms_change"] is None and d["harmonics_converged"] is False
+    json.dumps(d, allow_nan=False)
+
+
+def test_a_stopped_curve_keeps_its_points_and_raises_for_status(rom):
+    from aeroplate.analyses.continuation import ContinuationSettings
+    from aeroplate.errors import StoppedError
+    c = hb.frequency_response_hb(rom, SPEED, 0.0, 11.8, 12.8, n_harmonics=5, stability=False,
+                                 settings=ContinuationSettings(ds=0.1, ds_max=0.3,
+                                                               max_steps=3))
+    assert (c.completed, c.status, c.steps, c.frequency_hz.size) == (False, "stopped", 3, 4)
+    assert c.frequency_hz[-1] < 12.8 and "step limit" in c.message
+    with pytest.raises(StoppedError) as info:
+        c.raise_for_status()
+    assert info.value.partial is c
+
+
+def test_the_harmonic_check_corrects_across_the_tangent_at_a_fold(fold_curve, rom):
+    # At a located fold the curve is vertical in frequency: the H + 2 point is found by the
+    # corrector across the H curve's tangent (regular there), and lies within the harmonic
+    # criterion's tolerance of the H point (the 11.8-12.8 Hz loop converges at H = 5, see
+    # docs/harmonic-balance.md) and near its frequency.
+    from aeroplate.analyses.continuation import BranchPoint, tangent
+    fd = fold_curve.folds[0]
+    i = int(np.argmin(np.abs(fold_curve.frequency_hz - fd[0])))
+    xs = hb.curves._coordinate_scale(rom)
+    job = hb.curves._CurveJob(rom, SPEED, 0.0, 11.8, 12.8, 0.75, 0.0, 0.0, 5, 1e-3, 1e-4, 15,
+                              False, 10, None, None)
+    p5 = hb.forced_problem(rom, SPEED, 0.0, hb.GustHarmonics(0.75), 5)
+    x = fold_curve.coefficients[i].ravel()
+    r, Jx, Jp = hb.curves._scaled_jacobian(p5, xs)(x / xs, fold_curve.frequency_hz[i])
+    point = BranchPoint(x / xs, float(fold_curve.frequency_hz[i]), tangent(Jx, Jp, None), 0)
+    x7, f7, _ = hb.curves._raise_harmonics(job, 5, point, xs)
+    r7 = np.linalg.norm(hb.forced_problem(rom, SPEED, 0.0, hb.GustHarmonics(0.75), 7)
+                        .jacobian(x7, 2 * np.pi * f7)[0])
+    assert r7 < 1e-6 * np.linalg.norm(x7) and abs(f7 - point.p) < 0.05

@@ -150,6 +150,16 @@ def positive(value: Any, name: str, unit: str = "", *, maximum: float = 1e6) -> 
                     unit=unit)
 
 
+def count(value: Any, name: str, *, low: int = 1, high: int | None = None) -> int:
+    """A whole number in [low, high] (a number of harmonics, steps, ...)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not (
+            low <= value and (high is None or value <= high)):
+        upto = f" and at most {high}" if high is not None else ""
+        raise CaseError(f"{name} must be a whole number of at least {low}{upto}; got "
+                        f"{_shown(value)}")
+    return int(value)
+
+
 def _parse_number(item: str) -> float | None:
     """A finite float from one item of a list, or None."""
     try:

@@ -33,7 +33,8 @@ import numpy as np
 
 from ..errors import ConvergenceError
 
-__all__ = ["ContinuationSettings", "BranchPoint", "Fold", "Branch", "continue_branch", "tangent"]
+__all__ = ["ContinuationSettings", "BranchPoint", "Fold", "Branch", "continue_branch",
+           "correct", "tangent"]
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,8 @@ class ContinuationSettings:
     tol : corrector tolerance on the relative Newton step
     max_newton : corrector iterations per attempt
     fold_tol : |t_p| at which a fold counts as located
+    max_folds : stop after this many located folds (None: no limit); a curve that folds
+        back and forth many times is not a frequency response a sweep would follow
     """
 
     ds: float = 0.05
@@ -56,6 +59,7 @@ class ContinuationSettings:
     tol: float = 1e-9
     max_newton: int = 12
     fold_tol: float = 1e-7
+    max_folds: int | None = None
 
 
 @dataclass(frozen=True)
@@ -79,12 +83,17 @@ class Fold:
 
 @dataclass(frozen=True)
 class Branch:
-    """Points in continuation order, the folds located on the way, and why it stopped."""
+    """Points in continuation order, the folds located on the way, and why it stopped.
+
+    ``completed`` is True when the run ended on ``p_stop``; ``steps`` counts the
+    continuation steps taken (each a converged predictor-corrector step)."""
 
     points: tuple[BranchPoint, ...]
     folds: tuple[Fold, ...]
     message: str
     residual_evaluations: int = 0
+    completed: bool = False
+    steps: int = 0
 
 
 def tangent(Jx: np.ndarray, Jp: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
@@ -105,6 +114,33 @@ def tangent(Jx: np.ndarray, Jp: np.ndarray, previous: np.ndarray | None) -> np.n
     if previous is not None and t @ previous < 0:
         t = -t
     return t
+
+
+def correct(jacobian: Callable, y_ref: np.ndarray, t_ref: np.ndarray,
+            settings: ContinuationSettings = ContinuationSettings()) -> tuple[np.ndarray,
+                                                                              np.ndarray]:
+    """The solution of R(x, p) = 0 nearest ``y_ref`` across the direction ``t_ref``.
+
+    Newton on [R(y); t_ref . (y - y_ref)] = 0 from y_ref: the pseudo-arclength corrector
+    with a zero step, regular at a fold (where Newton at fixed p is singular).
+
+    Parameters
+    ----------
+    jacobian : callable(x, p) -> (R, dR/dx, dR/dp)
+    y_ref : (N + 1,) the start point [x; p] (scaled variables)
+    t_ref : (N + 1,) the direction the correction is orthogonal to (a curve's tangent)
+    settings : tolerance and iteration count (``tol``, ``max_newton``)
+
+    Returns
+    -------
+    (y, tangent)
+        The corrected point [x; p] and the curve's unit tangent there (oriented along
+        t_ref).  Raises ConvergenceError when Newton does not converge.
+    """
+    y, _, Jx, Jp = _correct(jacobian, np.asarray(y_ref, dtype=float),
+                            np.asarray(t_ref, dtype=float), 0.0,
+                            np.asarray(y_ref, dtype=float), settings, [0])
+    return y, tangent(Jx, Jp, np.asarray(t_ref, dtype=float))
 
 
 def _correct(jac: Callable, y_ref: np.ndarray, t_ref: np.ndarray, ds: float, y0: np.ndarray,
@@ -137,23 +173,28 @@ def continue_branch(jacobian: Callable, x0: np.ndarray, p0: float, p_stop: float
                     settings: ContinuationSettings = ContinuationSettings(),
                     direction: np.ndarray | None = None,
                     p_limits: tuple[float, float] | None = None,
-                    x_limit: Callable | None = None) -> Branch:
+                    x_limit: Callable | None = None,
+                    progress: Callable | None = None) -> Branch:
     """Follow the solution curve of R(x, p) = 0 from the solution (x0, p0) towards p_stop.
 
     Parameters
     ----------
     jacobian : callable(x, p) -> (R, dR/dx, dR/dp)
-    x0, p0 : a converged solution (scaled variables)
+    x0 : a converged solution (scaled variables)
+    p0 : its parameter
     p_stop : the run ends on the first point at or beyond p_stop (landed exactly
         on it by one corrector at fixed p), or when it leaves ``p_limits``
+    settings : step sizes, step count and tolerances (:class:`ContinuationSettings`)
+    p_limits : (low, high) the parameter may not leave (None: between p0 and p_stop)
     direction : initial tangent (N + 1,) to follow (default: increasing p towards p_stop)
     x_limit : callable(x) -> bool, stop when it returns True (e.g. amplitude too large)
+    progress : callable(step, p, n_folds) called after every step (None: silent)
 
     Returns
     -------
     Branch
-        The points in continuation order; a corrector failure below ds_min ends it with
-        that message.
+        The points in continuation order; a corrector failure below ds_min, the step
+        limit or the fold limit ends it with that message and ``completed`` False.
     """
     s = settings
     count = [0]
@@ -170,7 +211,7 @@ def continue_branch(jacobian: Callable, x0: np.ndarray, p0: float, p_stop: float
     points = [BranchPoint(y[:N].copy(), float(y[N]), t, 0)]
     folds: list[Fold] = []
     ds = s.ds
-    message = f"reached max_steps = {s.max_steps}"
+    message = f"reached the step limit ({s.max_steps} steps)"
     for step in range(s.max_steps):
         while True:
             try:
@@ -184,7 +225,8 @@ def continue_branch(jacobian: Callable, x0: np.ndarray, p0: float, p_stop: float
                 ds *= 0.5
                 if ds < s.ds_min:
                     return Branch(tuple(points), tuple(folds),
-                                  f"corrector failed below ds_min at p = {y[N]:.6g}", count[0])
+                                  f"the corrector failed at p = {y[N]:.6g} with steps "
+                                  f"down to ds_min = {s.ds_min:g}", count[0], False, step)
         p_new = y_new[N]
         if t[N] * t_new[N] < 0:
             folds.append(_locate_fold(jacobian, y, t, ds, s, count, len(points) - 1))
@@ -195,17 +237,24 @@ def continue_branch(jacobian: Callable, x0: np.ndarray, p0: float, p_stop: float
             if land is not None:
                 points.append(land)
             message = f"reached p = {target:.6g}"
-            return Branch(tuple(points), tuple(folds), message, count[0])
+            return Branch(tuple(points), tuple(folds), message, count[0], target == p_stop,
+                          step + 1)
         y, t = y_new, t_new
         points.append(BranchPoint(y[:N].copy(), float(y[N]), t, it))
+        if progress is not None:
+            progress(step + 1, float(y[N]), len(folds))
         if x_limit is not None and x_limit(y[:N]):
             message = "stopped by the amplitude limit"
-            break
+            return Branch(tuple(points), tuple(folds), message, count[0], False, step + 1)
+        if s.max_folds is not None and len(folds) >= s.max_folds:
+            message = (f"the curve folded back {len(folds)} times by p = {y[N]:.6g} "
+                       f"(the fold limit)")
+            return Branch(tuple(points), tuple(folds), message, count[0], False, step + 1)
         if it <= 3:
             ds = min(ds * 1.4, s.ds_max)
         elif it > 6:
             ds = max(ds * 0.6, s.ds_min)
-    return Branch(tuple(points), tuple(folds), message, count[0])
+    return Branch(tuple(points), tuple(folds), message, count[0], False, s.max_steps)
 
 
 def _land(jacobian, y_a, y_b, target, s, count, t_prev) -> BranchPoint | None:

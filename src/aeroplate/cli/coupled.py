@@ -499,6 +499,23 @@ def turbulence_response_cmd(
         f"(target {data['gust_check']['sigma_target_m_s']:.4f})")
 
 
+def _hb_settings(f, step: float, max_steps: int, max_folds: int):
+    """The continuation's settings from the CLI: the first step, the step and fold limits,
+    and the largest step at most the --frequencies step (and at most the default 0.3)."""
+    import dataclasses
+
+    import numpy as np
+
+    from .. import inputs as v
+    from ..analyses.harmonic_balance import DEFAULT_SETTINGS
+    ds = v.positive(step, "--step")
+    spacing = float(np.min(np.abs(np.diff(f)))) if len(f) > 1 else DEFAULT_SETTINGS.ds_max
+    ds_max = max(min(DEFAULT_SETTINGS.ds_max, spacing), ds)
+    return dataclasses.replace(DEFAULT_SETTINGS, ds=ds, ds_max=ds_max,
+                               max_steps=v.count(max_steps, "--max-steps", low=1),
+                               max_folds=v.count(max_folds, "--max-folds", low=1))
+
+
 @app.command("frequency-response")
 def frequency_response_cmd(
         speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
@@ -516,11 +533,23 @@ def frequency_response_cmd(
             None, "--phase", help="march: continuous (default: each run continues the gust "
             "phase of the previous one, as a gust generator does) | restart (each run starts "
             "at phase 0)"),
+        harmonics: Optional[int] = typer.Option(
+            None, "--harmonics", help="hb: a fixed number of harmonics H (default: chosen by "
+            "the harmonic criterion from 5, in steps of two)"),
+        max_harmonics: int = typer.Option(15, "--max-harmonics",
+                                          help="hb: the largest H the criterion may choose"),
+        step: float = typer.Option(0.1, "--step", help="hb: the continuation's first "
+                                   "arclength step (tip deflection over h and Hz)"),
+        max_steps: int = typer.Option(2000, "--max-steps",
+                                      help="hb: continuation steps before it stops"),
+        max_folds: int = typer.Option(20, "--max-folds",
+                                      help="hb: folds of the curve before it stops"),
         out: Optional[str] = typer.Option(None, "--out", help="NetCDF file."),
         plot: Optional[str] = typer.Option(None, "--plot", help="PNG file."),
         json_out: bool = JsonOption) -> None:
     """Tip RMS vs gust frequency: stepping the march up or down (each run from the previous
-    end), or the periodic solutions by harmonic balance and continuation (--method hb)."""
+    end), or the periodic solutions by harmonic balance and continuation (--method hb: the
+    step of --frequencies bounds the continuation's step in frequency, at most 0.3)."""
     from .. import inputs as v
     from ..errors import InputError
     from ..analyses.response import DIRECTIONS, PHASES, frequency_response
@@ -532,6 +561,9 @@ def frequency_response_cmd(
         if given:
             raise InputError(f"{', '.join(given)} appl{'ies' if len(given) == 1 else 'y'} to "
                             f"--method march; --method hb continues the whole curve")
+        settings = _hb_settings(f, step, max_steps, max_folds)
+        H = None if harmonics is None else v.count(harmonics, "--harmonics", low=1, high=41)
+        max_h = v.count(max_harmonics, "--max-harmonics", low=1, high=41)
     direction = "up" if direction is None else direction
     phase = "continuous" if phase is None else phase
     run_duration = 3.0 if run_duration is None else run_duration
@@ -552,17 +584,23 @@ def frequency_response_cmd(
             system = _model(c, progress).system(kind)
             progress.note("harmonic balance with pseudo-arclength continuation")
             curve = frequency_response_hb(system, U, a, float(f[0]), float(f[-1]),
-                                          amplitude_deg=amp, stability=kind == "rom")
+                                          amplitude_deg=amp, stability=kind == "rom",
+                                          n_harmonics=H, max_harmonics=max(max_h, H or 0),
+                                          settings=settings, progress=progress)
         data = curve.to_dict()
+        _warn(data, c)
         _write(out, lambda p: _netcdf(p, curve.to_xarray()), data, "out")
         _write(plot, lambda p: plot_periodic_curve(curve, p), data, "plot")
+        stopped = f"{curve.message}; the curve it reached is reported" + (
+            " and written" if out or plot else "")
         if json_out:
             emit(data)
-            return
+            return _outcome(curve.completed, stopped)
         folds = ", ".join(f"{d['frequency_hz']:.3f} Hz" for d in data["folds"]) or "none"
-        say(f"peak at {data['peak_frequency_hz']:.3f} Hz ({data['harmonics']} harmonics, "
-            f"{len(data['points'])} points); folds: {folds}")
-        return
+        say(f"peak at {data['peak_frequency_hz']:.3f} Hz ({data['harmonics']} harmonics"
+            f"{'' if curve.harmonics_converged else ', criterion not met'}, "
+            f"{len(data['points'])} points, {curve.steps} steps); folds: {folds}")
+        return _outcome(curve.completed, stopped)
     with Progress("frequency-response") as progress:
         model = _model(c, progress)
         _covers_statistics(model.lattice, U, T, "--run-duration")  # before the system's build

@@ -59,7 +59,8 @@ stability), :mod:`.lco` (the autonomous LCO branch); the continuation itself is
 
 from __future__ import annotations
 
-from .curves import _tip, frequency_response_hb, frequency_responses_hb  # noqa: F401
+from .curves import (DEFAULT_SETTINGS, _tip, frequency_response_hb,  # noqa: F401
+                     frequency_responses_hb)
 from .lco import lco_branch_hb, neimark_sacker_point, periodic_state
 from .operators import (DiscreteOperators, GustHarmonics, HarmonicBasis, discrete_operators,
                         gust_harmonics, harmonic_basis)
@@ -69,7 +70,7 @@ from .problems import (ForcedProblem, LcoProblem, forced_problem, harmonic_energ
 from .results import HarmonicConvergence, LcoBranch, PeriodicCurve
 
 __all__ = [
-    "frequency_response_hb", "frequency_responses_hb", "lco_branch_hb", "PeriodicCurve",
+    "DEFAULT_SETTINGS", "frequency_response_hb", "frequency_responses_hb", "lco_branch_hb", "PeriodicCurve",
     "LcoBranch", "HarmonicConvergence", "neimark_sacker_point", "periodic_state",
     "DiscreteOperators", "discrete_operators", "HarmonicBasis", "harmonic_basis",
     "ForcedProblem", "forced_problem", "LcoProblem", "lco_problem", "GustHarmonics",

@@ -15,6 +15,12 @@ from .problems import (ForcedProblem, _coordinate_scale, _tip, forced_problem, r
                        solve_forced, tip_statistics)
 from .results import HarmonicConvergence, PeriodicCurve, _frozen
 from ...runtime import blas_limited
+from ..continuation import ContinuationSettings
+
+#: The continuation's default step control for a forced curve (scaled variables: tip
+#: deflection over h, frequency in Hz).
+DEFAULT_SETTINGS = ContinuationSettings(ds=0.1, ds_max=0.3, max_steps=2000, max_folds=20)
+
 # ----------------------------------------------------------------------------- forced curve
 
 
@@ -26,25 +32,99 @@ def _top_energy(X: np.ndarray, tip: np.ndarray) -> float:
     return float(e[-2:].sum() / tot) if tot > 0 else 0.0
 
 
-def _forced_branch(problem: ForcedProblem, f_start: float, f_stop: float, settings, xs: float):
-    from ..continuation import continue_branch
-
+def _scaled_jacobian(problem: ForcedProblem, xs: float):
+    """(R, R_x, R_f) of the forced problem in the continuation's variables (x / xs, f Hz)."""
     def jac(u, f):
         r, J, dr = problem.jacobian(u * xs, 2 * np.pi * f)
         return r, J * xs, dr * 2 * np.pi
-
-    x0, _ = solve_forced(problem, 2 * np.pi * f_start)
-    return continue_branch(jac, x0 / xs, f_start, f_stop, settings)
+    return jac
 
 
-def _check_harmonics(system, speed, alpha0_deg, gust, H, x, f, tip, n_time):
-    """(rms_change, top_energy_fraction) at (x, f) comparing H with H + 2."""
-    n = system.n_modes
-    p2 = forced_problem(system, speed, alpha0_deg, gust, H + 2, n_time)
-    x2, _ = solve_forced(p2, 2 * np.pi * f, resize(x, n, H + 2))
+def _start(job, problem: ForcedProblem, f: float) -> np.ndarray:
+    """The periodic solution at the curve's first frequency f (Hz): Newton from the
+    linear solution, or, when that fails (a large response), the gust amplitudes raised
+    to theirs in four steps, each solve starting from the last."""
+    import dataclasses
+
+    from ...errors import ConvergenceError
+
+    omega = 2 * np.pi * f
+    try:
+        return solve_forced(problem, omega)[0]
+    except ConvergenceError as direct:
+        x = None
+        g = job.gust
+        for share in (0.25, 0.5, 0.75, 1.0):
+            scaled = dataclasses.replace(g, amplitude_deg=share * g.amplitude_deg,
+                                         second_amplitude_deg=share * g.second_amplitude_deg)
+            p = forced_problem(job.system, job.speed, job.alpha0_deg, scaled,
+                               problem.n_harmonics, job.n_time)
+            try:
+                x = solve_forced(p, omega, x)[0]
+            except ConvergenceError:
+                raise ConvergenceError(
+                    f"the curve's first point at {f:g} Hz could not be solved ({direct}; "
+                    f"also with the gust raised in steps, at {share:g} of its amplitude): "
+                    "try another start frequency or the march (--method march)") from None
+        return x
+
+
+def _forced_branch(job, problem: ForcedProblem, settings, xs: float, progress=None):
+    from ..continuation import continue_branch
+
+    f_start, f_stop = float(job.f_start), float(job.f_stop)
+    x0 = _start(job, problem, f_start)
+    return continue_branch(_scaled_jacobian(problem, xs), x0 / xs, f_start, f_stop, settings,
+                           progress=progress)
+
+
+def _padded(y: np.ndarray, n: int, n_harmonics: int) -> np.ndarray:
+    """[x; f] with x padded (zeros) to ``n_harmonics`` harmonics."""
+    return np.append(resize(y[:-1], n, n_harmonics), y[-1])
+
+
+def _raise_harmonics(job, H: int, point, xs: float):
+    """The point ``point`` (a BranchPoint of the H curve) solved with H + 2 harmonics:
+    (x (unscaled), f Hz, scaled tangent).
+
+    First by the corrector across the H curve's tangent (frequency free, regular at the
+    folds where the curve's peak often lies), then, if that fails, by Newton at the
+    point's fixed frequency.  Raises ConvergenceError when both fail."""
+    from ...errors import ConvergenceError
+    from ..continuation import ContinuationSettings, correct
+
+    n = job.system.n_modes
+    problem = forced_problem(job.system, job.speed, job.alpha0_deg, job.gust, H + 2,
+                             job.n_time)
+    jac = _scaled_jacobian(problem, xs)
+    y_ref = _padded(np.append(point.x, point.p), n, H + 2)
+    t_ref = _padded(point.tangent, n, H + 2)
+    t_ref /= np.linalg.norm(t_ref)
+    try:
+        y, t = correct(jac, y_ref, t_ref, ContinuationSettings(max_newton=30))
+        return y[:-1] * xs, float(y[-1]), t
+    except ConvergenceError as first:
+        try:
+            x, _ = solve_forced(problem, 2 * np.pi * point.p, resize(point.x * xs, n, H + 2))
+        except ConvergenceError:
+            raise first from None
+        from ..continuation import tangent
+        r, Jx, Jp = jac(x / xs, point.p)
+        return x, float(point.p), tangent(Jx, Jp, t_ref)
+
+
+def _check_harmonics(job, H: int, point, xs: float, tip: np.ndarray):
+    """Compare the H solution at ``point`` with H + 2: (rms_change, top_energy_fraction,
+    the H + 2 point as a BranchPoint in the scaled variables)."""
+    from ..continuation import BranchPoint
+
+    n = job.system.n_modes
+    x = point.x * xs
+    x2, f2, t2 = _raise_harmonics(job, H, point, xs)
     r1 = tip_statistics(x.reshape(-1, n), tip)[1]
     r2 = tip_statistics(x2.reshape(-1, n), tip)[1]
-    return (abs(r2 / r1 - 1) if r1 > 0 else 0.0), _top_energy(x.reshape(-1, n), tip)
+    change = abs(r2 / r1 - 1) if r1 > 0 else 0.0
+    return change, _top_energy(x.reshape(-1, n), tip), BranchPoint(x2 / xs, f2, t2, 0)
 
 
 @blas_limited
@@ -54,35 +134,52 @@ def frequency_response_hb(system, speed: float, alpha0_deg: float, f_start: floa
                           n_harmonics: int | None = None, rms_tol: float = 1e-3,
                           energy_tol: float = 1e-4, max_harmonics: int = 15,
                           stability: bool = True, stability_stride: int = 10, settings=None,
-                          n_time: int | None = None) -> PeriodicCurve:
+                          n_time: int | None = None, progress=None) -> PeriodicCurve:
     """Periodic tip response vs gust frequency by harmonic balance and pseudo-arclength
     continuation, with the stability of every point.
 
     Parameters
     ----------
-    system : an AeroelasticSystem (ROM or full order, nonlinear or not)
-    speed : airspeed, m/s; alpha0_deg : incidence, deg
-    f_start, f_stop : gust frequency range, Hz (continued from f_start; f_start > f_stop
-        continues downwards)
-    amplitude_deg, second_amplitude_deg, phase_deg : gust A1, A2 (deg) and phi12 (deg)
-        of a ``TwoHarmonic`` gust (A2 = 0: ``Harmonic``)
-    n_harmonics : fixed H; default: chosen by the criterion (module docstring), raised
+    system : a CoupledSystem (``model.system("rom")`` or ``"full"``, nonlinear or not)
+    speed : airspeed, m/s
+    alpha0_deg : incidence, deg
+    f_start : gust frequency the curve starts from, Hz
+    f_stop : gust frequency it ends at, Hz (f_start > f_stop continues downwards)
+    amplitude_deg : gust amplitude A1 of a ``TwoHarmonic`` gust, deg
+    second_amplitude_deg : its second amplitude A2, deg (A2 = 0: a ``Harmonic`` gust)
+    phase_deg : the phase phi12 of the second harmonic, deg
+    n_harmonics : fixed H; None chooses it by the criterion (module docstring), raised
         from 5 in steps of two up to ``max_harmonics``
-    rms_tol, energy_tol : the criterion (0.1 % RMS change, 1e-4 energy in the two
-        highest harmonics)
+    rms_tol : the criterion's relative change of the tip RMS between H and H + 2
+    energy_tol : the criterion's share of the energy in the two highest harmonics
+    max_harmonics : the largest H the criterion may raise to
     stability : label every point stable or not by Hill's method (:mod:`.floquet`; ROM
         sizes only: a CaseError names the size for the full-order lattice),
         evaluated at the ends of every fold-free segment and every ``stability_stride``-th
         point, a change of verdict inside a segment bisected to adjacent points
         (``floquet.stability_along``); False leaves ``stable`` all True and
         ``max_multiplier`` NaN
+    stability_stride : Hill's method on every this many points of a segment
     settings : :class:`.continuation.ContinuationSettings` in the scaled variables
-        (tip deflection over h, frequency in Hz); default ds = 0.1, ds_max = 0.3 and up
-        to 2000 points (the 2-25 Hz curve at 30 m/s, 1 deg, with its six folds, needs 403)
+        (tip deflection over h, frequency in Hz); default ``DEFAULT_SETTINGS``: ds = 0.1,
+        ds_max = 0.3, up to 2000 steps and 20 folds (the 2-25 Hz curve at 30 m/s, 1 deg,
+        with its six folds, needs 403 steps)
+    n_time : time samples per period of the cubic force (None: max(32, 4H + 4), free of
+        aliasing; at least 4H + 2)
+    progress : callable(step, max_steps, label), called every 25 continuation steps
+        (the CLI's progress line); None: silent
 
     Returns
     -------
     PeriodicCurve
+        ``completed`` False (``status`` "stopped") when the continuation stopped short of
+        f_stop: the curve then holds the points it reached and ``message`` says where, why
+        and what to try.  When the corrector fails short of f_stop and H is free, the curve
+        is continued again with H + 2 (up to ``max_harmonics``) and the further-reaching
+        run is kept.  A harmonic check that cannot be solved (the H + 2 solve at the peak,
+        corrected across the curve's tangent and then at fixed frequency) does not discard
+        the curve: it is kept, with ``convergence.converged`` False and the reason in
+        ``warnings``.
 
     Examples
     --------
@@ -91,7 +188,7 @@ def frequency_response_hb(system, speed: float, alpha0_deg: float, f_start: floa
     """
     job = _CurveJob(system, speed, alpha0_deg, f_start, f_stop, amplitude_deg,
                     second_amplitude_deg, phase_deg, n_harmonics, rms_tol, energy_tol,
-                    max_harmonics, bool(stability), stability_stride, settings, n_time)
+                    max_harmonics, bool(stability), stability_stride, settings, n_time, progress)
     branch = _curve_branch(job)
     return _curve(job, branch, _curve_stability(job, branch) if job.stability else None)
 
@@ -109,8 +206,11 @@ def frequency_responses_hb(system, conditions, f_start: float, f_stop: float,
 
     Parameters
     ----------
+    system : a CoupledSystem, as for :func:`frequency_response_hb`
     conditions : iterable of (speed m/s, alpha0 deg)
-    f_start, f_stop, options : as for :func:`frequency_response_hb`
+    f_start : as for :func:`frequency_response_hb`, Hz
+    f_stop : as for :func:`frequency_response_hb`, Hz
+    options : the other keywords of :func:`frequency_response_hb`, for every curve
 
     Returns
     -------
@@ -194,10 +294,9 @@ class _CurveJob:
     stability_stride: int
     settings: object
     n_time: int | None
+    progress: object = None
 
     def __post_init__(self):
-        from ..continuation import ContinuationSettings
-
         for name in ("speed", "f_start", "f_stop"):
             v = getattr(self, name)
             if not (isinstance(v, numbers.Real) and np.isfinite(v) and v > 0):
@@ -225,8 +324,9 @@ class _CurveJob:
                             f"this system ({system.aero.n_states} aerodynamic states): use the "
                             "ROM, or stability=False for the full-order curve")
         if self.settings is None:
-            object.__setattr__(self, "settings",
-                               ContinuationSettings(ds=0.1, ds_max=0.3, max_steps=2000))
+            object.__setattr__(self, "settings", DEFAULT_SETTINGS)
+        elif not isinstance(self.settings, ContinuationSettings):
+            raise CaseError(f"settings must be a ContinuationSettings; got {self.settings!r}")
 
     @property
     def gust(self) -> GustHarmonics:
@@ -245,49 +345,132 @@ class _CurveBranch:
     peak: int              # index of the largest RMS
     convergence: HarmonicConvergence
     branch: object         # the continuation's Branch (folds, message)
+    completed: bool        # the curve reached f_stop
+    message: str           # "completed", or where and why it stopped, and what to try
+    steps: int             # continuation steps over every H tried
+    warnings: tuple = ()   # where the curve leaves what the method verifies
+
+
+def _progress_callback(job, H: int):
+    """The continuation's progress as ``job.progress(step, max_steps, label)``, every 25
+    steps (None without a progress callback)."""
+    if job.progress is None:
+        return None
+    n = job.settings.max_steps
+
+    def report(step, f, n_folds):
+        if step % 25 == 0:
+            job.progress(step, n, f"H = {H}: {f:.3f} Hz, {n_folds} fold"
+                                  f"{'' if n_folds == 1 else 's'}")
+    return report
+
+
+def _reach(branch, f_start: float, f_stop: float) -> float:
+    """How far a branch got towards f_stop, as a fraction of the range."""
+    p = np.array([pt.p for pt in branch.points])
+    return float(np.max((p - f_start) / (f_stop - f_start)))
+
+
+def _continued(job, H: int, xs: float):
+    """The curve at H harmonics; when its corrector fails short of f_stop and H may still
+    rise, the curve again with H + 2 (the further-reaching one is kept): (H, branch, steps
+    of every run)."""
+    f0, f1 = float(job.f_start), float(job.f_stop)
+    steps = 0
+    best = None
+    while True:
+        problem = forced_problem(job.system, job.speed, job.alpha0_deg, job.gust, H,
+                                 job.n_time)
+        branch = _forced_branch(job, problem, job.settings, xs, _progress_callback(job, H))
+        steps += branch.steps
+        if best is None or _reach(branch, f0, f1) > _reach(best[1], f0, f1):
+            best = (H, branch)
+        stalled = (not branch.completed and branch.message.startswith("the corrector failed")
+                   and job.system.nonlinear)
+        if not stalled or job.n_harmonics is not None or H + 2 > job.max_harmonics:
+            return best[0], best[1], steps
+        H += 2
 
 
 def _curve_branch(job: _CurveJob) -> _CurveBranch:
     """Continue the curve, raising H at its peak until the criterion holds."""
-    system, speed, alpha0_deg, gust = job.system, job.speed, job.alpha0_deg, job.gust
+    from ...errors import ConvergenceError
+
+    system = job.system
     tip = _tip(system)
     xs = _coordinate_scale(system)
     n = system.n_modes
     H = 5 if job.n_harmonics is None else int(job.n_harmonics)
-    history = []
+    history, notes = [], []
+    steps = 0
+    whole = None  # (H, branch) of a curve that covered the range before H was raised
     while True:
-        problem = forced_problem(system, speed, alpha0_deg, gust, H, job.n_time)
-        branch = _forced_branch(problem, float(job.f_start), float(job.f_stop), job.settings,
-                                xs)
-        xsol = np.array([p.x * xs for p in branch.points])
-        freq = np.array([p.p for p in branch.points])
+        H, branch, k = _continued(job, H, xs)
+        steps += k
+        points = branch.points
+        xsol = np.array([p.x * xs for p in points])
+        freq = np.array([p.p for p in points])
         rms = np.array([tip_statistics(x.reshape(-1, n), tip)[1] for x in xsol])
         ipk = int(np.argmax(rms))
+        verified = True
         if not system.nonlinear:
             change, top = 0.0, _top_energy(xsol[ipk].reshape(-1, n), tip)
             history.append((H, change, top))
             break
-        # raise H at the peak point (fixed frequency) until the criterion holds
-        Hc, xc = H, xsol[ipk]
+        # raise H at the peak point until the criterion holds
+        Hc, pc = H, points[ipk]
+        change, top = np.nan, _top_energy(xsol[ipk].reshape(-1, n), tip)
         while True:
-            change, top = _check_harmonics(system, speed, alpha0_deg, gust, Hc, xc, freq[ipk],
-                                           tip, job.n_time)
+            try:
+                change, top, p2 = _check_harmonics(job, Hc, pc, xs, tip)
+            except ConvergenceError as exc:
+                verified = False
+                notes.append(f"harmonic convergence not verified at {pc.p:.4g} Hz: the "
+                             f"solve with H = {Hc + 2} did not converge ({exc})")
+                break
             history.append((Hc, change, top))
             ok = change < job.rms_tol and top < job.energy_tol
             if ok or job.n_harmonics is not None or Hc + 2 > job.max_harmonics:
                 break
-            xc, _ = solve_forced(forced_problem(system, speed, alpha0_deg, gust, Hc + 2,
-                                                job.n_time),
-                                 2 * np.pi * freq[ipk], resize(xc, n, Hc + 2))
-            Hc += 2
+            pc, Hc = p2, Hc + 2
         if Hc == H:
             break
+        if branch.completed:
+            whole = (H, branch)
         H = Hc  # rerun the curve once with the converged H
+    converged = bool(verified and change < job.rms_tol and top < job.energy_tol)
     conv = HarmonicConvergence(H, float(freq[ipk]), float(change), float(top), job.rms_tol,
-                               job.energy_tol,
-                               bool(change < job.rms_tol and top < job.energy_tol),
-                               tuple(history))
-    return _CurveBranch(H, xsol.reshape(len(xsol), 2 * H + 1, n), freq, rms, ipk, conv, branch)
+                               job.energy_tol, converged, tuple(history))
+    if verified and not converged and system.nonlinear:
+        notes.append(f"the harmonic criterion does not hold with H = {H} at "
+                     f"{freq[ipk]:.4g} Hz (RMS change {change:.2g} against {job.rms_tol:g}, "
+                     f"top-harmonic energy {top:.2g} against {job.energy_tol:g})" +
+                     ("" if job.n_harmonics is not None else
+                      f"; max_harmonics = {job.max_harmonics} reached"))
+    if branch.completed:
+        message = "completed"
+    else:
+        reached = float(freq[-1])
+        message = (f"the continuation with H = {H} stopped at {reached:.4g} Hz of "
+                   f"{float(job.f_stop):g} Hz after {steps} steps: {branch.message}; "
+                   f"try {_advice(branch.message)}")
+        if whole is not None:
+            message += (f" (with H = {whole[0]} the curve covered the range, but the "
+                        "harmonic criterion failed at its peak: n_harmonics = "
+                        f"{whole[0]} computes it)")
+    return _CurveBranch(H, xsol.reshape(len(xsol), 2 * H + 1, n), freq, rms, ipk, conv, branch,
+                        bool(branch.completed), message, steps, tuple(notes))
+
+
+def _advice(reason: str) -> str:
+    """What to try after the continuation stopped for ``reason``."""
+    if reason.startswith("reached the step limit"):
+        return "more steps (max_steps, --max-steps) or a larger step (--step)"
+    if "fold limit" in reason:
+        return ("the march (--method march): a curve that folds back this often is rarely "
+                "one periodic response; or a higher fold limit (--max-folds)")
+    return ("more harmonics (n_harmonics, --harmonics), a smaller step (--step), or the "
+            "march (--method march)")
 
 
 def _curve_stability(job: _CurveJob, curve: _CurveBranch,
@@ -329,5 +512,6 @@ def _curve(job: _CurveJob, curve: _CurveBranch, stability) -> PeriodicCurve:
         rms_deflection_over_thickness=_frozen(curve.rms / h), mean_deflection=_frozen(means),
         stable=_frozen(stable), max_multiplier=_frozen(mult), coefficients=_frozen(X),
         folds=folds, peak_frequency_hz=float(curve.freq[curve.peak]),
-        convergence=curve.convergence, message=curve.branch.message,
-        stability_computed=stability is not None))
+        convergence=curve.convergence, message=curve.message,
+        stability_computed=stability is not None, completed=curve.completed,
+        steps=curve.steps, warnings=curve.warnings))

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...errors import Outcome
 from ...results import describes
 from ...results import provenance
 # ----------------------------------------------------------------------------- results
@@ -42,8 +43,10 @@ class HarmonicConvergence:
     history: tuple
 
     def to_dict(self) -> dict:
+        """The JSON form (``rms_change`` None where the H + 2 solve did not converge)."""
         return {"harmonics": self.harmonics, "frequency_hz": self.frequency_hz,
-                "rms_change": self.rms_change, "top_energy_fraction": self.top_energy_fraction,
+                "rms_change": None if np.isnan(self.rms_change) else self.rms_change,
+                "top_energy_fraction": self.top_energy_fraction,
                 "rms_tol": self.rms_tol, "energy_tol": self.energy_tol,
                 "converged": self.converged,
                 "history": [{"harmonics": h, "rms_change": r, "top_energy_fraction": e}
@@ -51,7 +54,7 @@ class HarmonicConvergence:
 
 
 @dataclass(frozen=True, eq=False)
-class PeriodicCurve:
+class PeriodicCurve(Outcome):
     """Frequency-response curve of the periodic gust response, in continuation order.
 
     Attributes
@@ -72,7 +75,12 @@ class PeriodicCurve:
     folds : ((frequency_hz, rms_deflection_over_thickness), ...) located folds
     peak_frequency_hz : frequency of the largest RMS on the curve
     convergence : how H was chosen
-    message : why the continuation stopped
+    message : "completed", or where and why the continuation stopped and what to try
+    completed : the curve reached the end of its frequency range (``status``
+        "completed"); False: it holds the points it reached (``status`` "stopped")
+    steps : continuation steps taken (over every H tried)
+    warnings : where the curve leaves what the method verifies (the harmonic criterion
+        not met or not checked)
     """
 
     method: str
@@ -93,6 +101,20 @@ class PeriodicCurve:
     stability_computed: bool = True
     labels: object = None  # ModelLabels of the system that produced it
     case: object = None  # the case of that system
+    completed: bool = True
+    steps: int = 0
+    warnings: tuple = ()
+
+    @property
+    def status(self) -> str:
+        """"completed", or "stopped" when the continuation stopped short of the range's end
+        (the failure contract of :mod:`aeroplate.errors`)."""
+        return "completed" if self.completed else "stopped"
+
+    @property
+    def harmonics_converged(self) -> bool:
+        """Whether the harmonic criterion held (checked) at the curve's peak."""
+        return bool(self.convergence.converged)
 
     @describes()
     def to_xarray(self):
@@ -111,19 +133,30 @@ class PeriodicCurve:
                    "gust_amplitude_deg": float(self.amplitude_deg),
                    "peak_frequency_hz": float(self.peak_frequency_hz),
                    "folds_hz": ", ".join(f"{f:.4f}" for f, _ in self.folds),
-                   "message": self.message})
+                   "message": self.message, "completed": int(self.completed),
+                   "harmonics_converged": int(self.harmonics_converged),
+                   "steps": int(self.steps)})
         if self.case is not None:
             ds.attrs.update(provenance(self.case, self.labels))
+        if self.warnings:
+            ds.attrs["warnings"] = "\n".join(
+                [w for w in [ds.attrs.get("warnings")] if w] + list(self.warnings))
         return ds
 
     def to_dict(self) -> dict:
-        """The JSON form, with the labels of the model that produced it."""
+        """The JSON form, with the labels of the model that produced it (its ``warnings``
+        the model's and the curve's)."""
         out = self._plain_dict()
-        return out | ({} if self.labels is None else self.labels.to_dict())
+        labels = {} if self.labels is None else self.labels.to_dict()
+        warnings = list(labels.get("warnings", ())) + list(self.warnings)
+        return out | labels | {"warnings": warnings}
 
     def _plain_dict(self) -> dict:
         known = self.stability_computed
-        return {"method": self.method, "harmonics": int(self.harmonics),
+        return {"method": self.method, "status": self.status, "completed": self.completed,
+                "message": self.message, "harmonics": int(self.harmonics),
+                "harmonics_converged": self.harmonics_converged, "steps": int(self.steps),
+                "convergence": self.convergence.to_dict(),
                 "points": [{"frequency_hz": float(f), "rms_deflection_over_thickness": float(r),
                             "stable": bool(s) if known else None}
                            for f, r, s in zip(self.frequency_hz,
@@ -145,7 +178,8 @@ class LcoBranch:
     frequency_hz, stable, max_multiplier : per point, in continuation order
     coefficients : (n_points, 2H + 1, n)
     folds : ((speed, rms_deflection_over_thickness), ...)
-    message : why the continuation stopped; stability_computed : whether Hill's method ran
+    message : why the continuation stopped
+    stability_computed : whether Hill's method ran
     """
 
     method: str

@@ -1,0 +1,132 @@
+"""Harmonic balance on the cases users run: completion and time over a grid, beside the march.
+
+The grid: four cases (the default case, examples/cases/study-configuration.toml,
+examples/cases/rectangle-template-choices.toml and examples/cases/rectangle-recommended.toml)
+x U in {10, 20, 30} m/s x alpha0 in {0, 1, 2} deg x gust amplitude {0.5, 1.0} deg, each
+``aeroplate frequency-response --frequencies 2:40:1 --json`` run as a user runs it (a
+subprocess, one BLAS thread), with ``--method hb`` and, unless ``--hb-only``, with the
+march.  Every run's exit status, wall time, whether it covered the range (or where it
+stopped, and why), H, whether the harmonic criterion held, and the continuation's steps
+and folds go to a JSON file; the summary (completion by case, timings) to stdout, with the
+machine unit of benchmarks/_unit.py measured in the same run.
+
+    python benchmarks/bench_hb_grid.py [--out hb-grid.json] [--timeout 900] [--hb-only]
+        [--cases default,study,template,recommended]
+
+The models are built (and cached) before the timed runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _unit import machine_unit_s, settings  # noqa: E402
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "cases"
+CASES = {"default": None,
+         "study": EXAMPLES / "study-configuration.toml",
+         "template": EXAMPLES / "rectangle-template-choices.toml",
+         "recommended": EXAMPLES / "rectangle-recommended.toml"}
+SPEEDS = (10.0, 20.0, 30.0)
+ALPHAS = (0.0, 1.0, 2.0)
+GUSTS = (0.5, 1.0)
+FREQUENCIES = "2:40:1"
+#: the console script, as a user starts it
+AEROPLATE = str(Path(sys.executable).with_name("aeroplate"))
+ENV = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+       "MKL_NUM_THREADS": "1"}
+
+
+def _command(case, U, a, g, method):
+    cmd = [AEROPLATE, "--quiet", "frequency-response", "--speed", str(U),
+           "--alpha0-deg", str(a), "--gust-amplitude-deg", str(g), "--frequencies",
+           FREQUENCIES, "--method", method, "--json"]
+    return cmd + ([] if case is None else ["--case", str(case)])
+
+
+def _run(case, U, a, g, method, timeout):
+    t0 = time.perf_counter()
+    try:
+        p = subprocess.run(_command(case, U, a, g, method), capture_output=True, text=True,
+                           timeout=timeout, env=ENV)
+    except subprocess.TimeoutExpired:
+        return {"exit": None, "wall_s": time.perf_counter() - t0,
+                "message": f"timed out after {timeout:g} s"}
+    out = {"exit": p.returncode, "wall_s": time.perf_counter() - t0,
+           "stderr_last": (p.stderr.strip().splitlines() or [""])[-1]}
+    try:
+        d = json.loads(p.stdout)
+    except json.JSONDecodeError:
+        return out
+    if method == "hb":
+        f = [q["frequency_hz"] for q in d["points"]]
+        out.update(completed=d["completed"], message=d["message"], harmonics=d["harmonics"],
+                   harmonics_converged=d["harmonics_converged"], steps=d["steps"],
+                   folds=len(d["folds"]), reached_hz=max(f) if f else None,
+                   warnings=d["warnings"])
+    else:
+        out.update(completed=d.get("completed"), message=d.get("stopped") or d.get("message"),
+                   computed_hz=d.get("computed_hz"))
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="hb-grid.json")
+    ap.add_argument("--timeout", type=float, default=900.0)
+    ap.add_argument("--hb-only", action="store_true")
+    ap.add_argument("--cases", default=",".join(CASES))
+    args = ap.parse_args(argv)
+    names = args.cases.split(",")
+    for name in names:  # build (and cache) each model before the timed runs
+        subprocess.run([AEROPLATE, "--quiet", "frequency-response", "--speed", "10",
+                        "--frequencies", "4:5:1", "--method", "hb", "--json"] +
+                       ([] if CASES[name] is None else ["--case", str(CASES[name])]),
+                       capture_output=True, env=ENV)
+    unit = machine_unit_s()
+    methods = ("hb",) if args.hb_only else ("hb", "march")
+    rows = []
+    for name, U, a, g in itertools.product(names, SPEEDS, ALPHAS, GUSTS):
+        row = {"case": name, "speed": U, "alpha0_deg": a, "gust_deg": g}
+        for m in methods:
+            row[m] = _run(CASES[name], U, a, g, m, args.timeout)
+        rows.append(row)
+        h = row["hb"]
+        print(f"{name:12s} U={U:4.0f} a={a:3.0f} g={g:3.1f}  hb exit {h['exit']} "
+              f"{h['wall_s']:7.1f} s H={h.get('harmonics')} steps={h.get('steps')}"
+              + (f"  march exit {row['march']['exit']} {row['march']['wall_s']:6.1f} s"
+                 if "march" in row else ""), flush=True)
+        Path(args.out).write_text(json.dumps({"rows": rows, "unit_s": unit}, indent=1))
+    unit_end = machine_unit_s()
+    print(f"\nmachine unit {unit:.3f} s before, {unit_end:.3f} s after; settings "
+          f"{settings()}")
+    for name in names:
+        mine = [r for r in rows if r["case"] == name]
+        done = sum(r["hb"]["exit"] == 0 for r in mine)
+        stopped = sum(r["hb"]["exit"] == 1 for r in mine)
+        other = len(mine) - done - stopped
+        t = [r["hb"]["wall_s"] for r in mine]
+        line = (f"{name:12s} hb: {done}/{len(mine)} covered 2-40 Hz, {stopped} stopped "
+                f"(exit 1), {other} other; wall {min(t):.1f}-{max(t):.1f} s, "
+                f"total {sum(t):.0f} s")
+        if "march" in mine[0]:
+            tm = [r["march"]["wall_s"] for r in mine]
+            slower = sum(r["hb"]["wall_s"] > r["march"]["wall_s"] for r in mine)
+            line += (f"; march total {sum(tm):.0f} s, hb slower than the march in "
+                     f"{slower}/{len(mine)}")
+        print(line)
+    Path(args.out).write_text(json.dumps({"rows": rows, "unit_s": unit,
+                                          "unit_end_s": unit_end, "settings": settings()},
+                                         indent=1))
+
+
+if __name__ == "__main__":
+    main()
