@@ -10,7 +10,6 @@ discretization artifacts are drawn faint and dashed, never hidden
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Iterable
 
 import numpy as np
