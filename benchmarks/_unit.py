@@ -35,3 +35,19 @@ def settings() -> dict:
             "blas_threads_outside": runtime.current_blas_threads(),
             "numba_threads": int(numba.get_num_threads()),
             "load_average_1min": float(os.getloadavg()[0])}
+
+
+def report(times: dict) -> dict:
+    """Print the machine unit measured now, every ``*_s`` entry of ``times`` in that unit,
+    and the thread settings; return ``times`` with ``unit_s`` and the ``*_units`` added."""
+    unit = machine_unit_s()
+    out = dict(times, unit_s=unit)
+    parts = []
+    for key, value in times.items():
+        if key.endswith("_s") and isinstance(value, (int, float)):
+            out[key[:-2] + "_units"] = value / unit
+            parts.append(f"{key[:-2]} {value / unit:.4g}")
+    print(f"machine unit {unit:.3f} s (benchmarks/_unit.py, same run); in units: "
+          + ", ".join(parts))
+    print(f"settings {settings()}")
+    return out

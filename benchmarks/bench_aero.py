@@ -13,6 +13,13 @@ import time
 import numpy as np
 import scipy.linalg as sla
 
+import sys as _sys
+from pathlib import Path as _Path
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from _unit import report  # noqa: E402
+
+
 
 def best(fn, repeat=7, number=2000):
     times = []
@@ -58,4 +65,4 @@ def main() -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    report(main())

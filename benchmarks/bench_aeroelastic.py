@@ -10,6 +10,13 @@ import time
 
 import numpy as np
 
+import sys as _sys
+from pathlib import Path as _Path
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from _unit import report  # noqa: E402
+
+
 
 def main() -> dict:
     import aeroplate
@@ -61,4 +68,4 @@ def main() -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    report(main())

@@ -17,6 +17,13 @@ import time
 for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_k, "1")  # before numpy is imported (inside main)
 
+import sys as _sys
+from pathlib import Path as _Path
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from _unit import report  # noqa: E402
+
+
 
 def main(quick_only: bool = False, workers: int = 2) -> dict:
     import aeroplate
@@ -31,7 +38,7 @@ def main(quick_only: bool = False, workers: int = 2) -> dict:
             res = reproduce(case, ["all"], tmp, quick=quick, force=True, workers=workers)
             dt = time.perf_counter() - t0
         label = "quick" if quick else "full"
-        out[label] = dt
+        out[f"{label}_s"] = dt
         per = ", ".join(f"{k} {v:.1f}" for k, v in res.timings_s.items())
         print(f"reproduce all {'--quick' if quick else '       '}  {dt:7.1f} s on {workers} "
               f"process(es)   ({per})")
@@ -40,5 +47,10 @@ def main(quick_only: bool = False, workers: int = 2) -> dict:
 
 if __name__ == "__main__":
     args = sys.argv[1:]
-    main(quick_only="--quick-only" in args,
-         workers=int(args[args.index("--workers") + 1]) if "--workers" in args else 2)
+    res = main(quick_only="--quick-only" in args,
+               workers=int(args[args.index("--workers") + 1]) if "--workers" in args else 2)
+    res = report(res)
+    if "full_s" in res:
+        print(f"reproduce all / reproduce all --quick = {res['full_s'] / res['quick_s']:.2f} "
+              "(target <= 2.5); quick run "
+              f"{res['quick_units']:.1f} units (target <= 10)")

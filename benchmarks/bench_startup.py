@@ -18,6 +18,13 @@ import sys
 import tempfile
 import time
 
+import sys as _sys
+from pathlib import Path as _Path
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from _unit import report  # noqa: E402
+
+
 
 def wall(argv: list[str], env: dict, repeats: int) -> float:
     best = float("inf")
@@ -60,3 +67,4 @@ if __name__ == "__main__":
               f"({res['version_ratio']:.2f}x)")
         print(f"warm aeroplate static        {res['warm_static_s']:.3f} s  "
               f"({res['warm_static_ratio']:.2f}x, target <= 3x)")
+        report({k: v for k, v in res.items() if k.endswith("_s")})

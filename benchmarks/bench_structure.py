@@ -11,6 +11,13 @@ import os
 import tempfile
 import time
 
+import sys as _sys
+from pathlib import Path as _Path
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from _unit import report  # noqa: E402
+
+
 
 def main(repeats: int = 3) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
@@ -36,4 +43,4 @@ def main(repeats: int = 3) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    report(main())
