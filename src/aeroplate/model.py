@@ -30,6 +30,7 @@ from .aeroelastic import AERO_KINDS, CoupledSystem, StaticEquilibrium
 from .aeroelastic.statespace import full_order, reduced_order
 from .aeroelastic.system import reduced_aerodynamics
 from .analyses.branches import refined_case
+from .runtime import stage
 from .analyses.flutter import FlutterResult, StabilityPoint, flutter_study, stability
 from .analyses.lco_map import LcoMap, lco_map
 from .analyses.lco import LimitCycle, limit_cycle
@@ -62,7 +63,8 @@ class Model:
     def coupling(self) -> AeroelasticCoupling:
         """Mode shapes and slopes at the lattice's collocation and load points (disk-cached)."""
         def compute():
-            c = coupling(self.structure, self.lattice, self.case.geometry.planform_shape())
+            with stage("mode shapes at the lattice"):
+                c = coupling(self.structure, self.lattice, self.case.geometry.planform_shape())
             return {k: getattr(c, k) for k in COUPLING_FIELDS}
         a = cache.cached_arrays("coupling", self._key(*STRUCTURE_AND_LATTICE), compute,
                                 self.use_cache)
@@ -72,7 +74,8 @@ class Model:
     def aero_spectrum(self) -> AeroSpectrum:
         """Ordered-Schur eigen-structure of the lattice propagator (disk-cached)."""
         def compute():
-            sp = aero_spectrum(self.lattice)
+            with stage("aerodynamic spectrum (Schur form)"):
+                sp = aero_spectrum(self.lattice)
             return {k: getattr(sp, k) for k in SPECTRUM_FIELDS}
         a = cache.cached_arrays("aero-spectrum", self._key("geometry", "lattice"), compute,
                                 self.use_cache)
@@ -287,8 +290,9 @@ def _aero(model: Model, aero: str, n_aero_modes: int, rule: str):
         return full_order(model.aero_spectrum)
 
     def compute():
-        red = reduced_aerodynamics(model.aero_spectrum, model.lattice, model.coupling,
-                                   n_aero_modes, rule)
+        spectrum, lattice, shapes = model.aero_spectrum, model.lattice, model.coupling
+        with stage(f"aerodynamic ROM ({n_aero_modes} modes, {rule})"):
+            red = reduced_aerodynamics(spectrum, lattice, shapes, n_aero_modes, rule)
         return {k: np.asarray(getattr(red, k)) for k in ROM_FIELDS}
     sections = STRUCTURE_AND_LATTICE if rule == "participation" else ("geometry", "lattice")
     a = cache.cached_arrays("rom", f"{model.case.key(*sections)}|{n_aero_modes}|{rule}", compute,
@@ -338,7 +342,8 @@ def build(case: Case | None = None, use_cache: bool = True, warn: bool = True) -
     from .errors import AeroplateWarning
     for text in case.warnings() if warn else ():  # once per message (one CLI line)
         warnings.warn(text, AeroplateWarning, stacklevel=3)
-    return Model(case=case, structure=load_or_build(case, use_cache=use_cache),
-                 lattice=build_lattice(case.geometry.planform_shape(), case.lattice),
-                 use_cache=use_cache)
+    structure = load_or_build(case, use_cache=use_cache)
+    with stage("vortex lattice"):
+        lattice = build_lattice(case.geometry.planform_shape(), case.lattice)
+    return Model(case=case, structure=structure, lattice=lattice, use_cache=use_cache)
 

@@ -25,6 +25,7 @@ True
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import functools
 import os
 import signal
@@ -32,7 +33,7 @@ import threading
 
 __all__ = ["BLAS_THREADS_VARIABLE", "BLAS_ENVIRONMENT", "blas_threads", "blas_limited",
            "blas_limit", "current_blas_threads", "configure_environment", "usable_cpus",
-           "defer_stop", "sigint_ignored"]
+           "defer_stop", "sigint_ignored", "stage", "reporting_stages"]
 
 #: The one setting that overrides the policy: a whole number of BLAS threads.
 BLAS_THREADS_VARIABLE = "AEROPLATE_BLAS_THREADS"
@@ -200,3 +201,33 @@ def sigint_ignored():
                 # also over an exception of the start (then its context): the stop wins,
                 # and none is left pending for a later start
                 raise KeyboardInterrupt
+
+
+# ----------------------------------------------------------------------------- stages
+
+_STAGE_REPORTER = contextvars.ContextVar("aeroplate_stage_reporter", default=None)
+
+
+@contextlib.contextmanager
+def stage(name: str):
+    """Time one stage of a long computation (a model build's mesh, modes, Schur form, ...)
+    and report ``(name, seconds)`` to the reporter of :func:`reporting_stages`, if any,
+    when it ends.  Nothing is reported for a stage that raises."""
+    import time
+
+    t0 = time.perf_counter()
+    yield
+    report = _STAGE_REPORTER.get()
+    if report is not None:
+        report(name, time.perf_counter() - t0)
+
+
+@contextlib.contextmanager
+def reporting_stages(callback):
+    """Within the block, every :func:`stage` that ends calls ``callback(name, seconds)``
+    (the command line's progress lines)."""
+    token = _STAGE_REPORTER.set(callback)
+    try:
+        yield
+    finally:
+        _STAGE_REPORTER.reset(token)

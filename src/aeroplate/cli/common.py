@@ -95,13 +95,24 @@ class Progress:
     Called as ``progress(i, n, label)`` before step i of n; silent with --quiet.
     """
 
+    #: stages of a model build shorter than this (s) are not listed
+    STAGE_MIN_S = 0.2
+
     def __init__(self, title: str):
         self.title = title
         self.bar = None
         self.task = None
         self.enabled = not _STATE["quiet"]
+        self._stages = None
+
+    def _stage(self, name: str, seconds: float) -> None:
+        if seconds >= self.STAGE_MIN_S:
+            self.note(f"{name}: {seconds:.1f} s")
 
     def __enter__(self):
+        from ..runtime import reporting_stages
+        self._stages = reporting_stages(self._stage)
+        self._stages.__enter__()
         if self.enabled and sys.stderr.isatty():
             from rich.console import Console
             from rich.progress import (BarColumn, Progress as Bar, TextColumn,
@@ -138,6 +149,8 @@ class Progress:
     def __exit__(self, *exc):
         if self.bar is not None:
             self.bar.__exit__(*exc)
+        if self._stages is not None:
+            self._stages.__exit__(*exc)
         return False
 
 

@@ -25,7 +25,7 @@ from ..errors import CaseError
 from ..geometry import ClampSegment
 from . import fe, vonkarman
 from .mesh import MeshSpec, clamped_facets, graded_mesh
-from ..runtime import blas_limited
+from ..runtime import blas_limited, stage
 
 # Any positive modulus gives the same mode shapes; frequencies scale with sqrt(E).
 _PROVISIONAL_MODULUS = 3.3e9
@@ -255,32 +255,36 @@ def build_structure(case: Case, clamps: tuple[ClampSegment, ...] | None = None,
     """
     t0 = time.perf_counter()
     g, mat, md = case.geometry, case.material, case.modes
-    mesh, facets = plate_mesh(case, clamps)
+    with stage("mesh"):
+        mesh, facets = plate_mesh(case, clamps)
     E0 = _PROVISIONAL_MODULUS if mat.calibrate else float(mat.youngs_modulus)
-    lin, basis = bending_modes(mesh, facets, case.fe.element, E0, mat.poisson_ratio,
-                               mat.density, g.thickness, md.n_bending)
+    with stage(f"bending modes ({md.n_bending})"):
+        lin, basis = bending_modes(mesh, facets, case.fe.element, E0, mat.poisson_ratio,
+                                   mat.density, g.thickness, md.n_bending)
     E = resolve_modulus(case, lin.frequencies_hz[0], E0)
     omega = lin.omega * np.sqrt(E / E0)
 
-    ubasis = fe.inplane_basis(mesh, like=basis)
-    Ku = fe.membrane_stiffness(ubasis, E, mat.poisson_ratio, g.thickness)
-    Mu = fe.mass(ubasis, mat.density * g.thickness)
-    ufree = fe.free_dofs(ubasis.N, fe.inplane_fixed_dofs(ubasis, facets))
-    if md.n_inplane >= ufree.size - 1:
-        raise CaseError(f"modes.n_inplane must be below the {ufree.size - 1} free in-plane dofs "
-                        f"of this mesh; got {md.n_inplane}")
-    ulu = fe.factorize(Ku, ufree)
-    uomega, umodes = fe.generalized_modes(Ku, Mu, ufree, md.n_inplane, stiffness_factor=ulu)
+    with stage(f"in-plane modes ({md.n_inplane})"):
+        ubasis = fe.inplane_basis(mesh, like=basis)
+        Ku = fe.membrane_stiffness(ubasis, E, mat.poisson_ratio, g.thickness)
+        Mu = fe.mass(ubasis, mat.density * g.thickness)
+        ufree = fe.free_dofs(ubasis.N, fe.inplane_fixed_dofs(ubasis, facets))
+        if md.n_inplane >= ufree.size - 1:
+            raise CaseError(f"modes.n_inplane must be below the {ufree.size - 1} free in-plane "
+                            f"dofs of this mesh; got {md.n_inplane}")
+        ulu = fe.factorize(Ku, ufree)
+        uomega, umodes = fe.generalized_modes(Ku, Mu, ufree, md.n_inplane, stiffness_factor=ulu)
 
-    pairs, e, c = vonkarman.pair_strains(vonkarman.slope_fields(basis, lin.modes))
-    S, f = vonkarman.membrane_pair_terms(ubasis, e, fe.plane_stress_voigt(E, mat.poisson_ratio),
-                                         g.thickness)
-    n = md.n_bending
-    integrals = fe.unit_load(basis) @ lin.modes
-    cubic_modal = vonkarman.cubic_stiffness(S - vonkarman.condense_modal(umodes, uomega, f),
-                                            pairs, c, n, "inplane-modes", md.n_inplane)
-    cubic_full = vonkarman.cubic_stiffness(S - vonkarman.condense_full(ulu, ufree, f),
-                                           pairs, c, n, "full", 0)
+    with stage("von Karman coefficients and condensation"):
+        pairs, c, S, f = vonkarman.membrane_pair_terms(
+            ubasis, vonkarman.slope_fields(basis, lin.modes),
+            fe.plane_stress_voigt(E, mat.poisson_ratio), g.thickness)
+        n = md.n_bending
+        integrals = fe.unit_load(basis) @ lin.modes
+        cubic_modal = vonkarman.cubic_stiffness(S - vonkarman.condense_modal(umodes, uomega, f),
+                                                pairs, c, n, "inplane-modes", md.n_inplane)
+        cubic_full = vonkarman.cubic_stiffness(S - vonkarman.condense_full(ulu, ufree, f),
+                                               pairs, c, n, "full", 0)
     return StructuralModel(
         mesh_points=_readonly(mesh.p), mesh_triangles=_readonly(mesh.t),
         element=case.fe.element, youngs_modulus=float(E), poisson_ratio=mat.poisson_ratio,

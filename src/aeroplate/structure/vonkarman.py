@@ -127,8 +127,14 @@ def slope_fields(bending_basis: skfem.CellBasis, modes: np.ndarray) -> np.ndarra
                     axis=1)
 
 
-def pair_strains(slopes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def pair_strains(slopes: np.ndarray, points: slice = slice(None),
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Voigt strains e_p of the mode pairs at the quadrature points.
+
+    Parameters
+    ----------
+    slopes : (2, n_modes, n_elements, n_qp) from :func:`slope_fields`
+    points : the quadrature points (flattened element x point index) to form them at
 
     Returns
     -------
@@ -138,24 +144,26 @@ def pair_strains(slopes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
     """
     n = slopes.shape[1]
     pairs = monomial_index(n, 2)
-    gx = slopes[0].reshape(n, -1)
-    gy = slopes[1].reshape(n, -1)
+    gx = slopes[0].reshape(n, -1)[:, points]
+    gy = slopes[1].reshape(n, -1)[:, points]
     j, k = pairs[:, 0], pairs[:, 1]
     e = np.stack([(gx[j] * gx[k]).T, (gy[j] * gy[k]).T, (gx[j] * gy[k] + gy[j] * gx[k]).T])
     c = np.where(j == k, 0.5, 1.0)
     return pairs, e, c
 
 
-def strain_operator(inplane_basis: skfem.CellBasis) -> tuple[sp.csr_matrix, ...]:
-    """Sparse maps from in-plane dofs to (eps_xx, eps_yy, gamma_xy) at the quadrature points."""
+def strain_operator(inplane_basis: skfem.CellBasis, elements: slice = slice(None),
+                    ) -> tuple[sp.csr_matrix, ...]:
+    """Sparse maps from in-plane dofs to (eps_xx, eps_yy, gamma_xy) at the quadrature points
+    of ``elements`` (rows: element by element, point by point within each)."""
     b = inplane_basis
-    nel, nqp = b.dx.shape
+    nel, nqp = b.dx[elements].shape
     rows = np.arange(nel * nqp).reshape(nel, nqp)
     out = []
     for comp in ("xx", "yy", "xy"):
         data, r, cidx = [], [], []
         for i in range(b.Nbfun):
-            g = b.basis[i][0].grad  # (component, derivative, nel, nqp)
+            g = b.basis[i][0].grad[..., elements, :]  # (component, derivative, nel, nqp)
             if comp == "xx":
                 val = g[0, 0]
             elif comp == "yy":
@@ -164,21 +172,51 @@ def strain_operator(inplane_basis: skfem.CellBasis) -> tuple[sp.csr_matrix, ...]
                 val = g[0, 1] + g[1, 0]
             data.append(val.ravel())
             r.append(rows.ravel())
-            cidx.append(np.repeat(b.element_dofs[i], nqp))
+            cidx.append(np.repeat(b.element_dofs[i][elements], nqp))
         out.append(sp.coo_matrix((np.concatenate(data), (np.concatenate(r), np.concatenate(cidx))),
                                  shape=(nel * nqp, b.N)).tocsr())
     return tuple(out)
 
 
-def membrane_pair_terms(inplane_basis: skfem.CellBasis, pair_e: np.ndarray, voigt: np.ndarray,
-                        thickness: float) -> tuple[np.ndarray, np.ndarray]:
-    """S (n_pairs, n_pairs) and the in-plane loads f (n_dofs, n_pairs) of the pair strains."""
+#: Elements per block when the pair terms are summed: the strains and stresses of a block
+#: (2 x 3 x points x pairs floats) and its strain operator stay near 50 MB at 55 pairs.
+PAIR_BLOCK_ELEMENTS = 4_000
+
+
+def membrane_pair_terms(inplane_basis: skfem.CellBasis, slopes: np.ndarray, voigt: np.ndarray,
+                        thickness: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                   np.ndarray]:
+    """The membrane terms of the mode-pair strains, summed over blocks of quadrature points.
+
+    Parameters
+    ----------
+    inplane_basis : the in-plane basis (its quadrature points are those of ``slopes``)
+    slopes : (2, n_modes, n_elements, n_qp) from :func:`slope_fields`
+    voigt : (3, 3) plane-stress matrix, Pa
+    thickness : m
+
+    Returns
+    -------
+    pairs : (n_pairs, 2) int, j <= k
+    c : (n_pairs,) the factors c_p (1/2 on the diagonal)
+    S : (n_pairs, n_pairs) the pair-strain energy matrix
+    f : (n_dofs, n_pairs) the in-plane loads of the pair strains
+    """
+    nel, nqp = inplane_basis.dx.shape
     w = thickness * inplane_basis.dx.ravel()
-    stress = np.tensordot(voigt, pair_e, axes=(1, 0)) * w[None, :, None]
-    S = sum(pair_e[a].T @ stress[a] for a in range(3))
-    Bxx, Byy, Bxy = strain_operator(inplane_basis)
-    f = Bxx.T @ stress[0] + Byy.T @ stress[1] + Bxy.T @ stress[2]
-    return 0.5 * (S + S.T), np.asarray(f)
+    pairs, _, c = pair_strains(slopes, slice(0, 0))
+    S = np.zeros((len(pairs), len(pairs)))
+    f = np.zeros((inplane_basis.N, len(pairs)))
+    for start in range(0, nel, PAIR_BLOCK_ELEMENTS):
+        elements = slice(start, min(start + PAIR_BLOCK_ELEMENTS, nel))
+        points = slice(elements.start * nqp, elements.stop * nqp)
+        e = pair_strains(slopes, points)[1]
+        stress = np.tensordot(voigt, e, axes=(1, 0)) * w[None, points, None]
+        B = strain_operator(inplane_basis, elements)
+        for a in range(3):
+            S += e[a].T @ stress[a]
+            f += B[a].T @ stress[a]
+    return pairs, c, 0.5 * (S + S.T), f
 
 
 def condense_full(stiffness_factor: spla.SuperLU, free: np.ndarray, f: np.ndarray) -> np.ndarray:
