@@ -158,13 +158,59 @@ def sign_normalize(vectors: np.ndarray, reference_rows: np.ndarray) -> np.ndarra
     return v * signs
 
 
-def factorize(K, free: np.ndarray) -> spla.SuperLU:
-    """Sparse LU factors of K restricted to the free dofs."""
-    return spla.splu(K[free][:, free].tocsc())
+@dataclass(frozen=True, eq=False)
+class StiffnessFactor:
+    """Sparse Cholesky factors of a symmetric positive-definite stiffness on its free dofs.
+
+    CHOLMOD (through ``cholespy``, which carries its own reference BLAS: the same bits on
+    every CPU kernel and thread count) with its fill-reducing ordering.  On the default
+    case's bending and in-plane stiffness a solve took 1.2 and 10.5 ms against SuperLU's
+    11.2 and 45 ms with its default ordering, the factorization 0.19 and 0.55 s against
+    0.24 and 1.19 s.
+    """
+
+    solver: object
+    size: int
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """K^-1 b for b of shape (size,) or (size, k)."""
+        b = np.asarray(b, dtype=float)
+        rhs = np.ascontiguousarray(b.reshape(self.size, -1))
+        x = np.zeros_like(rhs)
+        self.solver.solve(rhs, x)
+        return x.reshape(b.shape)
+
+
+def factorize(K, free: np.ndarray) -> StiffnessFactor:
+    """Cholesky factors of K restricted to the free dofs; a K that is not positive
+    definite there (a structure the clamp does not restrain) is a ConvergenceError."""
+    import os
+    import sys
+
+    from cholespy import CholeskySolverD, MatrixType
+
+    A = K[free][:, free].tocoo()
+    n = A.shape[0]
+    # CHOLMOD prints its warnings on the C-level standard output, which belongs to the
+    # JSON of the command line: point it at standard error while factorizing
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        solver = CholeskySolverD(n, A.row.astype(np.int32), A.col.astype(np.int32),
+                                 A.data.astype(np.float64), MatrixType.COO)
+    except ValueError as exc:
+        raise ConvergenceError(f"the stiffness is not positive definite on the free dofs "
+                               f"({exc}): the structure is not restrained (check the clamp)"
+                               ) from None
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+    return StiffnessFactor(solver, n)
 
 
 def generalized_modes(K, M, free: np.ndarray, n_modes: int,
-                      stiffness_factor: spla.SuperLU | None = None):
+                      stiffness_factor: StiffnessFactor | None = None):
     """Lowest n_modes of K phi = omega^2 M phi on the free dofs (shift-invert about 0).
 
     ``stiffness_factor`` (from :func:`factorize`) is reused when given.
@@ -180,7 +226,7 @@ def generalized_modes(K, M, free: np.ndarray, n_modes: int,
     if n_modes >= n_free - 1:
         raise CaseError(f"the mesh has {n_free} free dofs; cannot extract {n_modes} modes "
                         "(expected fewer modes or a finer mesh)")
-    lu = stiffness_factor if stiffness_factor is not None else spla.splu(Kf)
+    lu = stiffness_factor if stiffness_factor is not None else factorize(K, free)
     OPinv = spla.LinearOperator(Kf.shape, matvec=lu.solve, dtype=float)
     # A fixed start vector: ARPACK's default is random (a seed that advances with every
     # call in the process), so two builds of one model would differ by round-off.

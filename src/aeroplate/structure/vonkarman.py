@@ -219,8 +219,9 @@ def membrane_pair_terms(inplane_basis: skfem.CellBasis, slopes: np.ndarray, voig
     return pairs, c, 0.5 * (S + S.T), f
 
 
-def condense_full(stiffness_factor: spla.SuperLU, free: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """P = f^T K^-1 f with the full in-plane stiffness (LU factors on the free dofs)."""
+def condense_full(stiffness_factor, free: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """P = f^T K^-1 f with the full in-plane stiffness (``fe.StiffnessFactor`` of the free
+    dofs)."""
     ff = f[free]
     lu = stiffness_factor
     P = ff.T @ lu.solve(ff)
