@@ -467,11 +467,20 @@ def test_a_curve_file_carries_its_case_and_version(rom, fold_curve, tmp_path):
 
 
 def test_a_failed_harmonic_check_keeps_the_curve(rom, monkeypatch):
-    # The H + 2 solve at the peak is made to fail: the continued curve is kept (it covered
-    # its range), with the harmonic criterion reported as not verified, not discarded.
+    # The H + 2 solve at the peak is made to fail: the check falls back on the whole H + 2
+    # curve, whose peak RMS against the H curve's is the RMS change (computed here from the
+    # two curves continued separately); when that fallback fails too, the continued curve
+    # is kept (it covered its range) with the criterion reported as not verified.
     def fail(*args, **kwargs):
         raise ConvergenceError("injected")
     monkeypatch.setattr(hb.curves, "_raise_harmonics", fail)
+    c = hb.frequency_response_hb(rom, SPEED, 0.0, 11.8, 12.8, n_harmonics=5, stability=False)
+    c7 = hb.frequency_response_hb(rom, SPEED, 0.0, 11.8, 12.8, n_harmonics=7, stability=False)
+    expected = abs(c7.rms_deflection_over_thickness.max() /
+                   c.rms_deflection_over_thickness.max() - 1)
+    assert c.completed and c.convergence.rms_change == pytest.approx(expected, rel=1e-9)
+    assert c.steps == len(c.frequency_hz) - 1 + len(c7.frequency_hz) - 1
+    monkeypatch.setattr(hb.curves, "_check_by_curve", lambda *args: None)
     c = hb.frequency_response_hb(rom, SPEED, 0.0, 11.8, 12.8, stability=False)
     assert c.completed and c.status == "completed" and c.harmonics == 5
     assert not c.harmonics_converged and np.isnan(c.convergence.rms_change)

@@ -401,12 +401,14 @@ def _curve_branch(job: _CurveJob) -> _CurveBranch:
     xs = _coordinate_scale(system)
     n = system.n_modes
     H = 5 if job.n_harmonics is None else int(job.n_harmonics)
-    history, notes = [], []
-    steps = 0
+    history = []
     whole = None  # (H, branch) of a curve that covered the range before H was raised
+    curves: dict = {}  # H -> (H, branch, steps) of every curve continued
     while True:
-        H, branch, k = _continued(job, H, xs)
-        steps += k
+        if H not in curves:
+            curves[H] = _continued(job, H, xs)
+        H, branch, _ = curves[H]
+        notes = []  # of this H's check only
         points = branch.points
         xsol = np.array([p.x * xs for p in points])
         freq = np.array([p.p for p in points])
@@ -424,10 +426,16 @@ def _curve_branch(job: _CurveJob) -> _CurveBranch:
             try:
                 change, top, p2 = _check_harmonics(job, Hc, pc, xs, tip)
             except ConvergenceError as exc:
-                verified = False
-                notes.append(f"harmonic convergence not verified at {pc.p:.4g} Hz: the "
-                             f"solve with H = {Hc + 2} did not converge ({exc})")
-                break
+                # the H + 2 solve at the point failed: compare with the whole H + 2 curve's
+                # peak instead (its continuation reaches the peak from the start)
+                checked = _check_by_curve(job, Hc, pc, xs, tip, curves)
+                if checked is None:
+                    verified = False
+                    notes.append(f"harmonic convergence not verified at {pc.p:.4g} Hz: the "
+                                 f"solve with H = {Hc + 2} did not converge ({exc}), nor did "
+                                 f"the curve with H = {Hc + 2} cover the range")
+                    break
+                change, top, p2 = checked
             history.append((Hc, change, top))
             ok = change < job.rms_tol and top < job.energy_tol
             if ok or job.n_harmonics is not None or Hc + 2 > job.max_harmonics:
@@ -438,6 +446,7 @@ def _curve_branch(job: _CurveJob) -> _CurveBranch:
         if branch.completed:
             whole = (H, branch)
         H = Hc  # rerun the curve once with the converged H
+    steps = sum(k for _, _, k in curves.values())
     converged = bool(verified and change < job.rms_tol and top < job.energy_tol)
     conv = HarmonicConvergence(H, float(freq[ipk]), float(change), float(top), job.rms_tol,
                                job.energy_tol, converged, tuple(history))
@@ -460,6 +469,24 @@ def _curve_branch(job: _CurveJob) -> _CurveBranch:
                         f"{whole[0]} computes it)")
     return _CurveBranch(H, xsol.reshape(len(xsol), 2 * H + 1, n), freq, rms, ipk, conv, branch,
                         bool(branch.completed), message, steps, tuple(notes))
+
+
+def _check_by_curve(job, H: int, point, xs: float, tip: np.ndarray, curves: dict):
+    """The harmonic check against the whole curve with H + 2 harmonics (continued, and kept
+    in ``curves``): (rms_change of its peak RMS against the RMS at ``point``, top-energy
+    fraction at ``point``, its peak point), or None when that curve stops short."""
+    n = job.system.n_modes
+    if H + 2 not in curves:
+        curves[H + 2] = _continued(job, H + 2, xs)
+    H2, branch, _ = curves[H + 2]
+    if H2 != H + 2 or not branch.completed:
+        return None
+    rms2 = [tip_statistics((p.x * xs).reshape(-1, n), tip)[1] for p in branch.points]
+    i2 = int(np.argmax(rms2))
+    x = point.x * xs
+    r1 = tip_statistics(x.reshape(-1, n), tip)[1]
+    change = abs(rms2[i2] / r1 - 1) if r1 > 0 else 0.0
+    return change, _top_energy(x.reshape(-1, n), tip), branch.points[i2]
 
 
 def _advice(reason: str) -> str:
