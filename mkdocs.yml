@@ -36,6 +36,7 @@ nav:
   - Correlation with measurements: measurements.md
   - Design gusts and turbulence: design-gusts.md
   - Parameter sweeps: sweeps.md
+  - Reference figures: figures.md
   - Model-choice sensitivity: model-choices.md
   - Batched march: batched-march.md
   - Python API:

@@ -32,6 +32,38 @@ def finish(fig, path: str | Path, dpi: int = 100) -> Path:
     return save(fig, path, dpi)
 
 
+def plain_axes(fig):
+    """Turn off the offset and the shared multiplier of every linear axis of ``fig``
+    ("1e-8 + 2.098", "1e-5"): an axis shows its values as they are on every tick, so that
+    round-off is never drawn magnified as a signal and no scale hides in a corner."""
+    from matplotlib.ticker import ScalarFormatter
+
+    for ax in fig.get_axes():
+        for axis in (ax.xaxis, ax.yaxis):
+            formatter = axis.get_major_formatter()
+            if isinstance(formatter, ScalarFormatter):
+                formatter.set_useOffset(False)
+                formatter.set_scientific(False)
+    return fig
+
+
+#: A signal whose peak-to-peak variation is at most this fraction of its size (its largest
+#: magnitude, or 1) is drawn as a constant: the march's Newton tolerance (1e-10 per step)
+#: leaves variations of that order in a response that does not change.
+CONSTANT_SIGNAL = 1e-6
+
+
+def is_constant(y) -> bool:
+    """Whether the finite values of ``y`` vary by at most CONSTANT_SIGNAL of their size."""
+    import numpy as np
+
+    y = np.asarray(y, dtype=float)
+    y = y[np.isfinite(y)]
+    if y.size == 0:
+        return True
+    return float(np.ptp(y)) <= CONSTANT_SIGNAL * max(float(np.max(np.abs(y))), 1.0)
+
+
 #: The figure formats a plot is written in, by the file's suffix (any other suffix: PNG).
 PLOT_FORMATS = ("png", "pdf", "svg")
 
@@ -44,6 +76,7 @@ def save(fig, path: str | Path, dpi: int = 100, bbox_inches: str | None = None) 
     fmt = out.suffix.lstrip(".").lower()
     # atomically, through the package's one writer; a figure of :func:`figure` holds no
     # pyplot state, so there is nothing to close
+    plain_axes(fig)
     write_figure(out, fig, dpi=dpi, format=fmt if fmt in PLOT_FORMATS else "png",
                  bbox_inches=bbox_inches)
     return out

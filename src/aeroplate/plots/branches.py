@@ -184,17 +184,32 @@ def plot_boundaries(scans, path=None):
     """Flutter onset speed and frequency versus alpha0, one curve per branch family.
 
     Physical families solid, artifacts dashed and faint (F2 of the reference studies).
+    Every alpha0 scanned appears: where no physical onset lies in the scanned speeds, a
+    marker "stable to U_max" sits at the top of the range, so that "stable" is told apart
+    from "not computed".
     """
+    scans = sorted(_as_list(scans), key=lambda s: s.alpha0_deg)
     fig = _figure(8.0, 3.6)
     au, af = fig.subplots(1, 2)
     colours = {"modes 1-3": "C0", "modes 4-6": "C1", "modes 7+": "C3"}
-    for cur in boundary_curves(_as_list(scans)):
+    for cur in boundary_curves(scans):
         st = {"alpha": ARTIFACT_ALPHA if cur["artifact"] else PHYSICAL_ALPHA,
               "linestyle": "--" if cur["artifact"] else "-", "marker": "o", "ms": 3,
               "color": colours[cur["family"]]}
         lab = cur["family"] + (" (artifact)" if cur["artifact"] else "")
         au.plot(cur["alpha0_deg"], cur["speed_m_s"], label=lab, **st)
         af.plot(cur["alpha0_deg"], cur["frequency_hz"], label=lab, **st)
+    stable = [(s.alpha0_deg, float(np.max(s.speeds))) for s in scans
+              if s.first_physical_onset is None and len(s.speeds)]
+    if stable:
+        top = max(u for _, u in stable)
+        au.plot([a for a, _ in stable], [u for _, u in stable], "^", color="0.35", ms=6,
+                linestyle="none", label=f"no physical onset: stable to U_max = {top:g} m/s")
+    alphas = [s.alpha0_deg for s in scans]
+    if alphas:
+        pad = 0.05 * max(max(alphas) - min(alphas), 1.0)
+        for ax in (au, af):
+            ax.set_xlim(min(alphas) - pad, max(alphas) + pad)
     au.set_xlabel("alpha0 (deg)")
     au.set_ylabel("onset speed (m/s)")
     af.set_xlabel("alpha0 (deg)")
@@ -238,28 +253,61 @@ def plot_lco_map(maps, path=None):
     return _save(fig, path)
 
 
-def plot_lco_amplitude_map(maps, path=None):
+#: Markers of the LCO amplitude map for the points that carry no amplitude on the colour
+#: scale, by status.
+LCO_STATUS_MARKERS = {"decayed": ("o", "no limit cycle (decayed)"),
+                      "not settled": ("D", "not settled"),
+                      "diverged": ("x", "diverged"), "static lost": ("+", "static lost")}
+
+
+def plot_lco_amplitude_map(maps, path=None, onsets=None):
     """LCO amplitude over (airspeed, alpha0): one LcoMap per alpha0, up-stepping points.
 
-    Drawn as coloured markers (tip RMS / h); diverged points as x (F4-style map).
+    The settled limit cycles are coloured squares on one colour scale shared by every
+    alpha0 (0 to the largest amplitude of the figure, one colour bar); decayed runs (no
+    limit cycle), unsettled, diverged and lost points have markers of their own, outside
+    the scale.  ``onsets``, {alpha0: onset speed (m/s) or None}, draws the flutter
+    boundaries beside them (a bar at each onset; None: no onset in the scanned speeds).
     """
+    from matplotlib.colors import Normalize
+
     maps = sorted(_as_list(maps), key=lambda m: m.alpha0_deg)
-    fig = _figure(6.0, 4.0)
+    fig = _figure(6.5, 4.0)
     ax = fig.subplots()
-    sc = None
+    rows = []
     for m in maps:
         pts = [p for p in m.points if p.direction == "up"] or list(m.points)
-        ok = [p for p in pts if p.tip_rms_over_thickness is not None]
-        if ok:
-            sc = ax.scatter([p.speed for p in ok], [m.alpha0_deg] * len(ok),
-                            c=[p.tip_rms_over_thickness for p in ok], cmap="magma_r", s=40,
-                            marker="s", vmin=0.0)
-        bad = [p.speed for p in pts if p.tip_rms_over_thickness is None]
-        ax.plot(bad, [m.alpha0_deg] * len(bad), "x", color="k")
+        rows.append((m, pts))
+    amplitudes = [p.tip_rms_over_thickness for _, pts in rows for p in pts
+                  if p.status == "settled" and p.tip_rms_over_thickness is not None]
+    norm = Normalize(vmin=0.0, vmax=max(amplitudes) if amplitudes else 1.0)
+    sc = None
+    shown = set()
+    for m, pts in rows:
+        lco = [p for p in pts if p.status == "settled" and p.tip_rms_over_thickness is not None]
+        if lco:
+            sc = ax.scatter([p.speed for p in lco], [m.alpha0_deg] * len(lco),
+                            c=[p.tip_rms_over_thickness for p in lco], cmap="magma_r", s=40,
+                            marker="s", norm=norm)
+        for status, (marker, label) in LCO_STATUS_MARKERS.items():
+            u = [p.speed for p in pts if p.status == status]
+            if u:
+                ax.plot(u, [m.alpha0_deg] * len(u), marker, color="0.45", mfc="none",
+                        linestyle="none", label=None if status in shown else label)
+                shown.add(status)
+    if onsets:
+        drawn = False
+        for a, u in sorted(onsets.items()):
+            if u is not None:
+                ax.plot([u, u], [a - 0.2, a + 0.2], "-", color="C0", lw=2,
+                        label=None if drawn else "flutter onset (F2 scan)")
+                drawn = True
     if sc is not None:
-        fig.colorbar(sc, ax=ax, label="LCO tip RMS / h")
+        fig.colorbar(sc, ax=ax, label="LCO tip RMS / h (settled limit cycles)")
     ax.set_xlabel("airspeed U (m/s)")
     ax.set_ylabel("alpha0 (deg)")
+    if shown or onsets:
+        ax.legend(fontsize=7, loc="upper left")
     return _save(fig, path)
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import subplots
+from .base import is_constant, subplots
 
 
 def draw_f2(scans, title: str):
@@ -55,12 +55,13 @@ def draw_f2_branches(tracked, title: str):
     return fig
 
 
-def draw_lco_amplitude_map(maps):
-    """LCO tip RMS over (airspeed, alpha0), one LcoMap per alpha0 (F2L)."""
+def draw_lco_amplitude_map(maps, onsets=None):
+    """LCO tip RMS over (airspeed, alpha0), one LcoMap per alpha0, beside the flutter onsets
+    ``{alpha0: speed or None}`` (F2L)."""
     from .branches import plot_lco_amplitude_map
-    fig = plot_lco_amplitude_map(maps, None)
-    fig.suptitle("F2L: limit-cycle amplitude beside the flutter boundaries (free response, "
-                 "stepping up in speed)")
+    fig = plot_lco_amplitude_map(maps, None, onsets)
+    fig.suptitle("F2L: limit-cycle amplitude and flutter onsets\n(free response, stepping "
+                 "up in speed)", fontsize=10)
     return fig
 
 
@@ -103,11 +104,25 @@ def draw_f4(runs: dict, thickness: float, max_frequency_hz: float = 60.0):
     fig, axes = subplots(len(runs), 2, figsize=(11, 8), squeeze=False)
     for row, (f, (r, (fr, A))) in enumerate(runs.items()):
         w, _ = r.sensors["tip"]
-        axes[row, 0].plot(r.time, w / thickness)
+        y = w / thickness
         axes[row, 0].set_ylabel(f"{f:g} Hz: w_tip / h")
+        axes[row, 1].set_ylabel("FFT amplitude / h")
+        if is_constant(y):
+            # a response that does not change: its value, not its round-off magnified
+            mean, ptp = float(np.mean(y)), float(np.ptp(y))
+            axes[row, 0].plot(r.time, np.full_like(y, mean))
+            pad = 0.05 * max(abs(mean), 1.0)
+            axes[row, 0].set_ylim(mean - pad, mean + pad)
+            axes[row, 0].text(0.02, 0.85, f"constant: {mean:.4f} h (varies by {ptp:.0e} h)",
+                              transform=axes[row, 0].transAxes, fontsize=8)
+            axes[row, 1].text(0.5, 0.5, "no spectrum: the response is constant",
+                              transform=axes[row, 1].transAxes, ha="center", fontsize=8)
+            axes[row, 1].set_xticks([])
+            axes[row, 1].set_yticks([])
+            continue
+        axes[row, 0].plot(r.time, y)
         keep = fr <= max_frequency_hz
         axes[row, 1].plot(fr[keep], A[keep] / thickness)
-        axes[row, 1].set_ylabel("FFT amplitude / h")
     axes[-1, 0].set_xlabel("time (s)")
     axes[-1, 1].set_xlabel("frequency (Hz)")
     fig.suptitle("F4: tip deflection and FFT at U = 30 m/s, alpha0 = 1 deg")

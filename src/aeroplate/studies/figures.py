@@ -148,7 +148,8 @@ LONG_NAMES = {
                "frequency at the first onset of a physical tracked branch"},
     "F2L": {"alpha0_deg": "steady angle of attack", "speed": "airspeed, marched up",
             "frequency": "limit-cycle frequency",
-            "status": "settled, decayed, not settled, diverged or static lost"},
+            "status": "settled, decayed, not settled, diverged or static lost",
+            "flutter_onset_speed": "lowest flutter onset of the largest-|z| scan (F2's)"},
     "F3": {"speed": "airspeed", "alpha0_deg": "steady angle of attack",
            "frequency": "gust frequency",
            "settled_up": "1 where the run stepping up settled (its RMS a steady response)",
@@ -262,6 +263,13 @@ def figure_f2l(settings: StudySettings) -> Figure:
     alphas = (0.0, 1.0, 2.0) if settings.quick else tuple(np.arange(0.0, 2.01, 0.5))
     speeds = np.arange(30.0, 45.01, 1.5 if settings.quick else 0.5)
     maps = [lco_map(system, a, speeds, "up") for a in alphas]
+    # the flutter boundaries the figure is drawn beside: F2's largest-|z| scan at each alpha0
+    onset_grid = np.arange(5.0, 45.01, 1.0 if settings.quick else 0.5)
+    onsets = {}
+    for a in alphas:
+        found = [b.speed for b in flutter_scan(system, a, onset_grid).boundaries
+                 if b.kind == "onset"]
+        onsets[float(a)] = min(found) if found else None
     rms = np.array([[np.nan if p.tip_rms_over_thickness is None else p.tip_rms_over_thickness
                      for p in m.points] for m in maps])
     freq = np.array([[np.nan if p.frequency_hz is None else p.frequency_hz for p in m.points]
@@ -269,7 +277,10 @@ def figure_f2l(settings: StudySettings) -> Figure:
     status = np.array([[p.status for p in m.points] for m in maps])
     ds = xr.Dataset({"tip_rms_over_thickness": (("alpha0_deg", "speed"), rms),
                      "frequency": (("alpha0_deg", "speed"), freq, {"units": "Hz"}),
-                     "status": (("alpha0_deg", "speed"), status)},
+                     "status": (("alpha0_deg", "speed"), status),
+                     "flutter_onset_speed": ("alpha0_deg", [
+                         np.nan if onsets[float(a)] is None else onsets[float(a)]
+                         for a in alphas], {"units": "m/s"})},
                     coords={"alpha0_deg": list(alphas), "speed": ("speed", speeds,
                                                                   {"units": "m/s"})})
     summary = []
@@ -280,9 +291,12 @@ def figure_f2l(settings: StudySettings) -> Figure:
                f"LCO from {lco[0].speed:.1f} m/s ({lco[0].tip_rms_over_thickness:.3f} h, "
                f"{lco[0].frequency_hz:.1f} Hz) to {lco[-1].tip_rms_over_thickness:.3f} h at "
                f"{lco[-1].speed:.1f} m/s")
+        u = onsets[float(m.alpha0_deg)]
+        txt += ("; no flutter onset in 5-45 m/s (F2 scan)" if u is None else
+                f"; flutter onset {u:.1f} m/s (F2 scan)")
         summary.append(("F2L", f"alpha0 = {m.alpha0_deg:g} deg", txt))
     return _figure("F2L", settings, ds, "LCO amplitude over airspeed and alpha0",
-                   draw.draw_lco_amplitude_map(maps), summary)
+                   draw.draw_lco_amplitude_map(maps, onsets), summary)
 
 
 # ----------------------------------------------------------------------------- F3
