@@ -238,7 +238,7 @@ def test_second_writer_is_refused_and_a_killed_writer_releases_the_store(
             time.sleep(0.01)
         assert proc.poll() is None, proc.stderr.read().decode()[-2000:]
         evaluated = []
-        monkeypatch.setattr(runner, "evaluate", lambda *a, **k: evaluated.append(a))
+        monkeypatch.setattr(runner, "evaluate_block", lambda *a, **k: evaluated.append(a))
         with pytest.raises(CaseError, match=rf"being written by another run \(pid {proc.pid} "):
             run_sweep(spec, store, scheduler="synchronous", resume=True)
         link = tmp_path / "link.zarr"  # the same store by another path: the same lock
@@ -340,6 +340,16 @@ def test_a_simulate_point_that_stops_early_keeps_what_it_computed(default_model,
             newton_iterations=r.newton_iterations[:rows - 1], completed=False))
 
     monkeypatch.setattr(CoupledSystem, "march", stops_at_15)
+    # the two points go to the batched march as one block: its run at 15 m/s is made to
+    # fail there too, and is run again alone (the single march above), as evaluate does
+    from aeroplate.analyses import simulation
+    batch = simulation.simulate_batch
+
+    def batch_stops_at_15(system, runs, **kw):
+        out = batch(system, runs, **kw)
+        return [DivergenceError("ran away (injected)") if run[0] == 15.0 else r
+                for run, r in zip(runs, out)]
+    monkeypatch.setattr(simulation, "simulate_batch", batch_stops_at_15)
     spec = SIMULATE_SPEC.replace("U = [10.0, 15.0, 20.0]", "U = [10.0, 15.0]").replace(
         '"gust.frequency_hz" = [6.0, 9.0, 12.0, 15.0]', '"gust.frequency_hz" = [9.0]').replace(
         "duration = 1.5", "duration = 0.5")
@@ -1047,11 +1057,11 @@ def test_pending_points_come_variant_by_variant_and_only_once(monkeypatch, tmp_p
     from aeroplate.sweeps import runner
     seen = []
 
-    def fake(analysis, case_toml, parameters, settings):
-        seen.append((case_toml, parameters["U"], parameters["alpha0_deg"]))
-        return {"values": {}, "status": 1, "error": ""}
+    def fake(analysis, case_toml, parameter_list, settings):
+        seen.extend((case_toml, p["U"], p["alpha0_deg"]) for p in parameter_list)
+        return [{"values": {}, "status": 1, "error": ""} for _ in parameter_list]
 
-    monkeypatch.setattr(runner, "evaluate", fake)
+    monkeypatch.setattr(runner, "evaluate_block", fake)
     spec = ('analysis = "static"\n[axes]\nU = [10.0, 20.0]\n"modes.n_inplane" = [5, 10, 20]\n'
             'alpha0_deg = [0.0, 1.0]\n')
     res = runner.run_sweep(spec, tmp_path / "s.zarr", scheduler="synchronous")
@@ -1435,3 +1445,95 @@ def test_the_eta_counts_the_builds_of_the_variants_still_to_come():
     # a model from the disk cache (0.3 s) is not a build
     prog.step({"U": 2.0}, "variant C", {"build_s": 0.3, "compute_s": 1.0})
     assert prog.n_builds == 2
+
+
+BLOCK_SPEC = """
+analysis = "simulate"
+[axes]
+U = [10.0, 12.0, 14.0, 16.0]
+"gust.frequency_hz" = [4.0, 6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0]
+[settings]
+alpha0_deg = 1.0
+duration = 3.0
+gust = {amplitude_deg = 0.5}
+"""
+
+
+def test_held_points_are_written_as_one_point_at_a_time_writes_them(tmp_path, monkeypatch):
+    # PointWriter (blocks of points, one read and write per chunk) against write_point
+    # (one point at a time), in a shuffled order across chunks of 64 values: the same
+    # store; and a flush that fails before the statuses leaves no point marked done.
+    from aeroplate.sweeps import store as st
+    from aeroplate.sweeps.spec import load_spec
+    chunks = st.block_chunks
+    monkeypatch.setattr(st, "block_chunks", lambda shape: chunks(shape, 64))
+    spec = load_spec(STATIC_SPEC.replace('U = "10:20:5"', 'U = "1:60:0.5"'))
+    assert spec.n_points == 238
+    outputs = spec.kind.outputs(spec.settings_dict())
+    rng = np.random.default_rng(5)
+    idx = [tuple(int(i) for i in np.unravel_index(k, spec.shape))
+           for k in rng.permutation(spec.n_points)]
+    results = [{"values": {o.name: float(rng.standard_normal()) for o in outputs},
+                "status": 1 + int(rng.integers(2)), "error": f"e{k}" if k % 3 else ""}
+               for k in range(len(idx))]
+    st.create(tmp_path / "a.zarr", spec)
+    st.create(tmp_path / "b.zarr", spec)
+    a, b = st.open_group(tmp_path / "a.zarr", spec), st.open_group(tmp_path / "b.zarr", spec)
+    w = st.PointWriter(a, outputs, max_points=7, max_seconds=1e9)
+    for i, r in zip(idx, results):
+        w.add(i, r)
+        st.write_point(b, i, r, outputs)
+    w.flush()
+    assert _open(tmp_path / "a.zarr").identical(_open(tmp_path / "b.zarr"))
+    st.create(tmp_path / "c.zarr", spec)
+    c = st.open_group(tmp_path / "c.zarr", spec)
+    w = st.PointWriter(c, outputs, max_points=10 ** 6, max_seconds=1e9)
+    for i, r in zip(idx, results):
+        w.add(i, r)
+    real = st._write_points
+
+    def fail_on_status(arr, indices, values):
+        if arr is c["status"] or getattr(arr, "path", "") == c["status"].path:
+            raise OSError("disk gone")
+        real(arr, indices, values)
+    st._write_points = fail_on_status
+    try:
+        with pytest.raises(OSError):
+            w.flush()
+    finally:
+        st._write_points = real
+    assert np.count_nonzero(_status(tmp_path / "c.zarr") == 1) == 0
+
+
+def test_a_worker_killed_holding_a_block_loses_no_point(default_model, tmp_path):
+    # 32 points on two local workers go in blocks of four (block_size(32, 2)); one worker
+    # process is SIGKILLed once the first block is written, while it holds the next. dask
+    # reruns what the dead worker held (or the points are recorded failed): every point
+    # ends done or failed, and after a resume the store equals an in-process run's.
+    import psutil
+
+    from aeroplate.sweeps.runner import block_size
+    assert block_size(32, 2) == 4
+    spec = tmp_path / "SPEC.toml"
+    spec.write_text(BLOCK_SPEC)
+    killed = []
+
+    def kill_one_worker(i, n, label):
+        if killed:
+            return
+        # the worker processes the nannies (in this process) started, not the resource
+        # tracker: children of this process started by spawn_main
+        workers = [p for p in psutil.Process().children()
+                   if any("spawn_main" in part for part in p.cmdline())]
+        if workers:
+            workers[-1].send_signal(signal.SIGKILL)
+            killed.append(i)
+    res = run_sweep(spec, tmp_path / "s.zarr", scheduler="local", workers=2,
+                    progress=kill_one_worker)
+    assert killed, "no worker process was found to kill"
+    assert killed[0] <= 8  # within the first two blocks of each worker: it held one
+    assert res.done + res.failed == 32 and res.workers == 2
+    again = run_sweep(spec, tmp_path / "s.zarr", scheduler="synchronous", resume=True)
+    assert again.done == 32 and again.computed == res.failed
+    run_sweep(spec, tmp_path / "whole.zarr", scheduler="synchronous")
+    assert _open(tmp_path / "s.zarr").identical(_open(tmp_path / "whole.zarr"))

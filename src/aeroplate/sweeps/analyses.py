@@ -398,10 +398,15 @@ def _run_simulate(model, p, st):
     as ``aeroplate simulate`` does: its statistics up to ``simulated_s``, failed, with
     the reason."""
     from ..analyses.simulation import simulate
-    from ..analyses.response import velocity_spectrum_peak
     system = _system(model, st, st["nonlinear"])
     r = simulate(system, p["U"], p["alpha0_deg"], _gust(p, st), st["duration"],
                  transient_s=st.get("transient_s"), keep_partial=True)
+    return _simulate_values(r, st)
+
+
+def _simulate_values(r, st):
+    """The outputs of a simulate point from its SimulationResult: (values, error[, failed])."""
+    from ..analyses.response import velocity_spectrum_peak
     t = r.tip
     vals = {"rms_deflection_over_thickness": t.rms_deflection_over_thickness,
             "rms_velocity_m_s": t.rms_velocity_m_s,
@@ -562,9 +567,16 @@ def evaluate(analysis: str, case_toml: str, parameters: dict, settings: dict) ->
         t1 = time.perf_counter()
         out = kind.run(model, parameters, settings)
     except Exception as exc:  # noqa: BLE001 - a failing point is data, not a stop
-        return {"values": {}, "status": STATUS_FAILED,
-                "error": f"{type(exc).__name__}: {exc}"}
-    timing = {"build_s": t1 - t0, "compute_s": time.perf_counter() - t1}
+        return _failed(exc)
+    return _packed(out, {"build_s": t1 - t0, "compute_s": time.perf_counter() - t1})
+
+
+def _failed(exc: Exception) -> dict:
+    return {"values": {}, "status": STATUS_FAILED, "error": f"{type(exc).__name__}: {exc}"}
+
+
+def _packed(out, timing: dict) -> dict:
+    """A point's record from an analysis's (values, error[, failed])."""
     values, error = out[0], out[1]
     failed = len(out) > 2 and out[2]
     clean = {}
@@ -573,3 +585,42 @@ def evaluate(analysis: str, case_toml: str, parameters: dict, settings: dict) ->
         clean[k] = float(a) if a.ndim == 0 else [float(x) for x in a]
     return {"values": clean, "status": STATUS_FAILED if failed else STATUS_DONE,
             "error": error, **timing}
+
+
+def evaluate_block(analysis: str, case_toml: str, parameter_list: list,
+                   settings: dict) -> list[dict]:
+    """Run the points of one case variant: the records :func:`evaluate` gives for each.
+
+    ``simulate`` points run together in the batched march (``simulate_batch``, whose runs
+    are bit-identical to ``simulate``'s), about twice as fast as one at a time; a run the
+    batch reports as failed is run again alone, so that it keeps what it computed as
+    :func:`evaluate` has it.  The other analyses run one point after another.
+    """
+    import time
+    if analysis != "simulate" or len(parameter_list) < 2:
+        return [evaluate(analysis, case_toml, p, settings) for p in parameter_list]
+    from ..analyses.simulation import simulate_batch
+    st = settings
+    t0 = time.perf_counter()
+    try:
+        model = model_for(case_toml)
+        system = _system(model, st, st["nonlinear"])
+        runs = [(p["U"], p["alpha0_deg"], _gust(p, st), st["duration"])
+                for p in parameter_list]
+    except Exception:  # noqa: BLE001 - each point says why, as evaluate records it
+        return [evaluate(analysis, case_toml, p, settings) for p in parameter_list]
+    t1 = time.perf_counter()
+    try:
+        kept = simulate_batch(system, runs, transient_s=st.get("transient_s"),
+                              keep=lambda i, r: _simulate_values(r, st))
+    except Exception:  # noqa: BLE001 - each point alone then says why
+        return [evaluate(analysis, case_toml, p, settings) for p in parameter_list]
+    each = (time.perf_counter() - t1) / len(runs)
+    out = []
+    for k, (p, r) in enumerate(zip(parameter_list, kept)):
+        if isinstance(r, Exception):
+            out.append(evaluate(analysis, case_toml, p, settings))
+        else:
+            out.append(_packed(r, {"build_s": (t1 - t0) if k == 0 else 0.0,
+                                   "compute_s": each}))
+    return out

@@ -33,7 +33,7 @@ import numpy as np
 from ..runtime import sigint_ignored
 from ..errors import CaseError, ClusterError
 from . import store as _store
-from .analyses import STATUS_DONE, STATUS_FAILED, evaluate
+from .analyses import STATUS_DONE, STATUS_FAILED, evaluate_block
 from .spec import StudySet, load_spec
 from ..runtime import blas_limited
 
@@ -363,22 +363,40 @@ def _run(sweep, store, multi: bool, parts, session, scheduler: str, progress, t0
         prog.note(f"the scheduler {scheduler} has no workers yet: waiting for workers to "
                   "join (Ctrl-C stops)")
 
+    writers = {name: _store.PointWriter(group, outputs)
+               for name, (group, outputs) in groups.items()}
+
     def write(task, result):
-        group, outputs = groups[task.study]
-        _store.write_point(group, task.index, result, outputs)
+        writers[task.study].add(task.index, result)
         prog.step(task.values if not multi else {"study": task.study, **task.values},
                   task.case_toml, result)
+
+    def flush():
+        for w in writers.values():
+            w.flush()
 
     if not n_tasks:
         n_workers = 0  # nothing left to compute: no worker ran
     elif session is None:
-        for t in tasks:
-            write(t, evaluate(t.analysis, t.case_toml, t.parameters, t.settings))
+        try:
+            for block in _blocks(tasks, MAX_BLOCK):
+                t = block[0]
+                results = evaluate_block(t.analysis, t.case_toml,
+                                         [x.parameters for x in block], t.settings)
+                for task, result in zip(block, results):
+                    write(task, result)
+        finally:  # what was computed is kept, however the run ends
+            flush()
         n_workers = None
     else:
         n_workers = session.n_workers
+        size = block_size(n_tasks, session.n_workers)
         try:
-            _run_distributed(tasks, session.client, write, prog.note, session.n_workers == 0)
+            try:
+                _run_distributed(tasks, session.client, write, prog.note,
+                                 session.n_workers == 0, size)
+            finally:
+                flush()
         except _Stop as stop:  # the points written are kept; the others stay pending
             done = sum(int(np.count_nonzero(_store.read_status(g) == STATUS_DONE))
                        for g, _ in groups.values())
@@ -396,6 +414,32 @@ def _run(sweep, store, multi: bool, parts, session, scheduler: str, progress, t0
     return SweepResult(str(store), sweep.n_points, done, failed, skipped, n_tasks,
                        tuple(variables), time.perf_counter() - t0, scheduler,
                        n_workers, tuple(n for n, _, _ in parts if n))
+
+
+#: Most points in one task: a worker computes a block of points of one case variant and
+#: returns them together (a task a point cost the client about 5 ms of dask's submit and
+#: fetch a point).
+MAX_BLOCK = 32
+
+
+def block_size(n_points: int, n_workers: int) -> int:
+    """Points per task: MAX_BLOCK, or fewer when that would leave fewer than four tasks a
+    worker (so that the last blocks do not leave workers idle)."""
+    return max(1, min(MAX_BLOCK, n_points // (4 * max(1, n_workers))))
+
+
+def _blocks(tasks, size: int):
+    """Consecutive tasks of one case variant, study and analysis, in lists of at most
+    ``size``."""
+    block: list = []
+    for t in tasks:
+        if block and (len(block) >= size or (t.case_toml, t.study, t.analysis) !=
+                      (block[0].case_toml, block[0].study, block[0].analysis)):
+            yield block
+            block = []
+        block.append(t)
+    if block:
+        yield block
 
 
 def _pending_tasks(parts, statuses):
@@ -533,6 +577,14 @@ def checked_evaluate(expected, analysis, case_toml, parameters, settings):
         return {"environment": me}
     from aeroplate.sweeps.analyses import evaluate
     return evaluate(analysis, case_toml, parameters, settings)
+
+
+def checked_evaluate_block(expected, analysis, case_toml, parameter_list, settings):
+    me = identity()
+    if (me.get("version"), me.get("fingerprint")) != tuple(expected):
+        return [{"environment": me}]
+    from aeroplate.sweeps.analyses import evaluate_block
+    return evaluate_block(analysis, case_toml, parameter_list, settings)
 '''
 _WORKER_NAMESPACE: dict = {"__name__": "aeroplate_sweep_worker_check"}
 exec(compile(_WORKER_SOURCE, "<aeroplate sweep worker check>", "exec"), _WORKER_NAMESPACE)
@@ -679,35 +731,37 @@ def _watch_workers(client, note, stop: threading.Event, alone: bool) -> None:
         alone = n == 0
 
 
-def _run_distributed(tasks, client, write, note=None, alone: bool = False) -> None:
-    """Run the tasks on the client's workers, at most MAX_IN_FLIGHT at a time, writing each
-    point as it comes back; ``note(text)`` is told when no worker is left and when workers
-    are back."""
+def _run_distributed(tasks, client, write, note=None, alone: bool = False,
+                     size: int = 1) -> None:
+    """Run the tasks on the client's workers in blocks of ``size`` points, at most
+    MAX_IN_FLIGHT blocks at a time, handing each point to ``write`` as its block comes
+    back; ``note(text)`` is told when no worker is left and when workers are back."""
     stop = threading.Event()
     if note is not None:
         threading.Thread(target=_watch_workers, args=(client, note, stop, alone),
                          daemon=True, name="aeroplate-sweep-workers").start()
     try:
-        _collect(tasks, client, write)
+        _collect(_blocks(tasks, size), client, write)
     finally:
         stop.set()
 
 
-def _collect(tasks, client, write) -> None:
+def _collect(blocks, client, write) -> None:
     from distributed import as_completed
-    pending = iter(tasks)
+    pending = iter(blocks)
     where = {}
     ac = as_completed()
     expected = _expected_identity()
-    run_point = _WORKER_NAMESPACE["checked_evaluate"]
+    run_block = _WORKER_NAMESPACE["checked_evaluate_block"]
 
     def submit_next() -> bool:
-        t = next(pending, None)
-        if t is None:
+        b = next(pending, None)
+        if b is None:
             return False
-        fut = client.submit(run_point, expected, t.analysis, t.case_toml, t.parameters,
-                            t.settings, pure=False)
-        where[fut.key] = t
+        t = b[0]
+        fut = client.submit(run_block, expected, t.analysis, t.case_toml,
+                            [x.parameters for x in b], t.settings, pure=False)
+        where[fut.key] = b
         ac.add(fut)
         return True
 
@@ -715,21 +769,22 @@ def _collect(tasks, client, write) -> None:
         if not submit_next():
             break
     for fut in ac:
-        task = where.pop(fut.key)
+        block = where.pop(fut.key)
         try:
-            result = fut.result()
-        except Exception as exc:  # noqa: BLE001 - a lost worker fails its point only
+            results = fut.result()
+        except Exception as exc:  # noqa: BLE001 - a lost worker fails its block only
             if _scheduler_lost(client, exc):
                 # dask cancels every future when the scheduler goes, and the result of a
-                # point computed just before cannot be fetched: these points are not failed
-                # (they had been recorded so, and the run ended with code 0)
+                # block computed just before cannot be fetched: these points are not
+                # failed (they had been recorded so, and the run ended with code 0)
                 raise _Stop("lost the connection to the scheduler",
                             "restart the scheduler and its workers") from None
-            result = {"values": {}, "status": STATUS_FAILED,
-                      "error": f"{type(exc).__name__}: {exc}"}
-        if "environment" in result:  # a worker that joined after the check of _connect
-            raise _Stop(_foreign_worker(result["environment"]), _FIX_WORKERS)
-        write(task, result)
+            results = [{"values": {}, "status": STATUS_FAILED,
+                        "error": f"{type(exc).__name__}: {exc}"}] * len(block)
+        if results and "environment" in results[0]:  # a worker that joined after the check
+            raise _Stop(_foreign_worker(results[0]["environment"]), _FIX_WORKERS)
+        for task, result in zip(block, results):
+            write(task, result)
         fut.release()
         submit_next()
 

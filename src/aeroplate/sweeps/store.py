@@ -299,6 +299,85 @@ def read_status(group) -> np.ndarray:
     return np.asarray(group["status"][...])
 
 
+#: Points a :class:`PointWriter` holds before it writes them (it writes sooner after
+#: ``FLUSH_SECONDS``): one zarr read and write per chunk touched and variable, instead of
+#: one read-modify-write per point and variable (13-17 ms a point, nine variables).
+BLOCK_POINTS = 256
+FLUSH_SECONDS = 1.0
+
+
+class PointWriter:
+    """Points of one group, held and written chunk by chunk.
+
+    Every flush writes the outputs of all its points, then their errors, then their
+    statuses: a process killed at any moment leaves each point either done with all its
+    outputs or not done (recomputed on resume), as :func:`write_point` does for one.
+    What a killed run loses is at most the points held (``BLOCK_POINTS``, or
+    ``FLUSH_SECONDS`` of results); ``flush`` writes them on every other ending.
+    """
+
+    def __init__(self, group, outputs, max_points: int = BLOCK_POINTS,
+                 max_seconds: float = FLUSH_SECONDS):
+        import time
+        self.group, self.outputs = group, tuple(outputs)
+        self.max_points, self.max_seconds = int(max_points), float(max_seconds)
+        self._held: list = []
+        self._clock = time.monotonic
+        self._since = self._clock()
+
+    def add(self, index: tuple[int, ...], result: dict) -> None:
+        """Hold one point's result; write the held points when there are enough or they
+        have waited long enough."""
+        if not self._held:
+            self._since = self._clock()
+        self._held.append((tuple(int(i) for i in index), result))
+        if (len(self._held) >= self.max_points
+                or self._clock() - self._since >= self.max_seconds):
+            self.flush()
+
+    def flush(self) -> None:
+        """Write every held point: outputs, then errors, then statuses."""
+        held, self._held = self._held, []
+        if not held:
+            return
+        indices = [i for i, _ in held]
+        for out in self.outputs:
+            arr = self.group[out.name]
+            vals = []
+            for _, r in held:
+                v = r.get("values", {}).get(out.name)
+                if out.dim is None:
+                    vals.append(np.nan if v is None else float(v))
+                else:
+                    vec = np.full(arr.shape[-1], np.nan)
+                    if v is not None:
+                        vec[:len(v)] = v
+                    vals.append(vec)
+            _write_points(arr, indices, vals)
+        _write_points(self.group["error"], indices,
+                      [str(r.get("error", "")) for _, r in held])
+        _write_points(self.group["status"], indices,
+                      [np.int8(r["status"]) for _, r in held])
+
+
+def _write_points(arr, indices: list, values: list) -> None:
+    """Set ``arr[index] = value`` for every point: one read and one write of each chunk
+    region the points fall in (regions aligned to the array's chunks along the point
+    axes, whole along the trailing ones)."""
+    nd = len(indices[0])
+    chunks = arr.chunks[:nd]
+    by_chunk: dict = {}
+    for idx, v in zip(indices, values):
+        by_chunk.setdefault(tuple(i // c for i, c in zip(idx, chunks)), []).append((idx, v))
+    for key, items in by_chunk.items():
+        region = tuple(slice(k * c, min((k + 1) * c, n))
+                       for k, c, n in zip(key, chunks, arr.shape[:nd]))
+        block = np.array(arr[region])
+        for idx, v in items:
+            block[tuple(i - r.start for i, r in zip(idx, region))] = v
+        arr[region] = block
+
+
 def write_point(group, index: tuple[int, ...], result: dict, outputs) -> None:
     """Write one point's outputs (NaN where absent), then its error, then its status."""
     values = result.get("values", {})
