@@ -7,7 +7,10 @@ workers; beside it the same points through ``simulate_batch`` in this process.  
 client's CPU per point is this process's CPU time (``time.process_time``: the workers are
 other processes) over the points.  One BLAS thread.
 
-    python benchmarks/bench_sweep.py [--points 400] [--workers 1,2,4]
+    python benchmarks/bench_sweep.py [--points 400] [--workers 1,2,4] [--blocks 1,8,32]
+
+``--blocks`` runs two local workers once more for each largest block size (the runner's
+``MAX_BLOCK``; 1 is a task a point, as before the blocks).
 """
 
 from __future__ import annotations
@@ -80,6 +83,7 @@ def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--points", type=int, default=400)
     ap.add_argument("--workers", default="1,2,4")
+    ap.add_argument("--blocks", default="")
     args = ap.parse_args(argv)
     text = spec_text(args.points)
     run(spec_text(40), "synchronous", None)  # warm-up: the model, the numba cache
@@ -96,6 +100,18 @@ def main(argv=None) -> dict:
         print(f"{name:12s} {r['points']} points in {r['wall_s']:6.2f} s: "
               f"{r['points'] / r['wall_s']:6.1f} points/s ({r['steady']:6.1f} steady, from a "
               f"quarter on), client CPU "
+              f"{1e3 * r['client_cpu_s'] / r['points']:.2f} ms per point")
+    from aeroplate.sweeps import runner
+    default_block = runner.MAX_BLOCK
+    for size in [int(b) for b in args.blocks.split(",") if b]:
+        runner.MAX_BLOCK = size
+        try:
+            r = run(text, "local", 2)
+        finally:
+            runner.MAX_BLOCK = default_block
+        out[f"local2_block{size}_s"] = r["wall_s"]
+        print(f"local2, blocks of at most {size:3d}: {r['points'] / r['wall_s']:6.1f} points/s "
+              f"({r['steady']:6.1f} steady), client CPU "
               f"{1e3 * r['client_cpu_s'] / r['points']:.2f} ms per point")
     return out
 

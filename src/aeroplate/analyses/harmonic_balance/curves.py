@@ -466,7 +466,7 @@ def _curve_branch(job: _CurveJob) -> _CurveBranch:
         if whole is not None:
             message += (f" (with H = {whole[0]} the curve covered the range, but the "
                         "harmonic criterion failed at its peak: n_harmonics = "
-                        f"{whole[0]} computes it)")
+                        f"{whole[0]}, --harmonics {whole[0]}, computes it)")
     return _CurveBranch(H, xsol.reshape(len(xsol), 2 * H + 1, n), freq, rms, ipk, conv, branch,
                         bool(branch.completed), message, steps, tuple(notes))
 
