@@ -141,6 +141,7 @@ def plot_run(rc, out: Path, synthetic: bool) -> Path:
     ax.plot(rc.time[sl], rc.measured_gust_deg[sl], color="0.6", linewidth=0.6, label="probe")
     ax.plot(rc.time[sl], rc.fitted_gust_deg[sl], color="tab:blue", linewidth=0.9,
             label="identified gust")
+    ax.set_xlabel("time from the record start (s)")
     ax.set_ylabel("gust angle (deg)")
     ax.legend(fontsize=8, loc="upper right")
     ax = axes[1, 0]
