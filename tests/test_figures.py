@@ -131,9 +131,9 @@ def test_the_quick_f2l_shows_what_its_summary_says(default_model):
         f.data["status"].values == "settled", f.data["tip_rms_over_thickness"].values,
         np.nan))))
     row0 = next(text for _, case, text in f.rows if case == "alpha0 = 0 deg")
-    onset = float(re.search(r"flutter onset ([\d.]+) m/s", row0).group(1))
+    onset = float(re.search(r"flutter onset ([\d.]+) m/s \(modes 1-3", row0).group(1))
     bar = next(ln for ln in f.figure.get_axes()[0].get_lines()
-               if ln.get_label() == "flutter onset (F2 scan)")
+               if ln.get_label() == "flutter onset, modes 1-3 (F2 scan)")
     assert bar.get_xdata()[0] == pytest.approx(onset, abs=0.05)
     # the gallery page quotes this run's numbers
     m = re.search(r"LCO from ([\d.]+) m/s \(([\d.]+) h.*to ([\d.]+) h at ([\d.]+) m/s", row0)

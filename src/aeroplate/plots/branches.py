@@ -266,13 +266,14 @@ def plot_lco_amplitude_map(maps, path=None, onsets=None):
     The settled limit cycles are coloured squares on one colour scale shared by every
     alpha0 (0 to the largest amplitude of the figure, one colour bar); decayed runs (no
     limit cycle), unsettled, diverged and lost points have markers of their own, outside
-    the scale.  ``onsets``, {alpha0: onset speed (m/s) or None}, draws the flutter
-    boundaries beside them (a bar at each onset; None: no onset in the scanned speeds).
+    the scale.  ``onsets``, {alpha0: onset speed (m/s), (speed, branch family) or None},
+    draws the flutter boundaries beside them (a bar at each onset, solid for the modes 1-3
+    family, dashed grey for a higher-mode one; None: no onset in the scanned speeds).
     """
     from matplotlib.colors import Normalize
 
     maps = sorted(_as_list(maps), key=lambda m: m.alpha0_deg)
-    fig = _figure(6.5, 4.0)
+    fig = _figure(6.5, 4.6)
     ax = fig.subplots()
     rows = []
     for m in maps:
@@ -296,18 +297,25 @@ def plot_lco_amplitude_map(maps, path=None, onsets=None):
                         linestyle="none", label=None if status in shown else label)
                 shown.add(status)
     if onsets:
-        drawn = False
-        for a, u in sorted(onsets.items()):
-            if u is not None:
-                ax.plot([u, u], [a - 0.2, a + 0.2], "-", color="C0", lw=2,
-                        label=None if drawn else "flutter onset (F2 scan)")
-                drawn = True
+        labelled = set()
+        for a, onset in sorted(onsets.items()):
+            if onset is None:
+                continue
+            u, fam = (onset, None) if np.isscalar(onset) else onset
+            low = fam in (None, "modes 1-3")
+            label = ("flutter onset (F2 scan)" if fam is None else
+                     f"flutter onset, {fam} (F2 scan)")
+            ax.plot([u, u], [a - 0.2, a + 0.2], "-" if low else "--",
+                    color="C0" if low else "0.4", lw=2,
+                    label=None if label in labelled else label)
+            labelled.add(label)
     if sc is not None:
         fig.colorbar(sc, ax=ax, label="LCO tip RMS / h (settled limit cycles)")
     ax.set_xlabel("airspeed U (m/s)")
     ax.set_ylabel("alpha0 (deg)")
-    if shown or onsets:
-        ax.legend(fontsize=7, loc="upper left")
+    if shown or onsets:  # below the axes: no marker of the map hidden under it
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=2,
+                  frameon=False)
     return _save(fig, path)
 
 

@@ -265,11 +265,12 @@ def figure_f2l(settings: StudySettings) -> Figure:
     maps = [lco_map(system, a, speeds, "up") for a in alphas]
     # the flutter boundaries the figure is drawn beside: F2's largest-|z| scan at each alpha0
     onset_grid = np.arange(5.0, 45.01, 1.0 if settings.quick else 0.5)
-    onsets = {}
+    onsets, families = {}, {}
     for a in alphas:
-        found = [b.speed for b in flutter_scan(system, a, onset_grid).boundaries
-                 if b.kind == "onset"]
-        onsets[float(a)] = min(found) if found else None
+        found = sorted((b.speed, b.branch) for b in
+                       flutter_scan(system, a, onset_grid).boundaries if b.kind == "onset")
+        onsets[float(a)] = found[0][0] if found else None
+        families[float(a)] = found[0][1] if found else None
     rms = np.array([[np.nan if p.tip_rms_over_thickness is None else p.tip_rms_over_thickness
                      for p in m.points] for m in maps])
     freq = np.array([[np.nan if p.frequency_hz is None else p.frequency_hz for p in m.points]
@@ -293,10 +294,13 @@ def figure_f2l(settings: StudySettings) -> Figure:
                f"{lco[-1].speed:.1f} m/s")
         u = onsets[float(m.alpha0_deg)]
         txt += ("; no flutter onset in 5-45 m/s (F2 scan)" if u is None else
-                f"; flutter onset {u:.1f} m/s (F2 scan)")
+                f"; flutter onset {u:.1f} m/s ({families[float(m.alpha0_deg)]}, F2 scan)")
         summary.append(("F2L", f"alpha0 = {m.alpha0_deg:g} deg", txt))
     return _figure("F2L", settings, ds, "LCO amplitude over airspeed and alpha0",
-                   draw.draw_lco_amplitude_map(maps, onsets), summary)
+                   draw.draw_lco_amplitude_map(maps, {a: None if u is None else
+                                                      (u, families[a])
+                                                      for a, u in onsets.items()}),
+                   summary)
 
 
 # ----------------------------------------------------------------------------- F3
