@@ -4,19 +4,21 @@
 store path before anything runs, creates the store (or opens it with
 ``resume=True``), and computes every point not marked done:
 
-- ``scheduler="synchronous"``: in this process, one point after another;
+- ``scheduler="synchronous"``: in this process, one block of points after another;
 - ``"local"`` (default) or ``"processes"``: a ``distributed.LocalCluster`` of
   ``workers`` (default 2) worker processes with one thread each and one BLAS
   thread (``OMP_NUM_THREADS=1`` etc. in the workers' environment);
 - ``"tcp://host:port"`` (or any dask address): an existing scheduler, e.g. a
   SLURM/PBS cluster started with dask-jobqueue (``docs/sweeps.md``).
 
-One task per point is submitted, in the order of their case variants, and each
-worker process builds the model of a case once (:func:`aeroplate.sweeps.analyses.model_for`
-is memoized per process; the disk cache of :mod:`aeroplate.cache` is shared).
-The client process is the only writer: it receives results as they complete
-and writes each point in place (:func:`aeroplate.sweeps.store.write_point`).
-A failing point is recorded (status 2 and its message) and the sweep goes on.
+One task per block of points of one case variant is submitted (:func:`block_size`; the
+worker runs them with :func:`aeroplate.sweeps.analyses.evaluate_block`, a simulate block
+in the batched march), in the order of their case variants, and each worker process
+builds the model of a case once (:func:`aeroplate.sweeps.analyses.model_for` is memoized
+per process; the disk cache of :mod:`aeroplate.cache` is shared).  The client process is
+the only writer: it holds the results as they complete and writes them chunk by chunk
+(:class:`aeroplate.sweeps.store.PointWriter`).  A failing point is recorded (status 2 and
+its message) and the sweep goes on.
 """
 
 from __future__ import annotations

@@ -21,11 +21,12 @@ Layout (read with ``xarray.open_zarr(STORE)``):
 Every variable is chunked in blocks of neighbouring points (at most
 ``CHUNK_VALUES`` values a chunk, whole trailing axes first): one chunk a point
 made a store of 20 000 points take 30 s to create and 3 s a variable to read
-(one file each), and a million-point store would have been unusable.  Writing
-a point rewrites the chunks that hold it (read, modify, write; one run writes a
-store at a time, under the writer lock).  zarr's local store writes each chunk
-to a temporary file and renames it into place, so a chunk is either its old or
-its new content, never a torn write.  A point is written outputs first,
+(one file each), and a million-point store would have been unusable.  The run
+holds the points that come back and writes them together (:class:`PointWriter`):
+each chunk they fall in is read and written once (one run writes a store at a
+time, under the writer lock).  zarr's local store writes each chunk to a
+temporary file and renames it into place, so a chunk is either its old or its
+new content, never a torn write.  The points of a write go outputs first,
 ``error`` next and ``status`` last: a process killed at any moment leaves every
 point either marked done with all its outputs, or not marked done (and
 recomputed on resume, to the same values).  The store itself
