@@ -20,6 +20,12 @@ _spec.loader.exec_module(generated)
 #: left out of the comparison
 ROUND_OFF_COLUMNS = {"model-choices-published-headline": (4,)}
 
+#: rows whose every value round-off moves, left out of every comparison: the
+#: "participation" ROM rule ranks eigenvalues by residues that are ill-conditioned in the
+#: far-wake cluster, so the modes it keeps differ between CPU kernels (measured: Haswell
+#: and SkylakeX kernels give different rows; docs/reproducibility.md)
+ROUND_OFF_ROWS = ("rom_participation", '`"participation"`')
+
 NUMBER = re.compile(r"[-+]?\d+(?:\.(\d+))?(?:e([-+]?\d+))?")
 
 
@@ -48,6 +54,8 @@ def _without(table: str, name: str) -> str:
             rows.append(line)
             continue
         cells = line.strip().strip("|").split("|")
+        if cells[0].strip() in ROUND_OFF_ROWS:
+            continue
         rows.append("|" + "|".join(c for k, c in enumerate(cells) if k not in drop) + "|")
     return "\n".join(rows)
 
@@ -71,6 +79,8 @@ def test_the_comparison_tells_a_changed_number_from_a_rounding():
     assert _without("| a | b | c | d | e | f |", "model-choices-published-headline") == \
         "| a | b | c | d | f |"
     assert not _same_to_the_last_digit("3.7e-05", "3.7e-04")
+    assert _without("| a | b |\n| rom_participation | 3 |\n| km_20 | 4 |", "x") == \
+        "| a | b |\n| km_20 | 4 |"
 
 
 @pytest.mark.slow

@@ -1101,11 +1101,19 @@ class Case:
     def warnings(self) -> tuple[str, ...]:
         """What a wing other than the reference wing inherited from it: the reference work's
         model choices (docs/model-choices.md), the calibration to its 7.47-Hz first
-        frequency, its measured damping.  Empty for the reference wing and for a new wing
-        that gives its own (``aeroplate case new`` writes them)."""
-        if self.is_reference_wing():
-            return ()
+        frequency, its measured damping (empty for the reference wing and for a new wing
+        that gives its own: ``aeroplate case new`` writes them); and, for any wing, a
+        choice whose results are not reproducible across machines (the "participation"
+        ROM rule, docs/reproducibility.md)."""
         out = []
+        if self.rom.selection == "participation":
+            out.append("rom.selection = 'participation' ranks the aerodynamic eigenvalues by "
+                       "residues that are ill-conditioned in the near-degenerate far-wake "
+                       "cluster: the modes it keeps, and so every ROM result, can differ "
+                       "between CPU kernels (docs/reproducibility.md); "
+                       "'slowest-excluding-wake-relaxation' is the recommended rule")
+        if self.is_reference_wing():
+            return tuple(out)
         ref = self.reference_work_choices()
         if ref:
             named = ", ".join(f"{k} = {v!r}" for k, v in ref.items())
