@@ -1279,10 +1279,14 @@ def test_a_run_whose_last_worker_leaves_says_so_and_goes_on_when_one_joins(
                                            "--nthreads", "1", "--no-dashboard"))
 
     fallback = threading.Timer(30.0, new_worker)
+    killed = []
     try:
         def progress(i, n, label):
             labels.append(label)
-            if i >= 1 and len(procs) == 2 and procs[1].poll() is None:
+            # once: the points of a block come back together, and the killed process is
+            # not reaped before the next of them is reported
+            if i >= 1 and not killed and len(procs) == 2 and procs[1].poll() is None:
+                killed.append(i)
                 os.killpg(procs[1].pid, signal.SIGKILL)
                 fallback.start()
             if "no workers left" in label:
