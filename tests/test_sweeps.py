@@ -1541,3 +1541,26 @@ def test_a_worker_killed_holding_a_block_loses_no_point(default_model, tmp_path)
     assert again.done == 32 and again.computed == res.failed
     run_sweep(spec, tmp_path / "whole.zarr", scheduler="synchronous")
     assert _open(tmp_path / "s.zarr").identical(_open(tmp_path / "whole.zarr"))
+
+
+def test_after_the_first_blocks_the_eta_is_the_measured_rate(monkeypatch):
+    # 100 points: the first result at t = 10 s (cluster start, model load), then 20 points
+    # in 2 s: 10 points/s measured, 79 left: 7.9 s, whatever the compute times say (here
+    # 1 ms a point, which would give 0.04 s on two workers)
+    from aeroplate.sweeps import runner
+    now = [10.0]
+    monkeypatch.setattr(runner.time, "perf_counter", lambda: now[0])
+    prog = runner._Progress(None, 100, 0, variants_pending=1, parallel=2)
+    prog.step({"U": 1.0}, "a", {"build_s": 0.0, "compute_s": 1e-3})
+    for k in range(20):
+        now[0] += 0.1
+        prog.step({"U": 1.0}, "a", {"build_s": 0.0, "compute_s": 1e-3})
+    assert prog.eta() == pytest.approx(79 / 10.0)
+    # before RATE_POINTS points after the first result: the rule before it (no build
+    # seen: the elapsed time per point, 5 s over 2 points, times the 98 left)
+    start = now[0]
+    fresh = runner._Progress(None, 100, 0, variants_pending=1, parallel=2)
+    fresh.step({"U": 1.0}, "a", {"build_s": 0.0, "compute_s": 1e-3})
+    now[0] += 5.0
+    fresh.step({"U": 1.0}, "a", {"build_s": 0.0, "compute_s": 1e-3})
+    assert fresh.eta() == pytest.approx((now[0] - start) / 2 * 98)

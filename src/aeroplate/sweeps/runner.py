@@ -166,7 +166,8 @@ class _Progress:
     the builds seen); both divided among the workers.  Before any build is seen it is the
     elapsed time per point (the first points of a sweep carry its first build, and an ETA
     from them alone had said 33 s where 58 s remained: the later variants' builds were not
-    in it)."""
+    in it).  After the first blocks the rate measured since the first result replaces the
+    compute times (:meth:`eta`)."""
 
     #: a model taken from a worker's memory takes microseconds, from the disk cache tenths
     #: of a second; longer is a build
@@ -180,6 +181,7 @@ class _Progress:
         self.seen: set = set()
         self.compute = self.builds = 0.0
         self.n_builds = 0
+        self.first = None  # (count, time) at the first result
 
     def start(self):
         if self.callback is not None:
@@ -189,9 +191,23 @@ class _Progress:
         if self.callback is not None:
             self.callback(self.done0 + self.count, self.n, label)
 
+    #: points and seconds after the first result before the ETA is the measured rate
+    RATE_POINTS, RATE_S = 16, 1.0
+
     def eta(self) -> float:
-        """Seconds left, by the rule of the class docstring."""
+        """Seconds left, by the rule of the class docstring; once RATE_POINTS points and
+        RATE_S seconds have come back after the first result, the points left at the rate
+        measured since then (which holds the client's and the scheduler's costs too), plus
+        the builds still to come."""
         left = self.n - self.done0 - self.count
+        unbuilt = max(self.variants_pending - len(self.seen), 0)
+        builds = (self.builds / self.n_builds * unbuilt / self.parallel
+                  if self.n_builds else 0.0)
+        if self.first is not None:
+            since = time.perf_counter() - self.first[1]
+            done = self.count - self.first[0]
+            if done >= self.RATE_POINTS and since >= self.RATE_S:
+                return left * since / done + builds
         if self.n_builds == 0:
             return (time.perf_counter() - self.t0) / max(self.count, 1) * left
         unbuilt = max(self.variants_pending - len(self.seen), 0)
@@ -200,6 +216,8 @@ class _Progress:
 
     def step(self, values, variant=None, result=None):
         self.count += 1
+        if self.first is None:
+            self.first = (self.count, time.perf_counter())
         result = result or {}
         self.compute += float(result.get("compute_s", 0.0))
         build = float(result.get("build_s", 0.0))
