@@ -51,3 +51,44 @@ def fail_march(monkeypatch):
         return calls
 
     return install
+
+
+
+class WrittenFigures:
+    """The matplotlib figures handed to the one figure writer (``figures``) and the check of
+    the figure rules of docs/figures.md on them (``check``)."""
+
+    def __init__(self):
+        self.figures = []
+
+    def __len__(self):
+        return len(self.figures)
+
+    def check(self, what: str = "") -> None:
+        """No axis with data shows an offset or a multiplier, and both its axes are
+        labelled (an x axis may be labelled on a panel it is shared with)."""
+        assert self.figures, f"{what}: no figure was written"
+        for fig in self.figures:
+            for ax in fig.get_axes():
+                if ax.get_label() == "<colorbar>" or not (ax.lines or ax.collections):
+                    continue
+                assert ax.yaxis.get_offset_text().get_text() == "", what
+                assert ax.xaxis.get_offset_text().get_text() == "", what
+                assert ax.get_ylabel(), (what, ax.get_title())
+                assert ax.get_xlabel() or any(
+                    o is not ax and o.get_shared_x_axes().joined(ax, o)
+                    for o in fig.get_axes()), (what, ax.get_title())
+
+
+@pytest.fixture
+def written_figures(monkeypatch):
+    """Every figure written while the test runs (:class:`WrittenFigures`)."""
+    import aeroplate.storage as storage
+
+    written, real = WrittenFigures(), storage.write_figure
+
+    def capture(path, fig, **kw):
+        written.figures.append(fig)
+        return real(path, fig, **kw)
+    monkeypatch.setattr(storage, "write_figure", capture)
+    return written

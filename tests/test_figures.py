@@ -154,32 +154,16 @@ STUDY = str(__import__("pathlib").Path(__file__).resolve().parent.parent / "exam
     ["lco-map", "--alpha0-deg", "0", "--speeds", "30:31:1"],
     ["flutter", "--alpha0-deg", "0,1", "--speeds", "20:30:2"],
 ], ids=["simulate", "lco-map", "flutter"])
-def test_every_plot_a_command_writes_has_plain_labelled_axes(argv, tmp_path, monkeypatch,
+def test_every_plot_a_command_writes_has_plain_labelled_axes(argv, tmp_path, written_figures,
                                                              default_model):
     # Every figure goes through one writer; the figures it is handed (the command's
     # --plot, and flutter's --vg) show no axis offset and label both axes of every panel
     # with data.
-    import aeroplate.storage as storage
     from aeroplate.cli import main
 
-    drawn = []
-    real = storage.write_figure
-
-    def capture(path, fig, **kw):
-        drawn.append(fig)
-        return real(path, fig, **kw)
-    monkeypatch.setattr(storage, "write_figure", capture)
     extra = ["--plot", str(tmp_path / "a.png")]
     if argv[0] == "flutter":
         extra += ["--vg", str(tmp_path / "vg.png")]
     assert main(["--quiet", *argv, "--case", STUDY, *extra]) in (0, 1)
-    assert len(drawn) == (2 if argv[0] == "flutter" else 1)
-    for fig in drawn:
-        for ax in fig.get_axes():
-            if ax.get_label() == "<colorbar>" or not (ax.lines or ax.collections):
-                continue
-            assert ax.yaxis.get_offset_text().get_text() == "", argv[0]
-            assert ax.xaxis.get_offset_text().get_text() == "", argv[0]
-            assert ax.get_ylabel(), (argv[0], ax.get_title())
-            assert ax.get_xlabel() or any(o is not ax and o.get_shared_x_axes().joined(ax, o)
-                                          for o in fig.get_axes()), (argv[0], ax.get_title())
+    assert len(written_figures) == (2 if argv[0] == "flutter" else 1)
+    written_figures.check(argv[0])

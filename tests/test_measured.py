@@ -371,30 +371,13 @@ def study_model(default_model):
 
 
 def test_same_model_correlates_with_its_synthetic_campaign_to_the_noise(tmp_path, study_model,
-                                                                        monkeypatch):
+                                                                        written_figures):
     manifest = synthesize_campaign(tmp_path / "campaign", case=study_model, plan=_tiny_plan())
     camp = load_campaign(manifest.parent)
     assert camp.synthetic and "SYNTHETIC" in manifest.read_text()
-    import aeroplate.storage as storage
-    drawn, real = [], storage.write_figure
-
-    def capture(path, fig, **kw):
-        drawn.append(fig)
-        return real(path, fig, **kw)
-    monkeypatch.setattr(storage, "write_figure", capture)
     corr = correlate_campaign(manifest.parent, tmp_path / "report", case=study_model)
-    monkeypatch.undo()
-    # the figures rules of docs/figures.md: no axis offset or multiplier, both axes of
-    # every panel with data labelled (checked on the figure objects the writer was given)
-    assert drawn
-    for fig in drawn:
-        for ax in fig.get_axes():
-            if ax.get_label() == "<colorbar>" or not (ax.lines or ax.collections):
-                continue
-            assert ax.yaxis.get_offset_text().get_text() == ""
-            assert ax.xaxis.get_offset_text().get_text() == ""
-            assert ax.get_ylabel() and (ax.get_xlabel() or any(
-                o is not ax and o.get_shared_x_axes().joined(ax, o) for o in fig.get_axes()))
+    # the figure rules of docs/figures.md on the figure objects the writer was given
+    written_figures.check("correlate")
     d = json.loads(json.dumps(corr.to_dict()))
     required = {"id", "kind", "speed_m_s", "alpha0_deg", "gust_harmonics_deg",
                 "truth_gust_harmonics_deg", "measured_peak_frequency_hz",

@@ -47,6 +47,17 @@ def plain_axes(fig):
     return fig
 
 
+def cover(axes, values) -> None:
+    """Set the x range of every axis in ``axes`` to cover ``values`` (the swept coordinate:
+    every value computed appears, with a margin of 5 % of the range, at least 0.05)."""
+    values = list(values)
+    if not values:
+        return
+    pad = 0.05 * max(max(values) - min(values), 1.0)
+    for ax in axes:
+        ax.set_xlim(min(values) - pad, max(values) + pad)
+
+
 #: A signal whose peak-to-peak variation is at most this fraction of its size (its largest
 #: magnitude, or 1) is drawn as a constant: the march's Newton tolerance (1e-10 per step)
 #: leaves variations of that order in a response that does not change.

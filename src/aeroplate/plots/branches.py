@@ -205,11 +205,8 @@ def plot_boundaries(scans, path=None):
         top = max(u for _, u in stable)
         au.plot([a for a, _ in stable], [u for _, u in stable], "^", color="0.35", ms=6,
                 linestyle="none", label=f"no physical onset: stable to U_max = {top:g} m/s")
-    alphas = [s.alpha0_deg for s in scans]
-    if alphas:
-        pad = 0.05 * max(max(alphas) - min(alphas), 1.0)
-        for ax in (au, af):
-            ax.set_xlim(min(alphas) - pad, max(alphas) + pad)
+    from .base import cover
+    cover((au, af), [s.alpha0_deg for s in scans])
     au.set_xlabel("alpha0 (deg)")
     au.set_ylabel("onset speed (m/s)")
     af.set_xlabel("alpha0 (deg)")

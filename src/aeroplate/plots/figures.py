@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import is_constant, subplots
+from .base import cover, is_constant, subplots
 
 
 def draw_f2(scans, title: str):
@@ -27,11 +27,7 @@ def draw_f2(scans, title: str):
             seen.add(label)
             ax1.plot(sc.alpha0_deg, b.speed, **kw)
             ax2.plot(sc.alpha0_deg, b.frequency_hz, **kw)
-    alphas = [sc.alpha0_deg for sc in scans]
-    if alphas:
-        pad = 0.05 * max(max(alphas) - min(alphas), 1.0)
-        for ax in (ax1, ax2):
-            ax.set_xlim(min(alphas) - pad, max(alphas) + pad)
+    cover((ax1, ax2), [sc.alpha0_deg for sc in scans])
     if not seen:
         ax1.text(0.5, 0.5, "no boundary in the scanned speeds", transform=ax1.transAxes,
                  ha="center")
