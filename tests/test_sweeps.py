@@ -1334,7 +1334,8 @@ def test_the_worker_check_runs_where_aeroplate_is_another_or_missing(tmp_path):
     sent with another identity is not computed but answered with the worker's identity,
     which the run reports (a worker that joined after the check at the start)."""
     import cloudpickle
-    check, run_point = (runner._WORKER_NAMESPACE[k] for k in ("identity", "checked_evaluate"))
+    check, run_block = (runner._WORKER_NAMESPACE[k]
+                        for k in ("identity", "checked_evaluate_block"))
     blob = cloudpickle.dumps(check)
     assert b"aeroplate.sweeps" not in blob
     broken = tmp_path / "broken" / "aeroplate"
@@ -1346,7 +1347,7 @@ def test_the_worker_check_runs_where_aeroplate_is_another_or_missing(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], input=blob, env=env,
                          capture_output=True, check=True).stdout.decode()
     assert "'error': 'ImportError: no such install (test)'" in out
-    me = run_point(("0.0.1", "0" * 16), "static", "", {}, {})
+    [me] = run_block(("0.0.1", "0" * 16), "static", "", [{}], {})
     assert set(me) == {"environment"} and me["environment"]["version"] != "0.0.1"
     me = dict(me["environment"], version="0.0.1", worker="tcp://10.0.0.9:4242")
     assert runner._foreign_worker(me).startswith("worker tcp://10.0.0.9:4242 (host ")

@@ -143,13 +143,19 @@ def pair_strains(slopes: np.ndarray, points: slice = slice(None),
     c : (n_pairs,) the factors c_p (1/2 on the diagonal)
     """
     n = slopes.shape[1]
-    pairs = monomial_index(n, 2)
+    pairs, c = mode_pairs(n)
     gx = slopes[0].reshape(n, -1)[:, points]
     gy = slopes[1].reshape(n, -1)[:, points]
     j, k = pairs[:, 0], pairs[:, 1]
     e = np.stack([(gx[j] * gx[k]).T, (gy[j] * gy[k]).T, (gx[j] * gy[k] + gy[j] * gx[k]).T])
-    c = np.where(j == k, 0.5, 1.0)
     return pairs, e, c
+
+
+def mode_pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The mode pairs (j, k), j <= k, of n modes and their factors c_p (1/2 on the
+    diagonal)."""
+    pairs = monomial_index(n, 2)
+    return pairs, np.where(pairs[:, 0] == pairs[:, 1], 0.5, 1.0)
 
 
 def strain_operator(inplane_basis: skfem.CellBasis, elements: slice = slice(None),
@@ -204,7 +210,7 @@ def membrane_pair_terms(inplane_basis: skfem.CellBasis, slopes: np.ndarray, voig
     """
     nel, nqp = inplane_basis.dx.shape
     w = thickness * inplane_basis.dx.ravel()
-    pairs, _, c = pair_strains(slopes, slice(0, 0))
+    pairs, c = mode_pairs(slopes.shape[1])
     S = np.zeros((len(pairs), len(pairs)))
     f = np.zeros((inplane_basis.N, len(pairs)))
     for start in range(0, nel, PAIR_BLOCK_ELEMENTS):

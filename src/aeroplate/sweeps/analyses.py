@@ -597,8 +597,11 @@ def evaluate_block(analysis: str, case_toml: str, parameter_list: list,
     :func:`evaluate` has it.  The other analyses run one point after another.
     """
     import time
-    if analysis != "simulate" or len(parameter_list) < 2:
+
+    def one_by_one():
         return [evaluate(analysis, case_toml, p, settings) for p in parameter_list]
+    if analysis != "simulate" or len(parameter_list) < 2:
+        return one_by_one()
     from ..analyses.simulation import simulate_batch
     st = settings
     t0 = time.perf_counter()
@@ -607,14 +610,11 @@ def evaluate_block(analysis: str, case_toml: str, parameter_list: list,
         system = _system(model, st, st["nonlinear"])
         runs = [(p["U"], p["alpha0_deg"], _gust(p, st), st["duration"])
                 for p in parameter_list]
-    except Exception:  # noqa: BLE001 - each point says why, as evaluate records it
-        return [evaluate(analysis, case_toml, p, settings) for p in parameter_list]
-    t1 = time.perf_counter()
-    try:
+        t1 = time.perf_counter()
         kept = simulate_batch(system, runs, transient_s=st.get("transient_s"),
                               keep=lambda i, r: _simulate_values(r, st))
-    except Exception:  # noqa: BLE001 - each point alone then says why
-        return [evaluate(analysis, case_toml, p, settings) for p in parameter_list]
+    except Exception:  # noqa: BLE001 - each point alone then says why, as evaluate has it
+        return one_by_one()
     each = (time.perf_counter() - t1) / len(runs)
     out = []
     for k, (p, r) in enumerate(zip(parameter_list, kept)):

@@ -591,14 +591,6 @@ def identity():
     return me
 
 
-def checked_evaluate(expected, analysis, case_toml, parameters, settings):
-    me = identity()
-    if (me.get("version"), me.get("fingerprint")) != tuple(expected):
-        return {"environment": me}
-    from aeroplate.sweeps.analyses import evaluate
-    return evaluate(analysis, case_toml, parameters, settings)
-
-
 def checked_evaluate_block(expected, analysis, case_toml, parameter_list, settings):
     me = identity()
     if (me.get("version"), me.get("fingerprint")) != tuple(expected):

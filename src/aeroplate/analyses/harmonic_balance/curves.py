@@ -91,7 +91,7 @@ def _raise_harmonics(job, H: int, point, xs: float):
     folds where the curve's peak often lies), then, if that fails, by Newton at the
     point's fixed frequency.  Raises ConvergenceError when both fail."""
     from ...errors import ConvergenceError
-    from ..continuation import ContinuationSettings, correct
+    from ..continuation import ContinuationSettings, correct, tangent
 
     n = job.system.n_modes
     problem = forced_problem(job.system, job.speed, job.alpha0_deg, job.gust, H + 2,
@@ -108,8 +108,7 @@ def _raise_harmonics(job, H: int, point, xs: float):
             x, _ = solve_forced(problem, 2 * np.pi * point.p, resize(point.x * xs, n, H + 2))
         except ConvergenceError:
             raise first from None
-        from ..continuation import tangent
-        r, Jx, Jp = jac(x / xs, point.p)
+        _, Jx, Jp = jac(x / xs, point.p)
         return x, float(point.p), tangent(Jx, Jp, t_ref)
 
 
