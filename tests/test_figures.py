@@ -167,3 +167,18 @@ def test_every_plot_a_command_writes_has_plain_labelled_axes(argv, tmp_path, wri
     assert main(["--quiet", *argv, "--case", STUDY, *extra]) in (0, 1)
     assert len(written_figures) == (2 if argv[0] == "flutter" else 1)
     written_figures.check(argv[0])
+
+
+def test_a_sweep_drawn_against_its_frequency_is_not_joined_across_its_restart():
+    # F8: the sweep's instantaneous frequency runs 0 -> 40 Hz and starts again; the line
+    # had been drawn straight across the plot from 40 Hz back to 0 Hz (a flat line a reader
+    # takes for a response)
+    from aeroplate.plots.figures import draw_f8
+    t = np.arange(0.0, 5.6, 1e-3)  # two sweeps of 2.8 s
+    f = 40.0 * (t % 2.8) / 2.8
+    r = SimpleNamespace(tip_deflection=0.1 * np.sin(2 * np.pi * 5 * t), instantaneous_frequency=f)
+    fig = draw_f8({"up": r}, 1.0)
+    x = fig.get_axes()[0].get_lines()[0].get_xdata()
+    assert np.count_nonzero(np.isnan(x)) == 1
+    steps = np.abs(np.diff(x[np.isfinite(x)][:2800]))
+    assert steps.max() < 1.0  # within a sweep the line follows the frequency

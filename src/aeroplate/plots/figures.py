@@ -165,13 +165,27 @@ def draw_f8(sweeps: dict, thickness: float):
     fig, ax = subplots(figsize=(9, 4))
     for k, r in sweeps.items():
         w = r.tip_deflection
-        ax.plot(r.instantaneous_frequency, (w - w.mean()) / thickness, lw=0.5, label=k)
+        f, y = broken_at_jumps(r.instantaneous_frequency, (w - w.mean()) / thickness)
+        ax.plot(f, y, lw=0.5, label=k)
     ax.set_xlabel("instantaneous gust frequency (Hz)")
     ax.set_ylabel("tip deflection about mean / h")
     ax.legend(fontsize=7)
     fig.suptitle("F8: sweep response against the instantaneous gust frequency")
     fig.tight_layout()
     return fig
+
+
+#: A change of the instantaneous gust frequency between two samples larger than this (Hz)
+#: is the sweep starting again (or its dead time), not the sweep: the line is broken there.
+FREQUENCY_JUMP_HZ = 1.0
+
+
+def broken_at_jumps(f, y):
+    """(f, y) with a NaN between samples where f jumps by more than FREQUENCY_JUMP_HZ, so
+    that no line is drawn across the plot from the end of a sweep back to its start."""
+    f, y = np.asarray(f, dtype=float), np.asarray(y, dtype=float)
+    cut = np.flatnonzero(np.abs(np.diff(f)) > FREQUENCY_JUMP_HZ) + 1
+    return np.insert(f, cut, np.nan), np.insert(y, cut, np.nan)
 
 
 def draw_f9(spectra: dict, alphas, speeds_shown):
