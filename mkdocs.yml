@@ -26,6 +26,8 @@ nav:
   - Home: index.md
   - The model: model.md
   - The reference case: reference-case.md
+  - Validation: validation.md
+  - Imported modes: imported-modes.md
   - Command line: cli.md
   - Verification: verification.md
   - Known limits: limits.md

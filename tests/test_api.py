@@ -48,7 +48,8 @@ def test_every_analysis_of_the_command_line_is_a_method_of_model(default_model):
     from aeroplate.cli import app
     import typer.main
     commands = set(typer.main.get_command(app).commands)
-    studies = {"case", "reproduce", "sweep", "measured", "correlate"}  # not of one model
+    studies = {"case", "reproduce", "sweep", "measured", "correlate",
+               "validation"}  # not of one model
     for name in commands - studies:
         method = name.replace("-", "_")
         assert callable(getattr(aeroplate.Model, method, None)), name

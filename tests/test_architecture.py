@@ -24,7 +24,7 @@ LAYERS = (
     ("coupled", {"aeroelastic"}),
     ("analyses", {"analyses", "plots"}),
     ("model", {"model"}),
-    ("studies", {"studies", "measured"}),
+    ("studies", {"studies", "measured", "validation"}),
     ("sweeps", {"sweeps"}),
     ("cli", {"cli"}),
 )

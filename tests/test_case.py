@@ -231,6 +231,8 @@ def test_every_field_has_a_range_or_choices():
             key = f"{section.name}.{f.name}"
             if key == "geometry.sensor_points":
                 key = "geometry.sensors.x_c"
+            if key == "modes.file":
+                continue  # a path: checked when the table is read
             assert key in FIELD_RANGES or key in FIELD_CHOICES, key
     for key, r in FIELD_RANGES.items():
         assert r.low < r.high and r.reason, key

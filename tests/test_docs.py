@@ -25,7 +25,7 @@ SRC = ROOT / "src" / "aeroplate"
 
 # Names of files that the package writes into an output folder: a mention of one is an
 # output, not a citation of a document in the repository.
-WRITTEN_BY_THE_PACKAGE = {"summary.md", "report.md", "model_choices.md"}
+WRITTEN_BY_THE_PACKAGE = {"summary.md", "report.md", "model_choices.md", "validation.md"}
 
 
 def test_site_builds_strictly(tmp_path):

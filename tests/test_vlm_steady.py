@@ -8,7 +8,12 @@ References (none produced by this package):
 - R. T. Jones, NACA Report 835 (1946), slender-wing theory: dC_L/dalpha -> pi A / 2
   as the aspect ratio A -> 0 (pointed wings);
 - Prandtl's lifting line, exact as A -> infinity: the lift slope of the root
-  section of a very long rectangular wing tends to the 2-D value 2 pi.
+  section of a very long rectangular wing tends to the 2-D value 2 pi;
+- compressibility: the Prandtl-Glauert (Goethert) rule of linearized subsonic flow, exact
+  for the steady loads of a thin wing: the lift slope at Mach M is that of the wing
+  stretched streamwise by 1 / beta, divided by beta (beta = sqrt(1 - M^2)); in 2-D,
+  2 pi / beta.  And the Helmbold-DATCOM formula (USAF DATCOM 4.1.3.2), whose Mach
+  dependence is that rule.
 """
 
 from __future__ import annotations
@@ -41,10 +46,11 @@ def ring_vlm_lift_slope(planform: Planform, m: int, n: int, wall_image: bool) ->
     for j in range(n):
         ya, yb = ye[j], ye[j + 1]
         xa, xb = float(planform.leading_edge_x(ya)), float(planform.leading_edge_x(yb))
+        ta, tb = float(planform.trailing_edge_x(ya)), float(planform.trailing_edge_x(yb))
         for i in range(m):
             # panel corners on the local chord lines at the strip edges
-            fa = lambda k, x0=xa: x0 + (c - x0) * k / m
-            fb = lambda k, x0=xb: x0 + (c - x0) * k / m
+            fa = lambda k, x0=xa, x1=ta: x0 + (x1 - x0) * k / m
+            fb = lambda k, x0=xb, x1=tb: x0 + (x1 - x0) * k / m
             q = 0.25
             ring = [(fa(i + q), ya), (fb(i + q), yb), (fb(i + 1 + q), yb), (fa(i + 1 + q), ya)]
             if i == m - 1:  # trailing ring extends far downstream (steady wake)
@@ -161,3 +167,95 @@ def test_positive_incidence_gives_positive_lift_at_the_quarter_chord_in_2d():
     assert res.lift_coefficient > 0
     # Thin-aerofoil theory: centre of pressure at the quarter chord.
     assert res.center_of_pressure_x_over_c == pytest.approx(0.25, abs=0.01)
+
+
+# -- a swept trailing edge, and compressibility ------------------------------------------
+
+AGARD = Planform(0.5587, 0.762, 46.7276, 39.0835)  # the AGARD 445.6 planform (m, deg)
+
+
+def test_swept_trailing_edge_planform_geometry():
+    # tip chord c - b (tan L_le - tan L_te) = 0.3682 m, the published 14.496 in
+    assert AGARD.tip_chord == pytest.approx(14.496 * 0.0254, rel=1e-4)
+    assert AGARD.tip_trailing_edge_x == pytest.approx((31.866 + 14.496) * 0.0254, rel=1e-4)
+    assert AGARD.area == pytest.approx(0.5 * (0.5587 + 0.3682) * 0.762, rel=1e-4)
+    assert AGARD.contains([[1.17], [0.762]])[0] and not AGARD.contains([[1.19], [0.762]])[0]
+
+
+def test_swept_trailing_edge_lattice_converges_to_the_independent_ring_lattice():
+    # The chordwise layout of a swept trailing edge (km equal elements between the local
+    # edges of each strip) against the ring lattice on the same planform, both
+    # Richardson-extrapolated from three grids; 1 % covers the two extrapolations, as for
+    # the delta above.
+    ours = richardson([lift_slope(AGARD, k, int(1.2 * k)).lift_slope_per_rad
+                       for k in (5, 10, 20)])
+    ring = richardson([ring_vlm_lift_slope(AGARD, k, int(1.2 * k), True) for k in (5, 10, 20)])
+    assert ours[0] == pytest.approx(ring[0], rel=0.01), (ours, ring)
+
+
+def test_chordwise_layout_reproduces_the_grid_layout_on_a_rectangle():
+    # On a rectangle both layouts put km equal elements on every strip: a trailing-edge
+    # sweep of 1e-9 deg takes the chordwise code path and must give the same lift.
+    grid = lift_slope(Planform(0.2, 0.5, 0.0), 8, 10).lift_slope_per_rad
+    chordwise = lift_slope(Planform(0.2, 0.5, 0.0, 1e-9), 8, 10).lift_slope_per_rad
+    assert chordwise == pytest.approx(grid, rel=1e-8)
+
+
+def compressible_lift_slope(planform, km, kn, mach):
+    settings = Lattice(chordwise_elements=km, spanwise_elements=kn, total_rows=km + 4,
+                       load_point="quarter-chord")
+    return steady_aerodynamics(build_lattice(planform, settings, mach), planform,
+                               1.0).lift_slope_per_rad
+
+
+@pytest.mark.parametrize("mach", [0.3, 0.5, 0.7])
+def test_prandtl_glauert_is_the_stretched_incompressible_wing(mach):
+    # Goethert's rule on the same discretization: the lattice at Mach M on a planform
+    # equals, to round-off, the incompressible lattice on the planform stretched by
+    # 1 / beta (chord c / beta, sweeps' tangents / beta), divided by beta, with the lift
+    # coefficient taken on the stretched area.
+    beta = math.sqrt(1 - mach**2)
+    tan_le, tan_te = AGARD.tan_sweep / beta, AGARD.tan_trailing_sweep / beta
+    stretched = Planform(AGARD.root_chord / beta, AGARD.semi_span,
+                         math.degrees(math.atan(tan_le)), math.degrees(math.atan(tan_te)))
+    compressible = compressible_lift_slope(AGARD, 6, 8, mach)
+    incompressible = compressible_lift_slope(stretched, 6, 8, 0.0)
+    assert compressible == pytest.approx(incompressible / beta, rel=1e-9)
+
+
+def test_prandtl_glauert_lift_rise_in_two_dimensions():
+    # The root section of a very long rectangle (lifting-line limit, as above): its lift
+    # slope rises by 1 / beta; the finite span changes the ratio by well below 1 %.
+    pf = Planform(1.0, 100.0, 0.0)
+    settings = Lattice(chordwise_elements=6, spanwise_elements=10, total_rows=8,
+                       load_point="quarter-chord")
+
+    def root_section(mach):
+        lattice = build_lattice(pf, settings, mach)
+        res = steady_aerodynamics(lattice, pf, 1.0)
+        root = lattice.layout.strip == 0
+        return res.element_pressure_coefficient[root] @ lattice.layout.area[root]
+
+    assert root_section(0.6) / root_section(0.0) == pytest.approx(1 / 0.8, rel=0.005)
+
+
+def test_compressible_lift_rise_of_the_agard_wing_against_datcom():
+    # Helmbold-DATCOM: C_La = 2 pi A / (2 + sqrt(A^2 beta^2 (1 + tan^2 L_c/2 / beta^2) + 4)),
+    # A = 3.29 (the full wing), mid-chord sweep 43.1 deg.  The ratio C_La(0.5) / C_La(0)
+    # removes the formula's incompressible fit error; what is left is the lattice's own
+    # finite-aspect-ratio effect, measured below 1 % (tolerance 2 %).
+    from aeroplate.validation import datcom_lift_slope
+    A = 2 * AGARD.semi_span**2 / AGARD.area
+    tan_mid = (AGARD.tan_sweep + AGARD.tan_trailing_sweep) / 2
+    ratio = compressible_lift_slope(AGARD, 8, 10, 0.5) / compressible_lift_slope(AGARD, 8, 10,
+                                                                                  0.0)
+    expected = datcom_lift_slope(A, tan_mid, 0.5) / datcom_lift_slope(A, tan_mid)
+    assert ratio == pytest.approx(expected, rel=0.02)
+    assert ratio > 1.0
+
+
+def test_mach_above_the_subsonic_range_is_refused():
+    from aeroplate.case import Air
+    from aeroplate.errors import CaseError
+    with pytest.raises(CaseError, match=r"air\.mach must be within \[0, 0\.7\].*transonic"):
+        Air(mach=0.75)

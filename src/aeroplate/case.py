@@ -129,6 +129,9 @@ FIELD_RANGES: dict[str, FieldRange] = {
         0.0, 80.0, "deg", "from the spanwise axis; steeper is a sliver the strips cannot resolve; "
         "a delta needs > 2.86 deg (semi-span <= 20 c) and > 0 for a finite span",
         high_open=True),
+    "geometry.trailing_edge_sweep_deg": _r(
+        -60.0, 80.0, "deg", "from the spanwise axis, positive aft (a trapezoid only; 0, the "
+        "default, an unswept trailing edge); the tip chord must stay >= 0", high_open=True),
     "geometry.semi_span": _r(
         SPAN_RATIO[0], SPAN_RATIO[1], "root chords", "b / c; a trapezoid also needs "
         "b <= c / tan(sweep) (a tip chord >= 0); mesh and lattice sizes grow with b / c"),
@@ -156,11 +159,20 @@ FIELD_RANGES: dict[str, FieldRange] = {
         high_open=True),
     "material.density": _r(
         1.0, 30000.0, "kg/m^3", "from foams to beyond osmium (22 590 kg/m^3)"),
+    "modes.frequencies_hz": _r(
+        0.0, 1000.0, "Hz", "each imported mode's natural frequency; 1 kHz is the frequency "
+        "bound of the analyses", low_open=True),
+    "modes.generalized_masses": _r(
+        0.0, 1e12, "mass_unit x length unit^2", "sum M phi^2 of each tabulated mode, "
+        "positive", low_open=True),
     "damping.zeta_1": _r(
         0.0, 0.5, "", "structures damp a few percent (measured 0.023); 0.5 is already "
         "heavily damped"),
     "air.density": _r(
         0.01, 10.0, "kg/m^3", "air at 30 km altitude (0.018) to a tunnel pressurised to ~8 atm"),
+    "air.mach": _r(
+        0.0, 0.7, "", "Prandtl-Glauert correction of linearized subsonic flow; above about "
+        "0.7 a thin wing's flow turns transonic (shocks), which no linear correction holds"),
     "fe.mesh_level": _n(
         0, 5, "each level has 4x the elements: level 3 builds in 6 s (0.8 GB), 4 in 40 s "
         "(3.2 GB), 5 in ~5 min (~14 GB, estimated), 6 would need ~55 GB"),
@@ -199,6 +211,9 @@ FIELD_CHOICES: dict[str, tuple] = {
     "geometry.planform": PLANFORMS,
     "material.youngs_modulus": ("calibrate",),  # or a modulus in Pa (FIELD_RANGES)
     "fe.element": ELEMENTS,
+    "modes.source": ("plate", "file"),
+    "modes.mass_unit": ("kg", "g", "lbf s^2/in", "slug", "lbf s^2/ft"),
+    "modes.length_unit": ("m", "mm", "cm", "in", "ft"),
     "modes.condensation": CONDENSATIONS,
     "damping.rule": DAMPING_RULES,
     "lattice.wall_image": (True, False),
@@ -297,7 +312,8 @@ def _governed(path: str, value: Any) -> Any:
 
 def _relative_point(name: str, x_c: Any, y_b: Any, pf: Planform) -> tuple[float, float]:
     path = f"geometry.sensors.{_toml.key(name)}"
-    xc = _ranged(f"{path}.x_c", x_c, spec="geometry.sensors.x_c")
+    xc = _ranged(f"{path}.x_c", x_c, spec="geometry.sensors.x_c",
+                 high=max(1.0, pf.tip_trailing_edge_x / pf.root_chord))
     yb = _ranged(f"{path}.y_b", y_b, spec="geometry.sensors.y_b")
     c, b = pf.root_chord, pf.semi_span
     if not pf.contains([[xc * c], [yb * b]], tol=1e-9 * c)[0]:
@@ -307,10 +323,10 @@ def _relative_point(name: str, x_c: Any, y_b: Any, pf: Planform) -> tuple[float,
     return xc, yb
 
 
-def _check_tip(path: str, xc: float, yb: float, shown: str) -> None:
-    if not (math.isclose(xc, 1.0, abs_tol=1e-9) and math.isclose(yb, 1.0, abs_tol=1e-9)):
-        raise CaseError(f"{path} is always the trailing-edge tip (x_c = 1, y_b = 1); got {shown}"
-                        f" (give your point another name)")
+def _check_tip(path: str, xc: float, yb: float, shown: str, tip_xc: float = 1.0) -> None:
+    if not (math.isclose(xc, tip_xc, abs_tol=1e-9) and math.isclose(yb, 1.0, abs_tol=1e-9)):
+        raise CaseError(f"{path} is always the trailing-edge tip (x_c = {tip_xc:g}, y_b = 1); "
+                        f"got {shown} (give your point another name)")
 
 
 class _DerivedSpan(float):
@@ -334,8 +350,8 @@ class Geometry:
     root_chord
         Root chord c (m).
     leading_edge_sweep_deg
-        Leading-edge sweep from the spanwise axis (deg); the trailing edge is unswept.
-        Default: the reference wing's 45 deg for a delta, 0 (a rectangle) for a trapezoid.
+        Leading-edge sweep from the spanwise axis (deg).  Default: the reference wing's
+        45 deg for a delta, 0 (a rectangle) for a trapezoid.
     semi_span
         Semi-span b (m); derived for a delta wing (and derived again by
         ``dataclasses.replace``, so that a new root chord or sweep changes it).
@@ -355,6 +371,10 @@ class Geometry:
     sensors
         The sensor points {name: (x, y)} in metres instead of ``sensor_points``
         (keyword only; wins over it).
+    trailing_edge_sweep_deg
+        Trailing-edge sweep from the spanwise axis (deg, positive aft; keyword only): a
+        trapezoid's trailing edge runs from (c, 0) to (c + b tan(sweep_te), b).  Default 0,
+        an unswept trailing edge at x = c.
 
     Attributes
     ----------
@@ -382,13 +402,14 @@ class Geometry:
     clamp_start_c: float = CLAMP_START_C
     clamp_end_c: float = CLAMP_END_C
     sensor_points: SensorPoints = SensorPoints()
+    trailing_edge_sweep_deg: float = 0.0
 
     def __init__(self, planform: str = "delta", root_chord: float = ROOT_CHORD,
                  leading_edge_sweep_deg: float | None = None, semi_span: float | None = None,
                  thickness: float = THICKNESS, *, clamp_start_c: float = CLAMP_START_C,
                  clamp_end_c: float = CLAMP_END_C, sensor_points=None,
                  clamp_start: float | None = None, clamp_end: float | None = None,
-                 sensors=None) -> None:
+                 sensors=None, trailing_edge_sweep_deg: float = 0.0) -> None:
         s = "geometry"
         _set(self, "planform", _choice(f"{s}.planform", planform))
         if leading_edge_sweep_deg is None:  # a generic default, not the delta's for a trapezoid
@@ -420,14 +441,26 @@ class Geometry:
                 raise CaseError("geometry.semi_span is required for planform = 'trapezoid'")
             b = _number(f"{s}.semi_span", semi_span)
             ratio = FIELD_RANGES[f"{s}.semi_span"]
-            if sweep > 0 and b > c / tan_deg(sweep):
-                raise CaseError(f"geometry.semi_span of a trapezoid must be <= c / tan(sweep) = "
-                                f"{c / tan_deg(sweep):g} m at leading_edge_sweep_deg = "
-                                f"{sweep:g} (a tip chord >= 0); got {b!r} m")
+            te = _ranged(f"{s}.trailing_edge_sweep_deg", trailing_edge_sweep_deg)
+            closing = tan_deg(sweep) - tan_deg(te)  # the chord shrinks by this per unit span
+            if closing > 0 and b > c / closing:
+                what = (f"c / tan(sweep) = {c / closing:g} m at leading_edge_sweep_deg = "
+                        f"{sweep:g}" if te == 0.0 else
+                        f"c / (tan(sweep) - tan(sweep_te)) = {c / closing:g} m at "
+                        f"leading_edge_sweep_deg = {sweep:g} and trailing_edge_sweep_deg = "
+                        f"{te:g}")
+                raise CaseError(f"geometry.semi_span of a trapezoid must be <= {what} (a tip "
+                                f"chord >= 0); got {b!r} m")
             if not ratio.low <= b / c <= ratio.high:
                 raise CaseError(f"geometry.semi_span must be within [{ratio.low * c:g}, "
                                 f"{ratio.high * c:g}] m ({ratio.low:g} to {ratio.high:g} root "
                                 f"chords at root_chord = {c:g} m); got {b!r} m ({ratio.reason})")
+        if planform == "delta":
+            te = _number(f"{s}.trailing_edge_sweep_deg", trailing_edge_sweep_deg)
+            if te != 0.0:
+                raise CaseError(f"geometry.trailing_edge_sweep_deg applies to planform = "
+                                f"'trapezoid'; a delta's trailing edge is unswept; got {te!r}")
+        _set(self, "trailing_edge_sweep_deg", float(te))
         _set(self, "leading_edge_sweep_deg", sweep)
         _set(self, "semi_span", _DerivedSpan(b) if planform == "delta" else float(b))
         h_max = 0.1 * min(c, b)
@@ -461,7 +494,8 @@ class Geometry:
             for name, point in _items(sensors, "geometry.sensors"):
                 xc, yb = _absolute_point(name, point, pf)
                 if name == "tip":
-                    _check_tip(f"{s}.sensors.tip", xc, yb, f"({xc * c:g}, {yb * b:g}) m")
+                    _check_tip(f"{s}.sensors.tip", xc, yb, f"({xc * c:g}, {yb * b:g}) m",
+                               pf.tip_trailing_edge_x / c)
                     continue
                 points[name] = (xc, yb)
         elif sensor_points is not None:
@@ -471,12 +505,13 @@ class Geometry:
                                     f"(x / c, y / b); got {_show(point)}")
                 xc, yb = _relative_point(name, point[0], point[1], pf)
                 if name == "tip":
-                    _check_tip(f"{s}.sensors.tip", xc, yb, f"({xc:g}, {yb:g})")
+                    _check_tip(f"{s}.sensors.tip", xc, yb, f"({xc:g}, {yb:g})",
+                               pf.tip_trailing_edge_x / c)
                     continue
                 points[name] = (xc, yb)
         _set(self, "sensor_points", SensorPoints(points))
         absolute = {k: (xc * c, yb * b) for k, (xc, yb) in points.items()}
-        absolute["tip"] = (c, float(b))
+        absolute["tip"] = (pf.tip_trailing_edge_x, float(b))
         _set(self, "_sensors_m", SensorPoints(absolute))
 
     @property
@@ -496,7 +531,7 @@ class Geometry:
 
     def planform_shape(self) -> Planform:
         return Planform(float(self.root_chord), float(self.semi_span),
-                        float(self.leading_edge_sweep_deg))
+                        float(self.leading_edge_sweep_deg), float(self.trailing_edge_sweep_deg))
 
     def clamps(self) -> tuple[ClampSegment, ...]:
         return (root_clamp(self.clamp_start, self.clamp_end),)
@@ -521,7 +556,8 @@ def _absolute_point(name: str, point: Any, pf: Planform) -> tuple[float, float]:
     y = _number(f"{path}[1]", point[1])
     if not pf.contains([[x], [y]], tol=1e-9 * pf.root_chord)[0]:
         raise CaseError(f"{path} must lie on the planform; got ({x:g}, {y:g}) m")
-    return min(max(x / pf.root_chord, 0.0), 1.0), min(max(y / pf.semi_span, 0.0), 1.0)
+    x_max = max(1.0, pf.tip_trailing_edge_x / pf.root_chord)
+    return min(max(x / pf.root_chord, 0.0), x_max), min(max(y / pf.semi_span, 0.0), 1.0)
 
 
 @dataclass(frozen=True)
@@ -632,16 +668,62 @@ class Modes:
         work's model, not a converged von Karman plate) or ``"full"`` (the full
         in-plane finite-element stiffness: the converged limit); None: the case's
         ``[model] choices`` give it (:data:`CHOICE_SETS`).
+    source
+        ``"plate"`` (the plate finite elements, the default) or ``"file"``: modes imported
+        from the CSV table ``file`` (docs/imported-modes.md), for the linear analyses only;
+        ``n_bending`` of its modes are used.
+    file
+        The mode table (a path relative to the case file is resolved against its folder).
+    frequencies_hz
+        The imported modes' natural frequencies, one per mode of the table (Hz).
+    generalized_masses
+        sum M phi_k^2 of each tabulated mode, in ``mass_unit`` x (length unit)^2; default
+        1 (unit-mass modes).
+    mass_unit
+        The mass unit of ``generalized_masses``: ``"kg"``, ``"g"``, ``"lbf s^2/in"``,
+        ``"slug"`` (= ``"lbf s^2/ft"``).
+    length_unit
+        The table's length unit when its column names do not state it (``"m"``, ``"mm"``,
+        ``"cm"``, ``"in"``, ``"ft"``).
     """
 
     n_bending: int = 10
     n_inplane: int = 10
     condensation: str | None = None
+    source: str = "plate"
+    file: str | None = None
+    frequencies_hz: tuple[float, ...] | None = None
+    generalized_masses: tuple[float, ...] | None = None
+    mass_unit: str = "kg"
+    length_unit: str | None = None
 
     def __post_init__(self) -> None:
         _integer("modes.n_bending", self.n_bending)
         _integer("modes.n_inplane", self.n_inplane)
         _governed("modes.condensation", self.condensation)
+        _choice("modes.source", self.source)
+        _choice("modes.mass_unit", self.mass_unit)
+        if self.length_unit is not None:
+            _choice("modes.length_unit", self.length_unit)
+        imported = ("file", "frequencies_hz", "generalized_masses", "length_unit")
+        if self.source == "plate":
+            given = [k for k in imported if getattr(self, k) is not None]
+            if given:
+                raise CaseError(f"modes.{given[0]} applies to modes.source = 'file' (imported "
+                                f"modes); got it with source = 'plate'")
+            return
+        if not isinstance(self.file, str) or not self.file:
+            raise CaseError(f"modes.file must name the mode table (a CSV file) for source = "
+                            f"'file'; got {_show(self.file)}")
+        for name in ("frequencies_hz", "generalized_masses"):
+            v = getattr(self, name)
+            if v is None and name == "generalized_masses":
+                continue
+            if not isinstance(v, (list, tuple)) or not v:
+                raise CaseError(f"modes.{name} must be a list of numbers, one per mode of the "
+                                f"file; got {_show(v)}")
+            _set(self, name, tuple(_ranged(f"modes.{name}[{i}]", x, spec=f"modes.{name}")
+                                   for i, x in enumerate(v)))
 
 
 @dataclass(frozen=True)
@@ -673,12 +755,19 @@ class Air:
     ----------
     density
         Air density rho (kg/m^3; assumed 1.225, sea level).
+    mach
+        Free-stream Mach number of the lattice's Prandtl-Glauert correction (0:
+        incompressible, the default).  Linearized subsonic theory: exact for steady loads
+        of a thin wing, quasi-steady for unsteady ones; refused above 0.7, where a thin
+        wing's flow turns transonic (docs/model.md, compressibility).
     """
 
     density: float = 1.225
+    mach: float = 0.0
 
     def __post_init__(self) -> None:
         _set(self, "density", _ranged("air.density", self.density))
+        _set(self, "mach", _ranged("air.mach", self.mach))
 
 
 @dataclass(frozen=True)
@@ -952,11 +1041,12 @@ def _geometry_from_dict(data: dict[str, Any]) -> Geometry:
 
 
 _GEOMETRY_KEYS = ["planform", "root_chord", "leading_edge_sweep_deg", "semi_span", "thickness",
-                  "clamp_start_c", "clamp_end_c", "sensors", "clamp_start", "clamp_end"]
+                  "clamp_start_c", "clamp_end_c", "sensors", "trailing_edge_sweep_deg",
+                  "clamp_start", "clamp_end"]
 
 
 def _section_keys(cls: type) -> list[str]:
-    """Keys of a section in a case file (for Geometry the first 8; then the legacy ones)."""
+    """Keys of a section in a case file (for Geometry the first 9; then the legacy ones)."""
     return _GEOMETRY_KEYS if cls is Geometry else [f.name for f in dataclasses.fields(cls)]
 
 
@@ -968,11 +1058,21 @@ def _section_from_dict(name: str, cls: type, data: Any):
         if key not in valid:
             owners = [n for n, sc in _SECTIONS.items() if key in _section_keys(sc)]
             hint = (f"; it belongs in {' or '.join(f'[{n}]' for n in owners)}" if owners
-                    else _suggest(str(key), valid[:8]))
+                    else _suggest(str(key), valid[:9]))
             raise CaseError(f"unknown key {name}.{_toml.key(str(key))}{hint}")
     if cls is Geometry:
         return _geometry_from_dict(data)
     return cls(**data)
+
+
+#: Keys a case writes only when they differ from their default: added after case files
+#: existed, so that those files, and the cache keys of their models, stay as they were.
+_OMITTED_AT_DEFAULT: dict[str, dict[str, Any]] = {
+    "geometry": {"trailing_edge_sweep_deg": 0.0},
+    "air": {"mach": 0.0},
+    "modes": {"source": "plate", "file": None, "frequencies_hz": None,
+              "generalized_masses": None, "mass_unit": "kg", "length_unit": None},
+}
 
 
 @dataclass(frozen=True)
@@ -1122,7 +1222,8 @@ class Case:
                        f"up to 40 % low on flutter (docs/model-choices.md, docs/limits.md); set "
                        f"[model] choices = \"recommended\" (aeroplate case new writes it)")
         m = self.material
-        if m.calibrate and math.isclose(m.calibration_frequency_hz, 7.47):
+        if m.calibrate and math.isclose(m.calibration_frequency_hz, 7.47) and \
+                self.modes.source == "plate":  # imported modes do not use [material]
             out.append("material.youngs_modulus = 'calibrate' fits E to 7.47 Hz, the reference "
                        "wing's published first frequency, on another wing: give your "
                        "material's youngs_modulus in Pa (or your wing's measured first "
@@ -1140,6 +1241,9 @@ class Case:
         for name in _SECTIONS:
             section = getattr(self, name)
             body = {f.name: getattr(section, f.name) for f in dataclasses.fields(section)}
+            for key, absent in _OMITTED_AT_DEFAULT.get(name, {}).items():
+                if body.get(key) == absent:  # a key added later: files without it unchanged
+                    del body[key]
             if name == "geometry":
                 body["semi_span"] = float(body["semi_span"])
                 body["sensors"] = {k: {"x_c": xc, "y_b": yb}
@@ -1225,7 +1329,12 @@ class Case:
         except UnicodeDecodeError as exc:
             raise CaseError(f"case file {str(p)!r} is not UTF-8 text: byte "
                             f"0x{raw[exc.start]:02x} at offset {exc.start}") from None
-        return cls.from_toml_string(text, source=f"case file {str(p)!r}")
+        case = cls.from_toml_string(text, source=f"case file {str(p)!r}")
+        table = case.modes.file
+        if table is not None and not Path(table).is_absolute():  # relative to the case file
+            modes = dataclasses.replace(case.modes, file=str((p.parent / table).resolve()))
+            case = dataclasses.replace(case, modes=modes)
+        return case
 
     @classmethod
     def validate_file(cls, path: str | Path) -> "Case":
@@ -1245,4 +1354,12 @@ class Case:
         """A hash of the named sections (all when none), for caching derived data."""
         d = self.to_dict()
         chosen = {k: d[k] for k in (sections or tuple(_SECTIONS))}
+        if "lattice" in chosen and "mach" in d["air"]:  # the lattice's compressibility
+            chosen["lattice"] = {**chosen["lattice"], "mach": d["air"]["mach"]}
+        if "modes" in chosen and self.modes.source == "file":  # the table's content
+            try:
+                digest = hashlib.sha256(Path(self.modes.file).read_bytes()).hexdigest()
+            except OSError:
+                digest = "unreadable"  # the build names the problem
+            chosen["modes"] = {**chosen["modes"], "file_sha256": digest}
         return hashlib.sha256(json.dumps(chosen, sort_keys=True).encode()).hexdigest()[:20]

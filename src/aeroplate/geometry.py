@@ -3,8 +3,9 @@
 Coordinates (metres): x streamwise from the apex of the root leading edge,
 positive downstream; y spanwise from the root; z normal to the plate.
 
-The planform is a trapezoid with its root on y = 0, an unswept trailing edge
-at x = c and a straight leading edge x_le(y) = y tan(sweep).  The sweep is
+The planform is a trapezoid with its root on y = 0, a straight leading edge
+x_le(y) = y tan(sweep) and a straight trailing edge x_te(y) = c + y tan(sweep_te)
+(unswept, x_te = c, unless a trailing-edge sweep is given).  Sweeps are
 measured from the spanwise axis, the usual aeronautical convention.  A zero
 tip chord gives a delta wing, whose semi-span is then b = c / tan(sweep);
 for the 45-degree default this is b = c.  A zero sweep gives a rectangle.
@@ -39,7 +40,7 @@ def tan_deg(angle_deg: float) -> float:
 
 @dataclass(frozen=True)
 class Planform:
-    """A trapezoidal planform with an unswept trailing edge.
+    """A trapezoidal planform with straight leading and trailing edges.
 
     Parameters
     ----------
@@ -49,20 +50,37 @@ class Planform:
         Semi-span b (m), root to tip.
     leading_edge_sweep_deg
         Leading-edge sweep from the spanwise axis (degrees).
+    trailing_edge_sweep_deg
+        Trailing-edge sweep from the spanwise axis (degrees; 0, an unswept trailing edge
+        at x = c, unless given).
     """
 
     root_chord: float
     semi_span: float
     leading_edge_sweep_deg: float
+    trailing_edge_sweep_deg: float = 0.0
 
     @property
     def tan_sweep(self) -> float:
         return tan_deg(self.leading_edge_sweep_deg)
 
     @property
+    def tan_trailing_sweep(self) -> float:
+        return tan_deg(self.trailing_edge_sweep_deg)
+
+    @property
+    def swept_trailing_edge(self) -> bool:
+        return self.trailing_edge_sweep_deg != 0.0
+
+    @property
     def tip_chord(self) -> float:
         """Tip chord (m); zero for a delta wing."""
-        return max(self.root_chord - self.semi_span * self.tan_sweep, 0.0)
+        return max(float(self.local_chord(self.semi_span)), 0.0)
+
+    @property
+    def tip_trailing_edge_x(self) -> float:
+        """x (m) of the trailing-edge tip (c for an unswept trailing edge)."""
+        return float(self.trailing_edge_x(self.semi_span))
 
     @property
     def is_delta(self) -> bool:
@@ -77,22 +95,27 @@ class Planform:
         """Leading-edge x (m) at span station y (m)."""
         return np.asarray(y, dtype=float) * self.tan_sweep
 
+    def trailing_edge_x(self, y):
+        """Trailing-edge x (m) at span station y (m)."""
+        return self.root_chord + np.asarray(y, dtype=float) * self.tan_trailing_sweep
+
     def local_chord(self, y):
         """Local chord (m) at span station y (m)."""
-        return self.root_chord - self.leading_edge_x(y)
+        return self.trailing_edge_x(y) - self.leading_edge_x(y)
 
     def vertices(self) -> np.ndarray:
         """Corner points, counter-clockwise from the apex, shape (n, 2) in m."""
         c, b = self.root_chord, self.semi_span
         if self.is_delta:
-            return np.array([[0.0, 0.0], [c, 0.0], [c, b]])
-        return np.array([[0.0, 0.0], [c, 0.0], [c, b], [b * self.tan_sweep, b]])
+            return np.array([[0.0, 0.0], [c, 0.0], [self.tip_trailing_edge_x, b]])
+        return np.array([[0.0, 0.0], [c, 0.0], [self.tip_trailing_edge_x, b],
+                         [b * self.tan_sweep, b]])
 
     def contains(self, points, tol: float = 1e-9) -> np.ndarray:
         """Whether points (shape (2, n) in m) lie on the planform (within tol, m)."""
         x, y = np.asarray(points, dtype=float)
         return ((y >= -tol) & (y <= self.semi_span + tol)
-                & (x >= self.leading_edge_x(y) - tol) & (x <= self.root_chord + tol))
+                & (x >= self.leading_edge_x(y) - tol) & (x <= self.trailing_edge_x(y) + tol))
 
 
 @dataclass(frozen=True)
@@ -132,9 +155,12 @@ def lattice_wing_elements(planform: Planform, chordwise: int, spanwise: int) -> 
     Strip j of ``spanwise`` holds the cells of the uniform grid of pitch
     c / ``chordwise`` whose trailing edge lies behind the leading edge at the
     strip's mid-span (the layout of :mod:`aeroplate.aero.lattice`); the lattice
-    has this many wing unknowns plus ``spanwise`` times the wake rows.
+    has this many wing unknowns plus ``spanwise`` times the wake rows.  A swept
+    trailing edge gives ``chordwise`` elements on every strip.
     """
     km, kn = int(chordwise), int(spanwise)
+    if planform.swept_trailing_edge:
+        return km * kn
     dx = planform.root_chord / km
     y_mid = (np.arange(kn) + 0.5) * (planform.semi_span / kn)
     first = np.minimum(np.floor(planform.leading_edge_x(y_mid) / dx + 1e-9), km - 1)

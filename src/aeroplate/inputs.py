@@ -43,6 +43,16 @@ from .errors import CaseError
 #: 1 / sqrt(1 - M^2) = 1.048 already changes the lift by 5 %.
 MAX_SPEED = 100.0
 
+#: Highest airspeed (m/s) of a case with a compressibility correction (``air.mach`` > 0):
+#: its flutter search runs at a fixed Mach number over airspeeds, and 400 m/s is Mach 1.2
+#: at sea level, beyond any subsonic test (the AGARD 445.6 wing flutters at 172-231 m/s).
+COMPRESSIBLE_MAX_SPEED = 400.0
+
+
+def speed_bound(mach: float) -> float:
+    """The airspeed bound (m/s) of a case at Mach number ``mach`` (0: incompressible)."""
+    return MAX_SPEED if float(mach) == 0.0 else COMPRESSIBLE_MAX_SPEED
+
 #: Largest steady incidence (deg).  The theory is linear in the angle (tan a
 #: and sin a replaced by a, 1 % off at 10 deg) and the flat-plate delta wing
 #: carries leading-edge vortex lift, which the lattice omits, that grows with

@@ -111,14 +111,26 @@ class Model:
     def _key(self, *sections: str) -> str:
         return self.case.key(*sections)
 
+    @property
+    def nonlinear_capable(self) -> bool:
+        """Whether the structure has von Karman coefficients (imported modes have none)."""
+        return bool(getattr(self.structure, "nonlinear_capable", True))
+
     @blas_limited
     def system(self, aero: str = "rom", *, n_aero_modes: int | None = None,
-               rule: str | None = None, nonlinear: bool = True) -> CoupledSystem:
+               rule: str | None = None, nonlinear: bool | None = None) -> CoupledSystem:
         """The coupled system with full-order (``"full"``) or ROM (``"rom"``) aerodynamics.
 
-        The ROM uses the case's R_a and selection rule unless given.  Systems are
-        memoized: asking twice returns the same object (and its memoized blocks).
+        The ROM uses the case's R_a and selection rule unless given.  ``nonlinear``: the
+        von Karman terms on (None: on wherever the structure has them; imported modes
+        refuse True).  Systems are memoized: asking twice returns the same object (and
+        its memoized blocks).
         """
+        if nonlinear is None:
+            nonlinear = self.nonlinear_capable
+        elif nonlinear and not self.nonlinear_capable:
+            from .structure.imported import NONLINEAR_REFUSAL
+            raise CaseError(f"nonlinear analysis refused: {NONLINEAR_REFUSAL}")
         if aero not in AERO_KINDS:
             raise CaseError(f"aero must be one of {', '.join(map(repr, AERO_KINDS))}; "
                             f"got {aero!r}")
@@ -137,9 +149,10 @@ class Model:
     # -- analyses ----------------------------------------------------------------------
 
     @blas_limited
-    def static(self, speed: float, alpha0_deg: float, nonlinear: bool = True,
+    def static(self, speed: float, alpha0_deg: float, nonlinear: bool | None = None,
                ) -> StaticEquilibrium:
-        """Static aeroelastic equilibrium at (U m/s, alpha0 deg)."""
+        """Static aeroelastic equilibrium at (U m/s, alpha0 deg); ``nonlinear`` None: the
+        von Karman terms on wherever the structure has them."""
         return self.system("rom", nonlinear=nonlinear).static(speed, alpha0_deg)
 
     @blas_limited
@@ -160,8 +173,10 @@ class Model:
         limit with its uncertainty (:mod:`aeroplate.analyses.convergence`; slow: the finer
         lattices' Schur forms, cached on disk).
         """
-        from .inputs import grid as read_grid, speed as check_speed
-        U = read_grid(speeds, "speeds", positive=True, each=check_speed, at_least=2)
+        from .inputs import grid as read_grid, speed, speed_bound
+        bound = speed_bound(self.case.air.mach)
+        U = read_grid(speeds, "speeds", positive=True, at_least=2,
+                      each=lambda v, name: speed(v, name, maximum=bound))
         if np.any(np.diff(U) <= 0):
             raise CaseError(f"speeds must be ascending; got {speeds!r}")
         alphas = np.atleast_1d(alpha0_deg)
@@ -184,7 +199,8 @@ class Model:
                 aero: str = "rom") -> LcoMap:
         """LCO amplitude and frequency against airspeed, continuing the state
         (:func:`aeroplate.analyses.lco_map.lco_map`)."""
-        return lco_map(self.system(aero), alpha0_deg, speeds, direction)
+        return lco_map(self.system(aero, nonlinear=True), alpha0_deg, speeds,
+                       direction)
 
     @blas_limited
     def simulate(self, speed: float, alpha0_deg: float, gust=None, duration: float = 4.0,
@@ -197,7 +213,8 @@ class Model:
     def limit_cycle(self, speed: float, alpha0_deg: float, duration: float = 4.0,
                     aero: str = "rom") -> LimitCycle:
         """Free response from the perturbed static state (:func:`aeroplate.analyses.lco.limit_cycle`)."""
-        return limit_cycle(self.system(aero), speed, alpha0_deg, duration)
+        return limit_cycle(self.system(aero, nonlinear=True), speed, alpha0_deg,
+                           duration)
 
     @blas_limited
     def lco(self, speed: float, alpha0_deg: float, duration: float = 4.0,
@@ -223,7 +240,7 @@ class Model:
         from .inputs import grid
         if method not in ("march", "hb"):
             raise CaseError(f"method must be 'march' or 'hb'; got {method!r}")
-        system = self.system(aero)
+        system = self.system(aero, nonlinear=True)
         if method == "hb":
             from .analyses.harmonic_balance import frequency_response_hb
             f = grid(frequencies, "frequencies")
@@ -242,7 +259,8 @@ class Model:
         """``aeroplate gust-envelope``: peak responses to 1-cosine gusts over gust gradients
         H (m), and the tuned gust (:func:`aeroplate.analyses.gust_envelope.gust_envelope`)."""
         from .analyses.gust_envelope import gust_envelope
-        return gust_envelope(self.system("rom"), speed, alpha0_deg, gradients_m, **options)
+        return gust_envelope(self.system("rom", nonlinear=True), speed, alpha0_deg, gradients_m,
+                             **options)
 
     @blas_limited
     def turbulence_response(self, speed: float, alpha0_deg: float, scale_m: float,
@@ -253,7 +271,8 @@ class Model:
         linear PSD beside linear and nonlinear Monte Carlo
         (:func:`aeroplate.analyses.random_response.turbulence_response`)."""
         from .analyses.random_response import turbulence_response
-        return turbulence_response(self.system("rom"), self.system("rom", nonlinear=False),
+        return turbulence_response(self.system("rom", nonlinear=True),
+                                   self.system("rom", nonlinear=False),
                                    speed, alpha0_deg, spectrum, scale_m, sigma_m_s,
                                    realizations, duration, seed, transient_s)
 
@@ -342,8 +361,13 @@ def build(case: Case | None = None, use_cache: bool = True, warn: bool = True) -
     from .errors import AeroplateWarning
     for text in case.warnings() if warn else ():  # once per message (one CLI line)
         warnings.warn(text, AeroplateWarning, stacklevel=3)
-    structure = load_or_build(case, use_cache=use_cache)
+    if case.modes.source == "file":
+        from .structure.imported import imported_modes
+        with stage("imported modes (surface spline)"):
+            structure = imported_modes(case)
+    else:
+        structure = load_or_build(case, use_cache=use_cache)
     with stage("vortex lattice"):
-        lattice = build_lattice(case.geometry.planform_shape(), case.lattice)
+        lattice = build_lattice(case.geometry.planform_shape(), case.lattice, case.air.mach)
     return Model(case=case, structure=structure, lattice=lattice, use_cache=use_cache)
 

@@ -5,6 +5,12 @@ streamwise grid of pitch dx = c / km from the apex; the wake continues the
 grid behind the (unswept) trailing edge with the same dx, so that with
 dt = dx / U every wake vortex moves exactly one element per step.
 
+A planform with a swept trailing edge (:attr:`Planform.swept_trailing_edge`)
+has no common grid line at its trailing edge; there every strip holds km equal
+elements from its leading to its trailing edge at mid-span (length
+chord(y_mid) / km), and its wake starts at its own trailing edge, with the same
+dx = c / km per step.
+
 Strip j holds the grid cells whose trailing edge lies behind the leading edge
 at the strip's mid-span.  On the 45-degree delta with km = kn = 15 this is
 the reference work's arrangement: strip j holds cells j..km-1, 120 in all.
@@ -49,7 +55,8 @@ class LatticeLayout:
     first_in_strip, last_in_strip : (kn,) index of each strip's leading and
         trailing-edge element
     wake_rows : wake elements per strip
-    wake_x : (wake_rows,) wake vortex x (same for every strip), m
+    wake_x : (wake_rows,) wake vortex x behind an unswept trailing edge at x = c, m
+    wake_start : (kn,) trailing-edge x of each strip, where its wake starts, m
     """
 
     dx: float
@@ -68,6 +75,15 @@ class LatticeLayout:
     wake_rows: int
     wake_x: np.ndarray
     leading_edge: str
+    wake_start: np.ndarray | None = None
+
+    @property
+    def wake_vortex_x(self) -> np.ndarray:
+        """(n_wake,) x of every wake vortex, strip-major (strip j's rows together), m."""
+        if self.wake_start is None:
+            return np.tile(self.wake_x, self.n_strips)
+        rows = self.wake_x - self.wake_x[0] + 0.25 * self.dx
+        return (self.wake_start[:, None] + rows[None, :]).ravel()
 
     @property
     def n_strips(self) -> int:
@@ -110,6 +126,8 @@ def layout(planform: Planform, settings: LatticeSettings) -> LatticeLayout:
     c, b = planform.root_chord, planform.semi_span
     dx, dy = c / km, b / kn
     edges = np.linspace(0.0, b, kn + 1)
+    if planform.swept_trailing_edge:
+        return _chordwise_layout(planform, settings, edges)
     strip, front, chord, first, last = [], [], [], [], []
     for j in range(kn):
         y_mid = 0.5 * (edges[j] + edges[j + 1])
@@ -140,3 +158,26 @@ def layout(planform: Planform, settings: LatticeSettings) -> LatticeLayout:
         last_in_strip=_readonly(np.array(last)), wake_rows=wake_rows,
         wake_x=_readonly(c + dx * (0.25 + np.arange(wake_rows))),
         leading_edge=settings.leading_edge)
+
+
+def _chordwise_layout(planform: Planform, settings: LatticeSettings,
+                      edges: np.ndarray) -> LatticeLayout:
+    """km equal elements per strip between its leading and trailing edges at mid-span."""
+    km, kn = settings.chordwise_elements, settings.spanwise_elements
+    dx, dy = planform.root_chord / km, float(edges[1] - edges[0])
+    y_strip = 0.5 * (edges[:-1] + edges[1:])
+    x_le, local = planform.leading_edge_x(y_strip), planform.local_chord(y_strip)
+    strip = np.repeat(np.arange(kn), km)
+    chord = np.repeat(local / km, km)
+    front = np.repeat(x_le, km) + np.tile(np.arange(km), kn) * chord
+    wake_rows = settings.total_rows - km
+    return LatticeLayout(
+        dx=dx, dy=dy, strip_edges=_readonly(edges), strip=_readonly(strip),
+        front=_readonly(front), chord=_readonly(chord),
+        vortex_x=_readonly(front + 0.25 * chord), collocation_x=_readonly(front + 0.75 * chord),
+        centre_x=_readonly(front + 0.5 * chord), y_mid=_readonly(y_strip[strip]),
+        area=_readonly(chord * dy), first_in_strip=_readonly(np.arange(kn) * km),
+        last_in_strip=_readonly(np.arange(kn) * km + km - 1), wake_rows=wake_rows,
+        wake_x=_readonly(planform.root_chord + dx * (0.25 + np.arange(wake_rows))),
+        leading_edge=settings.leading_edge,
+        wake_start=_readonly(planform.trailing_edge_x(y_strip)))

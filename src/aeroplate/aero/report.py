@@ -70,6 +70,7 @@ class SteadyReport:
 def steady_report(case: Case, alpha0_deg: float) -> SteadyReport:
     """Steady loads of the rigid plate at alpha0 (deg) on the case lattice and its limit."""
     pf = case.geometry.planform_shape()
-    lat = build_lattice(pf, case.lattice)
+    lat = build_lattice(pf, case.lattice, case.air.mach)
     return SteadyReport(case, steady_aerodynamics(lat, pf, alpha0_deg),
-                        lift_convergence(pf, case.lattice), lat.layout.n_wing, lat.layout.n_wake)
+                        lift_convergence(pf, case.lattice, case.air.mach), lat.layout.n_wing,
+                        lat.layout.n_wake)

@@ -29,6 +29,7 @@ and including the element, or half of its own).  F = rho U^2 c dy (L2 Gamma^{t+1
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,13 +63,29 @@ def horseshoe_normalwash(px, py, xv, y1, y2) -> np.ndarray:
     return (bound + legs) / FOUR_PI
 
 
-def influence(layout_: LatticeLayout, chord: float, wall_image: bool) -> np.ndarray:
-    """Normal-wash / U at the collocation points per unit Gamma / (U c), (n_wing, n_unknowns)."""
+def prandtl_glauert_factor(mach: float) -> float:
+    """beta = sqrt(1 - M^2) of the Prandtl-Glauert (Goethert) transformation."""
+    m = float(mach)
+    if not 0.0 <= m < 1.0:
+        raise CaseError(f"air.mach must be within [0, 1) for the subsonic lattice; got {mach!r}")
+    return math.sqrt(1.0 - m * m)
+
+
+def influence(layout_: LatticeLayout, chord: float, wall_image: bool,
+              mach: float = 0.0) -> np.ndarray:
+    """Normal-wash / U at the collocation points per unit Gamma / (U c), (n_wing, n_unknowns).
+
+    At a Mach number M > 0 the influence is that of the lattice stretched streamwise by
+    1 / beta, beta = sqrt(1 - M^2): the Prandtl-Glauert (Goethert) rule of linearized
+    subsonic flow, exact for steady loads and a quasi-steady approximation for unsteady
+    ones (docs/model.md, compressibility).
+    """
     L = layout_
+    stretch = 1.0 / prandtl_glauert_factor(mach)
     e = L.strip_edges / chord
-    px = (L.collocation_x / chord)[:, None]
+    px = (L.collocation_x * stretch / chord)[:, None]
     py = (L.y_mid / chord)[:, None]
-    xv = np.concatenate([L.vortex_x, np.tile(L.wake_x, L.n_strips)]) / chord
+    xv = np.concatenate([L.vortex_x, L.wake_vortex_x]) * stretch / chord
     sv = np.concatenate([L.strip, np.repeat(np.arange(L.n_strips), L.wake_rows)])
     y1, y2 = e[sv][None, :], e[sv + 1][None, :]
     K = horseshoe_normalwash(px, py, xv[None, :], y1, y2)
@@ -92,6 +109,7 @@ class VortexLattice:
     running_sum : (n_wing, n_wing) potential jump Phi = running_sum @ Gamma_wing
     wake_relaxation : beta
     wall_image, load_point, potential_jump : the settings used
+    mach : free-stream Mach number of the Prandtl-Glauert stretch (0: incompressible)
     """
 
     layout: LatticeLayout
@@ -106,6 +124,7 @@ class VortexLattice:
     wall_image: bool
     load_point: str
     potential_jump: str
+    mach: float = 0.0
 
     @property
     def n_wing(self) -> int:
@@ -125,16 +144,20 @@ class VortexLattice:
 
 
 def _positive_speed(speed: float) -> float:
-    """The airspeed checked once for the whole package (:func:`aeroplate.inputs.speed`)."""
-    return inputs.speed(speed)
+    """The airspeed checked once for the whole package (:func:`aeroplate.inputs.speed`),
+    to the bound of a compressible case (the analyses' entries check a case's own bound)."""
+    return inputs.speed(speed, maximum=inputs.COMPRESSIBLE_MAX_SPEED)
 
 
 @blas_limited
-def build_lattice(planform: Planform, settings: LatticeSettings) -> VortexLattice:
+def build_lattice(planform: Planform, settings: LatticeSettings,
+                  mach: float = 0.0) -> VortexLattice:
     """Assemble A, B, T and the load matrices of docs/model.md section 3.2-3.4 for a planform.
 
     ``settings`` is a case's lattice (its load point given by the case's model choices when
     the case does not set it); a Lattice made outside a case must name its load point.
+    ``mach``: the free-stream Mach number of the compressibility correction
+    (:func:`influence`).
     """
     if settings.load_point is None:
         raise CaseError("lattice.load_point must be 'quarter-chord' or 'centre' for a lattice "
@@ -146,7 +169,7 @@ def build_lattice(planform: Planform, settings: LatticeSettings) -> VortexLattic
     N = L.n_unknowns
     A = np.zeros((N, N))
     B = np.zeros((N, N))
-    A[:nw] = influence(L, c, settings.wall_image)
+    A[:nw] = influence(L, c, settings.wall_image, mach)
 
     def wake(j: int, r: int) -> int:
         return nw + j * nr + r
@@ -181,7 +204,7 @@ def build_lattice(planform: Planform, settings: LatticeSettings) -> VortexLattic
         layout=L, chord=c, A=_readonly(A), B=_readonly(B), T=_readonly(T), L1=_readonly(L1),
         L2=_readonly(L2), running_sum=_readonly(S), wake_relaxation=settings.wake_relaxation,
         wall_image=settings.wall_image, load_point=settings.load_point,
-        potential_jump=settings.potential_jump)
+        potential_jump=settings.potential_jump, mach=float(mach))
 
 
 # ----------------------------------------------------------------------------- solutions
@@ -420,7 +443,8 @@ class LiftConvergence:
 
 
 @blas_limited
-def lift_convergence(planform: Planform, settings: LatticeSettings) -> LiftConvergence:
+def lift_convergence(planform: Planform, settings: LatticeSettings,
+                     mach: float = 0.0) -> LiftConvergence:
     """Steady lift slope at km, 2 km, 4 km (kn and the wake rows scaled alike)."""
     from dataclasses import replace
     slopes, xcp, kms = [], [], []
@@ -428,7 +452,7 @@ def lift_convergence(planform: Planform, settings: LatticeSettings) -> LiftConve
         s = replace(settings, chordwise_elements=settings.chordwise_elements * f,
                     spanwise_elements=settings.spanwise_elements * f,
                     total_rows=settings.chordwise_elements * f + 2)
-        res = steady_aerodynamics(build_lattice(planform, s), planform, 1.0)
+        res = steady_aerodynamics(build_lattice(planform, s, mach), planform, 1.0)
         kms.append(s.chordwise_elements)
         slopes.append(res.lift_slope_per_rad)
         xcp.append(res.center_of_pressure_x_over_c)

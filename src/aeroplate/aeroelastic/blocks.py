@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..conventions import NORMALWASH_PER_RADIAN
-from ..inputs import speed as checked_speed
+from ..inputs import speed as checked_speed, speed_bound
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,4 +67,4 @@ def _blocks(system, U: float) -> SpeedBlocks:
 
 def speed_blocks(system, speed: float) -> SpeedBlocks:
     """The blocks of ``system`` (a CoupledSystem) at airspeed ``speed`` (m/s)."""
-    return _blocks(system, checked_speed(speed))
+    return _blocks(system, checked_speed(speed, maximum=speed_bound(system.lattice.mach)))

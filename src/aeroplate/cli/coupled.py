@@ -87,8 +87,10 @@ def flutter(alpha0_deg: str = typer.Option("0,0.5,1,1.5,2", "--alpha0-deg",
 
     Each branch is classified as physical or as a discretization artifact (with the
     evidence); first_physical_onset excludes the artifacts."""
-    from ..inputs import alpha0_deg as check_alpha, parse_list, parse_range, speed as check_speed
-    U = parse_range(speeds, "--speeds", positive=True, each=check_speed)
+    from ..inputs import (COMPRESSIBLE_MAX_SPEED, alpha0_deg as check_alpha, parse_list,
+                          parse_range, speed as check_speed, speed_bound)
+    U = parse_range(speeds, "--speeds", positive=True,
+                    each=lambda v, n: check_speed(v, n, maximum=COMPRESSIBLE_MAX_SPEED))
     if U.size < 2:
         from ..errors import InputError
         raise InputError(f"--speeds must give at least 2 airspeeds to track the branches "
@@ -101,6 +103,7 @@ def flutter(alpha0_deg: str = typer.Option("0,0.5,1,1.5,2", "--alpha0-deg",
     plot, vg, root_locus = (_out_file(p, n) for p, n in ((plot, "--plot"), (vg, "--vg"),
                                                           (root_locus, "--root-locus")))
     c = _case(case)
+    check_speed(U.max(), "--speeds", maximum=speed_bound(c.air.mach))  # the case's own bound
     with Progress("flutter") as progress:
         model = _model(c, progress)
         if check_grid:

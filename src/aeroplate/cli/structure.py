@@ -33,8 +33,24 @@ def modes(case: Optional[str] = CaseOption, json_out: bool = JsonOption,
                         f"are fitted together); got {fit!r}")
     plot = _out_file(plot, "--plot")
     from ..structure.report import modes_report
+    if c.modes.source == "file" and (convergence or targets is not None or plot is not None):
+        from ..errors import InputError
+        raise InputError("--convergence, --fit and --plot need the plate model; this case's "
+                         "modes are imported (modes.source = 'file')")
     with Progress("modes") as progress:
         model = _model(c, progress)
+    if c.modes.source == "file":
+        data = model.structure.report(c)
+        if json_out:
+            emit(data)
+            return
+        _table(f"Imported modes ({data['file']})", ("mode", "f (Hz)", "spline error"),
+               [(str(k + 1), f"{fk:.3f}", f"{100 * e:.2f} %") for k, (fk, e) in enumerate(
+                   zip(data["frequencies_hz"], data["interpolation_error"]))])
+        say(f"{data['n_points']} points; spline error: at every 7th point, fitted without "
+            f"it, relative to the mode's largest deflection")
+        return
+    with Progress("modes") as progress:
         if convergence:
             progress.note("mesh convergence (three levels)")
         report = modes_report(c, model.structure, convergence, targets)

@@ -155,3 +155,47 @@ def correlate(campaign: str = typer.Argument(..., help="Campaign folder (campaig
              num(r["theory_peak_frequency_hz"], ".2f"), num(r["measured_rms_velocity_m_s"], ".4g"),
              num(r["theory_rms_velocity_m_s"], ".4g")) for r in data["runs"]])
     say(f"report: {data['report']}")
+
+
+# ----------------------------------------------------------------------------- validation
+
+@app.command()
+def validation(out: Optional[str] = typer.Option(None, "--out", help="Output folder for "
+                                                 "validation.md and the V-g figure."),
+               quick: bool = Flag(False, "--quick", help="The case lattices and the ROM "
+                                  "only (about a minute with the models cached); without "
+                                  "it, also a finer lattice and the full-order model."),
+               json_out: bool = JsonOption) -> None:
+    """The validation suite: the default wing against its test, the lift slope against its
+    grid limit and a lifting-surface formula, the AGARD 445.6 wing against the wind-tunnel
+    test and the established codes (docs/validation.md)."""
+    from ..inputs import created_output_dir, output_dir
+    from ..validation import validation as run
+    folder = None if out is None else created_output_dir(output_dir(out, "--out"), "--out")
+    with Progress("validation") as progress:
+        report = run(quick=quick, progress=progress)
+    data = report.to_dict()
+    if folder is not None:
+        from ..plots.branches import plot_vg
+        from ..storage import write_text
+        from ..validation.table import markdown
+        write_text(folder / "validation.md", markdown(report))
+        data["table"] = str(folder / "validation.md")
+        result = report.flutter.get("agard445-measured-modes-M0.499")
+        if result is not None:
+            path = folder / "agard445-vg-M0.499.png"
+            plot_vg(result.branches, path)
+            data["vg"] = str(path)
+    if json_out:
+        emit(data)
+        return
+    rows = [(r["name"], r["quantity"], f"{r['value']:.4g}", f"{r['reference']:.4g}",
+             r["reference_kind"], f"{100 * r['relative_error']:+.1f} %",
+             f"{100 * r['tolerance']:.1f} %", "yes" if r["passed"] else "NO")
+            for r in data["cases"]]
+    from .common import _table
+    _table("Validation", ["case", "quantity", "value", "reference", "kind", "error",
+                          "tolerance", "passed"], rows)
+    say(f"{data['passed']} of {data['total']} rows within their tolerance")
+    for note in data["notes"]:
+        say(f"note: {note}")
