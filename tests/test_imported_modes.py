@@ -172,3 +172,70 @@ def test_case_file_with_a_relative_table_and_its_cache_key(tmp_path):
     key = case.key("modes")
     table.write_text("x_m,y_m,m1_m\n0,0,0\n0.3,0,0.1\n0.3,0.3,2\n0.2,0.1,0.2\n")
     assert case.key("modes") != key  # the table's content is in the key
+
+
+def _write_uff(path, points_m, modes, freqs, masses, units_164=True, analysis_type=2,
+               mode_numbers=None, nodes_dataset=True):
+    """A universal file written with pyuff directly (15 nodes, 164 units, 55 modes)."""
+    pyuff = pytest.importorskip("pyuff")
+    from pyuff.datasets import dataset_55
+    n = points_m.shape[1]
+    ids = np.arange(1, n + 1)
+    sets = []
+    if units_164:
+        sets.append({"type": 164, "units_code": 1, "units_description": "SI", "temp_mode": 1,
+                     "length": 1.0, "force": 1.0, "temp": 1.0, "temp_offset": 273.15})
+    if nodes_dataset:
+        sets.append({"type": 15, "node_nums": ids, "def_cs": np.zeros(n, dtype=int),
+                     "disp_cs": np.zeros(n, dtype=int), "color": np.zeros(n, dtype=int),
+                     "x": points_m[0], "y": points_m[1], "z": np.zeros(n)})
+    for k in range(modes.shape[1]):
+        number = (mode_numbers or list(range(1, modes.shape[1] + 1)))[k]
+        if analysis_type == 3:
+            kind = dict(eig=-1.0 + 2j * np.pi * freqs[k], modal_a=1.0 + 0j, modal_b=1.0 + 0j,
+                        data_type=5, r1=np.zeros(n) + 0j, r2=np.zeros(n) + 0j)
+        else:
+            kind = dict(freq=float(freqs[k]), modal_m=float(masses[k]), modal_damp_vis=0.0,
+                        modal_damp_his=0.0, data_type=2, r1=np.zeros(n), r2=np.zeros(n))
+        sets.append(dataset_55.prepare_55(
+            model_type=1, analysis_type=analysis_type, data_ch=2, spec_data_type=8,
+            n_data_per_node=3, r3=modes[:, k], load_case=1, mode_n=number, node_nums=ids,
+            id1=f"mode {k + 1}", **kind))
+    pyuff.UFF(str(path)).write_sets(sets, mode="overwrite")
+
+
+def test_modes_from_a_universal_file_equal_those_from_a_table(plate_and_imported, tmp_path):
+    # The same sampled plate modes written as UFF (datasets 164, 15, 55 by pyuff) and read
+    # back: the frequencies and masses come from the file, and the flutter onset equals the
+    # CSV path's to the file's 5-digit print precision.
+    plate, from_csv = plate_and_imported
+    pts = from_csv.structure.table.points
+    W = from_csv.structure.table.deflections
+    f = plate.structure.frequencies_hz
+    uff = tmp_path / "plate-modes.uff"
+    _write_uff(uff, pts, W, f, np.ones(f.size))
+    case = dataclasses.replace(plate.case, modes=Modes(
+        n_bending=plate.structure.n_modes, source="file", file=str(uff)))
+    imported = aeroplate.build(case, warn=False)
+    assert imported.structure.frequencies_hz == pytest.approx(f, rel=1e-5)
+    a = from_csv.flutter(0.0, speeds="20:45:0.5").to_dict()["points"][0]["boundaries"]
+    b = imported.flutter(0.0, speeds="20:45:0.5").to_dict()["points"][0]["boundaries"]
+    assert b[0]["speed_m_s"] == pytest.approx(a[0]["speed_m_s"], rel=1e-4)
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"analysis_type": 3}, "analysis type 3; only normal modes"),
+    ({"nodes_dataset": False}, "no node coordinates"),
+    ({"mode_numbers": [1, 1]}, "lists a mode number twice"),
+    ({"units_164": False}, "states no units"),
+])
+def test_bad_universal_files_are_refused_naming_the_problem(tmp_path, kw, match):
+    from aeroplate.structure.imported import read_uff_modes
+    pts = np.array([[0.0, 1.0, 0.0, 1.0], [0.0, 0.0, 1.0, 1.0]])
+    modes = np.array([[0.0, 0.1], [0.1, 0.2], [0.2, 0.3], [0.4, 0.5]])
+    path = tmp_path / "bad.unv"
+    if kw.get("analysis_type") == 3:  # complex modes: complex shapes and eigenvalues
+        modes = modes + 0.1j
+    _write_uff(path, pts, modes, [1.0, 2.0], [1.0, 1.0], **kw)
+    with pytest.raises(CaseError, match=match):
+        read_uff_modes(path)

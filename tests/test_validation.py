@@ -13,6 +13,7 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import aeroplate
@@ -27,20 +28,27 @@ def agard_model(_isolated_cache):
     return aeroplate.build(agard445.measured_modes_case(0.499), warn=False)
 
 
-def test_example_case_file_is_the_validation_case():
-    # examples/cases/agard445-measured-modes.toml and the case the validation builds are
-    # one case (the file's relative table path resolves to the packaged table).
-    from_file = Case.from_toml(ROOT / "examples/cases/agard445-measured-modes.toml")
-    built = agard445.measured_modes_case(0.499)
-    assert Path(from_file.modes.file).resolve() == Path(built.modes.file).resolve()
+@pytest.mark.parametrize("name, make", [("agard445-measured-modes.toml",
+                                          agard445.measured_modes_case),
+                                         ("agard445.toml", agard445.plate_case)])
+def test_example_case_file_is_the_validation_case(name, make):
+    # examples/cases/agard445*.toml and the cases the validation builds are one case each
+    # (a relative table path resolves to the packaged table).
+    from_file = Case.from_toml(ROOT / "examples/cases" / name)
+    built = make(0.499)
     a, b = from_file.to_dict(), built.to_dict()
-    a["modes"]["file"] = b["modes"]["file"]
+    if "file" in b["modes"]:
+        assert Path(a["modes"]["file"]).resolve() == Path(b["modes"]["file"]).resolve()
+        a["modes"]["file"] = b["modes"]["file"]
     assert a.keys() == b.keys()
     for section in a:  # the file's decimals of the inch figures: equal to 1e-12
         assert a[section].keys() == b[section].keys(), section
         for key, value in a[section].items():
-            assert value == pytest.approx(b[section][key], rel=1e-12) if isinstance(
-                value, float) else value == b[section][key], (section, key)
+            if isinstance(value, (list, tuple)):
+                assert list(value) == pytest.approx(list(b[section][key]), rel=1e-12), key
+            else:
+                assert value == pytest.approx(b[section][key], rel=1e-12) if isinstance(
+                    value, float) else value == b[section][key], (section, key)
 
 
 def test_agard_geometry_against_the_published_numbers():
@@ -113,3 +121,22 @@ def test_validation_full_run_sensitivities(_isolated_cache):
         base = rows[(s.name, "flutter_speed_index")].value
         assert s.flutter_speed_index == pytest.approx(base, rel=0.01), s
     assert {s.aero for s in report.sensitivity} == {"full", "rom"}
+
+
+def test_agard_plate_model_modes_against_yates(_isolated_cache):
+    # The package's own plate (orthotropic mahogany along the grain, NACA 65A004 thickness)
+    # against Yates's finite-element frequencies 9.60, 38.17, 48.35, 91.55 Hz: within
+    # 7.5 %, the error of Yates's own model against the test (mode 4: 7.1 %); measured
+    # -1.0, +4.6, +2.4, +5.1 %.  Its mass: 1.72 kg, 7.7 % below what the test's mass ratio
+    # implies (1.87 kg): stated, not scaled.
+    model = aeroplate.build(agard445.plate_case(), warn=False)
+    f = model.structure.frequencies_hz[:4]
+    assert f == pytest.approx(agard445.FE_FREQUENCIES_HZ, rel=0.075)
+    assert sorted(f) == list(f)
+    # the mass against the section's area times the integral of chord^2 over the span:
+    # rho 2 int (t/2c) d(x/c) b (c_r^2 + c_r c_t + c_t^2) / 3 (the table is piecewise
+    # linear; the mesh's quadrature of it, 1e-4)
+    cr, ct, b = agard445.ROOT_CHORD, agard445.TIP_CHORD, agard445.SEMI_SPAN
+    exact = 381.98 * 2 * np.trapezoid(agard445.NACA_65A004_T_C, agard445.NACA_65A004_X_C) * \
+        b * (cr * cr + cr * ct + ct * ct) / 3
+    assert agard445.plate_mass(model.structure, model.case) == pytest.approx(exact, rel=1e-4)

@@ -29,6 +29,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
+import numpy as np
+
 from . import _toml
 from .errors import CaseError
 from .geometry import ClampSegment, Planform, SensorPoints, lattice_wing_elements, root_clamp, \
@@ -138,6 +140,11 @@ FIELD_RANGES: dict[str, FieldRange] = {
     "geometry.thickness": _r(
         1e-5, 10.0, "m", "10 um foil up to the thin-plate limit h <= 0.1 min(c, b) "
         "(Kirchhoff theory, no transverse shear)", low_open=False),
+    "geometry.half_thickness_x_c": _r(
+        0.0, 1.0, "of the local chord", "stations of the half-thickness table, 0 to 1"),
+    "geometry.half_thickness_t_c": _r(
+        0.0, 0.05, "of the local chord", "half-thickness t / 2c; 0.05 is a 10 % thick "
+        "section, the end of thin-plate theory"),
     "geometry.clamp_start_c": _r(
         0.0, 1.0, "of the root chord", "x / c of the clamp's front end on the root",
         high_open=True),
@@ -157,6 +164,14 @@ FIELD_RANGES: dict[str, FieldRange] = {
     "material.poisson_ratio": _r(
         -1.0, 0.5, "", "thermodynamic limits of an isotropic solid", low_open=True,
         high_open=True),
+    "material.E1": _r(1e6, 1e12, "Pa", "modulus along axis 1 of an orthotropic material"),
+    "material.E2": _r(1e6, 1e12, "Pa", "modulus across axis 1 (along axis 2)"),
+    "material.G12": _r(1e6, 1e12, "Pa", "in-plane shear modulus"),
+    "material.nu12": _r(
+        -1.0, 1.0, "", "major Poisson ratio of an orthotropic material; also nu12^2 < "
+        "E1 / E2", low_open=True, high_open=True),
+    "material.axis_1_deg": _r(
+        -90.0, 90.0, "deg", "axis 1 from the x axis towards y"),
     "material.density": _r(
         1.0, 30000.0, "kg/m^3", "from foams to beyond osmium (22 590 kg/m^3)"),
     "modes.frequencies_hz": _r(
@@ -209,7 +224,7 @@ FIELD_RANGES: dict[str, FieldRange] = {
 FIELD_CHOICES: dict[str, tuple] = {
     "model.choices": MODEL_CHOICES,
     "geometry.planform": PLANFORMS,
-    "material.youngs_modulus": ("calibrate",),  # or a modulus in Pa (FIELD_RANGES)
+    "material.youngs_modulus": ("calibrate", "orthotropic"),  # or a modulus in Pa
     "fe.element": ELEMENTS,
     "modes.source": ("plate", "file"),
     "modes.mass_unit": ("kg", "g", "lbf s^2/in", "slug", "lbf s^2/ft"),
@@ -371,6 +386,13 @@ class Geometry:
     sensors
         The sensor points {name: (x, y)} in metres instead of ``sensor_points``
         (keyword only; wins over it).
+    half_thickness_x_c, half_thickness_t_c
+        A symmetric section's half-thickness table (keyword only): t / 2c at x / c, from
+        0 to 1, scaled with the local chord, so that h(x, y) = 2 (t/2c)(xi) chord(y) with
+        xi = (x - x_le(y)) / chord(y) (linear between the table's points); bending
+        stiffness follows h^3, membrane stiffness and mass h.  None (the default): the
+        uniform ``thickness``, which remains the reference thickness of the outputs
+        (tip deflections in h).
     trailing_edge_sweep_deg
         Trailing-edge sweep from the spanwise axis (deg, positive aft; keyword only): a
         trapezoid's trailing edge runs from (c, 0) to (c + b tan(sweep_te), b).  Default 0,
@@ -403,13 +425,16 @@ class Geometry:
     clamp_end_c: float = CLAMP_END_C
     sensor_points: SensorPoints = SensorPoints()
     trailing_edge_sweep_deg: float = 0.0
+    half_thickness_x_c: tuple[float, ...] | None = None
+    half_thickness_t_c: tuple[float, ...] | None = None
 
     def __init__(self, planform: str = "delta", root_chord: float = ROOT_CHORD,
                  leading_edge_sweep_deg: float | None = None, semi_span: float | None = None,
                  thickness: float = THICKNESS, *, clamp_start_c: float = CLAMP_START_C,
                  clamp_end_c: float = CLAMP_END_C, sensor_points=None,
                  clamp_start: float | None = None, clamp_end: float | None = None,
-                 sensors=None, trailing_edge_sweep_deg: float = 0.0) -> None:
+                 sensors=None, trailing_edge_sweep_deg: float = 0.0,
+                 half_thickness_x_c=None, half_thickness_t_c=None) -> None:
         s = "geometry"
         _set(self, "planform", _choice(f"{s}.planform", planform))
         if leading_edge_sweep_deg is None:  # a generic default, not the delta's for a trapezoid
@@ -485,6 +510,12 @@ class Geometry:
         else:
             clamp_end_c = _ranged(f"{s}.clamp_end_c", clamp_end_c, low=clamp_start_c,
                                   why="behind clamp_start_c, on the root chord")
+        _set(self, "half_thickness_x_c", None)
+        _set(self, "half_thickness_t_c", None)
+        if half_thickness_x_c is not None or half_thickness_t_c is not None:
+            xs, ts = _thickness_table(half_thickness_x_c, half_thickness_t_c)
+            _set(self, "half_thickness_x_c", xs)
+            _set(self, "half_thickness_t_c", ts)
         _set(self, "clamp_start_c", float(clamp_start_c))
         _set(self, "clamp_end_c", float(clamp_end_c))
 
@@ -529,12 +560,45 @@ class Geometry:
         """Immutable {name: (x, y)} in m; ``"tip"`` is the trailing-edge tip (c, b)."""
         return self.__dict__["_sensors_m"]
 
+    @property
+    def thickness_table(self) -> bool:
+        """Whether the thickness varies over the planform (a half-thickness table)."""
+        return self.half_thickness_x_c is not None
+
+    def thickness_at(self, x, y):
+        """Plate thickness h (m) at points (x, y) (m, arrays of any shape)."""
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        if not self.thickness_table:
+            return np.full(np.broadcast(x, y).shape, float(self.thickness))
+        pf = self.planform_shape()
+        chord = pf.local_chord(y)
+        xi = np.clip((x - pf.leading_edge_x(y)) / np.maximum(chord, 1e-300), 0.0, 1.0)
+        return 2.0 * np.interp(xi, self.half_thickness_x_c, self.half_thickness_t_c) * chord
+
     def planform_shape(self) -> Planform:
         return Planform(float(self.root_chord), float(self.semi_span),
                         float(self.leading_edge_sweep_deg), float(self.trailing_edge_sweep_deg))
 
     def clamps(self) -> tuple[ClampSegment, ...]:
         return (root_clamp(self.clamp_start, self.clamp_end),)
+
+
+def _thickness_table(xs: Any, ts: Any) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    s = "geometry.half_thickness"
+    for name, v in (("x_c", xs), ("t_c", ts)):
+        if not isinstance(v, (list, tuple)) or len(v) < 2:
+            raise CaseError(f"{s}_{name} must be a list of at least 2 numbers (give both "
+                            f"half_thickness_x_c and half_thickness_t_c); got {_show(v)}")
+    if len(xs) != len(ts):
+        raise CaseError(f"{s}_t_c must have one value per half_thickness_x_c ({len(xs)}); "
+                        f"got {len(ts)}")
+    x = tuple(_number(f"{s}_x_c[{i}]", v) for i, v in enumerate(xs))
+    t = tuple(_ranged(f"{s}_t_c[{i}]", v, spec=f"{s}_t_c") for i, v in enumerate(ts))
+    if x[0] != 0.0 or x[-1] != 1.0 or any(b <= a for a, b in zip(x, x[1:])):
+        raise CaseError(f"{s}_x_c must run from 0 to 1, increasing; got {_show(list(xs))}")
+    if max(t) <= 0.0:
+        raise CaseError(f"{s}_t_c must have a positive value; got {_show(list(ts))}")
+    return x, t
 
 
 def _items(mapping: Any, path: str):
@@ -560,6 +624,26 @@ def _absolute_point(name: str, point: Any, pf: Planform) -> tuple[float, float]:
     return min(max(x / pf.root_chord, 0.0), x_max), min(max(y / pf.semi_span, 0.0), 1.0)
 
 
+def orthotropic_voigt(E1: float, E2: float, G12: float, nu12: float,
+                      axis_1_deg: float) -> np.ndarray:
+    """Plane-stress matrix (Pa) for (eps_xx, eps_yy, gamma_xy) of an orthotropic lamina
+    whose axis 1 lies at ``axis_1_deg`` from the x axis: Q in the material axes
+    (Q11 = E1 / D, Q22 = E2 / D, Q12 = nu12 E2 / D, Q66 = G12, D = 1 - nu12 nu21,
+    nu21 = nu12 E2 / E1), rotated as Qbar = T^-1 Q T^-T (Jones, Mechanics of Composite
+    Materials, section 2.6)."""
+    nu21 = nu12 * E2 / E1
+    d = 1.0 - nu12 * nu21
+    Q = np.array([[E1 / d, nu12 * E2 / d, 0.0], [nu12 * E2 / d, E2 / d, 0.0],
+                  [0.0, 0.0, G12]])
+    t = math.radians(axis_1_deg)
+    c, s = math.cos(t), math.sin(t)
+    # stress transformation x-y -> 1-2; Qbar = T^-1 Q R T R^-1 with engineering shear
+    T = np.array([[c * c, s * s, 2 * c * s], [s * s, c * c, -2 * c * s],
+                  [-c * s, c * s, c * c - s * s]])
+    R = np.diag([1.0, 1.0, 2.0])
+    return np.linalg.solve(T, Q @ R @ T @ np.linalg.inv(R))
+
+
 @dataclass(frozen=True)
 class Material:
     """Plate material.
@@ -576,27 +660,66 @@ class Material:
         nu (assumed 0.35 for PMMA).
     density
         rho_m (kg/m^3, assumed 1180 for PMMA).
+    E1, E2, G12, nu12
+        With ``youngs_modulus = "orthotropic"``: the moduli along and across axis 1 (Pa),
+        the in-plane shear modulus (Pa) and the major Poisson ratio of an orthotropic
+        (e.g. wood, a laminate's equivalent plate) material; ``poisson_ratio`` is then
+        unused.
+    axis_1_deg
+        The angle of axis 1 in the plane, deg from the x (streamwise) axis towards y.
     """
 
     youngs_modulus: float | str = "calibrate"
     calibration_frequency_hz: float = 7.47
     poisson_ratio: float = 0.35
     density: float = 1180.0
+    E1: float | None = None
+    E2: float | None = None
+    G12: float | None = None
+    nu12: float | None = None
+    axis_1_deg: float = 0.0
 
     def __post_init__(self) -> None:
         s = "material"
         if isinstance(self.youngs_modulus, str):
-            if self.youngs_modulus != "calibrate":
-                raise CaseError(f"material.youngs_modulus must be a modulus in Pa or 'calibrate'; "
-                                f"got {_show(self.youngs_modulus)}")
+            if self.youngs_modulus not in ("calibrate", "orthotropic"):
+                raise CaseError(f"material.youngs_modulus must be a modulus in Pa, 'calibrate' or "
+                                f"'orthotropic'; got {_show(self.youngs_modulus)}")
         else:
             _set(self, "youngs_modulus", _ranged(f"{s}.youngs_modulus", self.youngs_modulus))
         for name in ("calibration_frequency_hz", "poisson_ratio", "density"):
             _set(self, name, _ranged(f"{s}.{name}", getattr(self, name)))
+        names = ("E1", "E2", "G12", "nu12")
+        if not self.orthotropic:
+            for name in (*names, "axis_1_deg"):
+                if getattr(self, name) not in (None, 0.0):
+                    raise CaseError(f"material.{name} applies to youngs_modulus = "
+                                    f"'orthotropic'; got it with youngs_modulus = "
+                                    f"{_show(self.youngs_modulus)}")
+            return
+        for name in names:
+            if getattr(self, name) is None:
+                raise CaseError(f"material.{name} is required for youngs_modulus = "
+                                f"'orthotropic' (give E1, E2, G12, nu12 and axis_1_deg)")
+            _set(self, name, _ranged(f"{s}.{name}", getattr(self, name)))
+        _set(self, "axis_1_deg", _ranged(f"{s}.axis_1_deg", self.axis_1_deg))
+        if self.nu12**2 >= self.E1 / self.E2:
+            raise CaseError(f"material.nu12 must satisfy nu12^2 < E1 / E2 = "
+                            f"{self.E1 / self.E2:.4g} (a positive strain energy); got "
+                            f"{self.nu12!r}")
 
     @property
     def calibrate(self) -> bool:
         return self.youngs_modulus == "calibrate"
+
+    @property
+    def orthotropic(self) -> bool:
+        return self.youngs_modulus == "orthotropic"
+
+    def voigt(self) -> "np.ndarray":
+        """The orthotropic plane-stress matrix in the x-y axes (Pa), for (eps_xx, eps_yy,
+        gamma_xy) (:func:`orthotropic_voigt`)."""
+        return orthotropic_voigt(self.E1, self.E2, self.G12, self.nu12, self.axis_1_deg)
 
 
 @dataclass(frozen=True)
@@ -675,10 +798,11 @@ class Modes:
     file
         The mode table (a path relative to the case file is resolved against its folder).
     frequencies_hz
-        The imported modes' natural frequencies, one per mode of the table (Hz).
+        The imported modes' natural frequencies, one per mode of the table (Hz); a
+        universal file states its own (given here, they win).
     generalized_masses
         sum M phi_k^2 of each tabulated mode, in ``mass_unit`` x (length unit)^2; default
-        1 (unit-mass modes).
+        the universal file's modal masses, else 1 (unit-mass modes).
     mass_unit
         The mass unit of ``generalized_masses``: ``"kg"``, ``"g"``, ``"lbf s^2/in"``,
         ``"slug"`` (= ``"lbf s^2/ft"``).
@@ -715,9 +839,10 @@ class Modes:
         if not isinstance(self.file, str) or not self.file:
             raise CaseError(f"modes.file must name the mode table (a CSV file) for source = "
                             f"'file'; got {_show(self.file)}")
+        states_them = Path(self.file).suffix.lower() in (".uff", ".unv")  # a universal file
         for name in ("frequencies_hz", "generalized_masses"):
             v = getattr(self, name)
-            if v is None and name == "generalized_masses":
+            if v is None and (name == "generalized_masses" or states_them):
                 continue
             if not isinstance(v, (list, tuple)) or not v:
                 raise CaseError(f"modes.{name} must be a list of numbers, one per mode of the "
@@ -981,6 +1106,20 @@ def _comments(body: dict[str, dict[str, Any]], reference_wing: bool = True) -> d
     e = body["material"]["youngs_modulus"]
     out["material.youngs_modulus"] = ("Pa, or \"calibrate\" to calibration_frequency_hz"
                                       if e == "calibrate" else "Pa")
+    if e == "orthotropic":
+        out["material.youngs_modulus"] = "E1, E2, G12 (Pa), nu12 and axis_1_deg below"
+        out.update({"material.E1": "Pa, along axis 1", "material.E2": "Pa, across it",
+                    "material.G12": "Pa", "material.axis_1_deg": "axis 1 from the x axis",
+                    "material.poisson_ratio": "unused (orthotropic)"})
+    if not math.isclose(body["air"]["density"], 1.225):
+        out["air.density"] = "kg/m^3"
+    if "mach" in body["air"]:
+        out["air.mach"] = "Prandtl-Glauert correction of the lattice"
+    if "trailing_edge_sweep_deg" in body["geometry"]:
+        out["geometry.trailing_edge_sweep_deg"] = "deg from the spanwise axis, positive aft"
+    if "half_thickness_x_c" in body["geometry"]:
+        out["geometry.half_thickness_x_c"] = "x / local chord"
+        out["geometry.half_thickness_t_c"] = "t / 2c there; h = 2 (t/2c) chord(y)"
     if e != "calibrate":
         out["material.calibration_frequency_hz"] = "Hz (used only with youngs_modulus = " \
                                                    "\"calibrate\")"
@@ -1042,11 +1181,11 @@ def _geometry_from_dict(data: dict[str, Any]) -> Geometry:
 
 _GEOMETRY_KEYS = ["planform", "root_chord", "leading_edge_sweep_deg", "semi_span", "thickness",
                   "clamp_start_c", "clamp_end_c", "sensors", "trailing_edge_sweep_deg",
-                  "clamp_start", "clamp_end"]
+                  "half_thickness_x_c", "half_thickness_t_c", "clamp_start", "clamp_end"]
 
 
 def _section_keys(cls: type) -> list[str]:
-    """Keys of a section in a case file (for Geometry the first 9; then the legacy ones)."""
+    """Keys of a section in a case file (for Geometry the first 11; then the legacy ones)."""
     return _GEOMETRY_KEYS if cls is Geometry else [f.name for f in dataclasses.fields(cls)]
 
 
@@ -1058,7 +1197,7 @@ def _section_from_dict(name: str, cls: type, data: Any):
         if key not in valid:
             owners = [n for n, sc in _SECTIONS.items() if key in _section_keys(sc)]
             hint = (f"; it belongs in {' or '.join(f'[{n}]' for n in owners)}" if owners
-                    else _suggest(str(key), valid[:9]))
+                    else _suggest(str(key), valid[:11]))
             raise CaseError(f"unknown key {name}.{_toml.key(str(key))}{hint}")
     if cls is Geometry:
         return _geometry_from_dict(data)
@@ -1068,7 +1207,9 @@ def _section_from_dict(name: str, cls: type, data: Any):
 #: Keys a case writes only when they differ from their default: added after case files
 #: existed, so that those files, and the cache keys of their models, stay as they were.
 _OMITTED_AT_DEFAULT: dict[str, dict[str, Any]] = {
-    "geometry": {"trailing_edge_sweep_deg": 0.0},
+    "geometry": {"trailing_edge_sweep_deg": 0.0, "half_thickness_x_c": None,
+                 "half_thickness_t_c": None},
+    "material": {"E1": None, "E2": None, "G12": None, "nu12": None, "axis_1_deg": 0.0},
     "air": {"mach": 0.0},
     "modes": {"source": "plate", "file": None, "frequencies_hz": None,
               "generalized_masses": None, "mass_unit": "kg", "length_unit": None},

@@ -24,6 +24,7 @@ from skfem.helpers import ddot, dd, sym_grad, trace
 from ..errors import CaseError, ConvergenceError
 
 from ..case import ELEMENTS as BENDING_ELEMENTS  # one source of truth
+from ..case import orthotropic_voigt  # noqa: F401  (the material's matrix, with the case)
 
 # Clamped dofs per element: w = dw/dn = 0 on the clamped facets.  For Argyris the
 # vertex dofs w, w_x, w_y, w_xx, w_xy vanish on a clamped edge along x, and so do
@@ -82,12 +83,54 @@ def bending_stiffness(basis: skfem.CellBasis, bending_rigidity: float, poisson_r
     return form.assemble(basis)
 
 
-def mass(basis: skfem.CellBasis, mass_per_area: float):
-    """Consistent mass matrix for a scalar or vector field (kg scaled to the dofs)."""
+def _at(value, w):
+    """A constant, or a field ``value(x, y)`` (m) at the quadrature points of a form."""
+    return value(w.x[0], w.x[1]) if callable(value) else value
+
+
+def _curvature(T):
+    """Voigt curvature (w_xx, w_yy, 2 w_xy) of a Hessian field."""
+    return (T[0, 0], T[1, 1], 2.0 * T[0, 1])
+
+
+def bending_stiffness_voigt(basis: skfem.CellBasis, voigt: np.ndarray, thickness):
+    """Kirchhoff bending stiffness of a general (orthotropic, rotated) plane-stress matrix
+    ``voigt`` (Pa, for (eps_xx, eps_yy, gamma_xy)) and a thickness that may vary:
+    U_b = 1/2 int kappa . (h^3 / 12) C kappa dA, kappa = (w_xx, w_yy, 2 w_xy).  For an
+    isotropic C it is :func:`bending_stiffness`."""
+    C = np.asarray(voigt, dtype=float)
 
     @skfem.BilinearForm
     def form(u, v, w):
-        return mass_per_area * (u * v if u.ndim == 2 else (u * v).sum(axis=0))
+        ku, kv = _curvature(dd(u)), _curvature(dd(v))
+        e = sum(C[i, j] * ku[i] * kv[j] for i in range(3) for j in range(3) if C[i, j])
+        return _at(thickness, w) ** 3 / 12.0 * e
+
+    return form.assemble(basis)
+
+
+def membrane_stiffness_voigt(basis: skfem.CellBasis, voigt: np.ndarray, thickness):
+    """Plane-stress membrane stiffness h eps . C eps of a general ``voigt`` matrix (Pa) and
+    a thickness that may vary (m, or a field of (x, y))."""
+    C = np.asarray(voigt, dtype=float)
+
+    @skfem.BilinearForm
+    def form(u, v, w):
+        eu, ev = sym_grad(u), sym_grad(v)
+        su, sv = (eu[0, 0], eu[1, 1], 2.0 * eu[0, 1]), (ev[0, 0], ev[1, 1], 2.0 * ev[0, 1])
+        e = sum(C[i, j] * su[i] * sv[j] for i in range(3) for j in range(3) if C[i, j])
+        return _at(thickness, w) * e
+
+    return form.assemble(basis)
+
+
+def mass(basis: skfem.CellBasis, mass_per_area):
+    """Consistent mass matrix for a scalar or vector field (kg scaled to the dofs);
+    ``mass_per_area`` (kg/m^2) a constant or a field of (x, y)."""
+
+    @skfem.BilinearForm
+    def form(u, v, w):
+        return _at(mass_per_area, w) * (u * v if u.ndim == 2 else (u * v).sum(axis=0))
 
     return form.assemble(basis)
 

@@ -1,7 +1,8 @@
 """Modes imported from a table: another code's (or a test's) mode shapes on the lattice.
 
 A case with ``[modes] source = "file"`` takes its structural model from a CSV table of
-points x modes instead of the plate finite elements (docs/imported-modes.md):
+points x modes, or a universal file (UFF 15/2411 nodes and 55 normal modes), instead of the
+plate finite elements (docs/imported-modes.md):
 
     point, x_in, y_in, mode1_dz_in, mode2_dz_in, ...
 
@@ -142,6 +143,89 @@ def read_mode_table(path: str | Path, length_unit: str | None = None) -> ModeTab
     return ModeTable(_readonly(xy), _readonly(data[:, 2:]),
                      tuple(split[i][0] for i in mode_cols), unit,
                      hashlib.sha256(raw).hexdigest())
+
+
+UFF_SUFFIXES = (".uff", ".unv")
+
+
+@dataclass(frozen=True)
+class FileModes:
+    """Modes read from a file that states their frequencies and generalized masses (UFF)."""
+
+    table: ModeTable
+    frequencies_hz: tuple[float, ...]
+    generalized_masses: tuple[float, ...] | None  # None: the file states none (0)
+
+
+def read_uff_modes(path: str | Path, length_unit: str | None = None) -> FileModes:
+    """Normal modes from a universal file: nodes from dataset 15 or 2411, one dataset 55
+    (analysis type 2, normal mode) per mode, its z translation (r3) the deflection, its
+    frequency and modal mass; lengths in the unit of dataset 164 (divided by its length
+    factor to metres) or ``length_unit``."""
+    p = Path(path)
+    try:
+        import pyuff
+    except ImportError:
+        raise CaseError(f"modes.file {str(p)!r} is a universal file: reading it needs pyuff "
+                        f"(pip install 'aeroplate[uff]')") from None
+    if not p.is_file():
+        raise CaseError(f"modes.file {str(p)!r} cannot be read: no such file")
+    try:
+        sets = pyuff.UFF(str(p)).read_sets()
+    except Exception as exc:  # pyuff raises bare Exceptions for malformed files
+        raise CaseError(f"modes.file {str(p)!r} is not a readable universal file: "
+                        f"{exc}") from None
+    sets = [sets] if isinstance(sets, dict) else list(sets)
+    nodes = [d for d in sets if d.get("type") in (15, 2411)]
+    modes = [d for d in sets if d.get("type") == 55]
+    if not nodes:
+        raise CaseError(f"modes.file {str(p)!r} has no node coordinates (dataset 15 or 2411)")
+    other = sorted({int(d.get("analysis_type", -1)) for d in modes} - {2})
+    if other:
+        raise CaseError(f"modes.file {str(p)!r}: dataset 55 of analysis type "
+                        f"{', '.join(map(str, other))}; only normal modes (type 2) are read")
+    if not modes:
+        raise CaseError(f"modes.file {str(p)!r} has no normal modes (dataset 55, analysis "
+                        f"type 2)")
+    numbers = [int(d["mode_n"]) for d in modes]
+    if len(set(numbers)) != len(numbers):
+        raise CaseError(f"modes.file {str(p)!r} lists a mode number twice: {numbers}")
+    modes = [modes[i] for i in np.argsort(numbers)]
+    coords = {}
+    for d in nodes:
+        for n, x, y in zip(d["node_nums"], d["x"], d["y"]):
+            coords[int(n)] = (float(x), float(y))
+    units = [d for d in sets if d.get("type") == 164]
+    if units and length_unit is not None and not np.isclose(
+            1.0 / float(units[0]["length"]), LENGTH_UNITS[length_unit], rtol=1e-4):
+        raise CaseError(f"modes.length_unit = {length_unit!r} disagrees with the file's "
+                        f"dataset 164 (length factor {float(units[0]['length']):g} per m)")
+    if units and length_unit is None:
+        scale = 1.0 / float(units[0]["length"])
+        unit = f"1/{float(units[0]['length']):g} m (dataset 164)"
+    elif length_unit is not None:
+        scale, unit = LENGTH_UNITS[length_unit], length_unit
+    else:
+        raise CaseError(f"modes.file {str(p)!r} states no units (no dataset 164): give "
+                        f"modes.length_unit")
+    ids = [int(n) for n in modes[0]["node_nums"]]
+    missing = [n for n in ids if n not in coords]
+    if missing:
+        raise CaseError(f"modes.file {str(p)!r}: nodes {missing[:5]} of the modes have no "
+                        f"coordinates in dataset 15/2411")
+    W = np.zeros((len(ids), len(modes)))
+    for k, d in enumerate(modes):
+        if [int(n) for n in d["node_nums"]] != ids:
+            raise CaseError(f"modes.file {str(p)!r}: mode {int(d['mode_n'])} is given at other "
+                            f"nodes than mode {int(modes[0]['mode_n'])}")
+        W[:, k] = np.asarray(d["r3"], dtype=float)
+    xy = np.array([coords[n] for n in ids], dtype=float).T * scale
+    table = ModeTable(_readonly(xy), _readonly(W),
+                      tuple(f"mode{int(d['mode_n'])}" for d in modes), unit,
+                      hashlib.sha256(p.read_bytes()).hexdigest())
+    masses = [float(d.get("modal_m") or 0.0) for d in modes]
+    return FileModes(table, tuple(float(d["freq"]) for d in modes),
+                     tuple(masses) if min(masses) > 0 else None)
 
 
 def _kernel(r: np.ndarray) -> np.ndarray:
@@ -291,17 +375,26 @@ class ImportedModes:
 def imported_modes(case) -> ImportedModes:
     """The structural model of a case whose modes come from a table."""
     md = case.modes
-    table = read_mode_table(md.file, md.length_unit)
+    stated_f, stated_m = None, None
+    if Path(md.file).suffix.lower() in UFF_SUFFIXES:
+        read = read_uff_modes(md.file, md.length_unit)
+        table, stated_f, stated_m = read.table, read.frequencies_hz, read.generalized_masses
+    else:
+        table = read_mode_table(md.file, md.length_unit)
     n = md.n_bending
     if n > len(table.names):
         raise CaseError(f"modes.n_bending = {n}, but modes.file {md.file!r} holds "
                         f"{len(table.names)} modes ({', '.join(table.names)})")
-    freqs = np.asarray(md.frequencies_hz, dtype=float)
+    if md.frequencies_hz is None and stated_f is None:
+        raise CaseError(f"modes.frequencies_hz must list the modes' frequencies: "
+                        f"modes.file {md.file!r} states none")
+    freqs = np.asarray(md.frequencies_hz if md.frequencies_hz is not None else stated_f,
+                       dtype=float)
     if freqs.size != len(table.names):
         raise CaseError(f"modes.frequencies_hz must list one frequency per mode of the file "
                         f"({len(table.names)}: {', '.join(table.names)}); got {freqs.size}")
-    masses = np.asarray(md.generalized_masses if md.generalized_masses is not None
-                        else np.ones(freqs.size), dtype=float)
+    given_m = md.generalized_masses if md.generalized_masses is not None else stated_m
+    masses = np.asarray(given_m if given_m is not None else np.ones(freqs.size), dtype=float)
     if masses.size != freqs.size:
         raise CaseError(f"modes.generalized_masses must list one mass per mode "
                         f"({freqs.size}); got {masses.size}")

@@ -78,16 +78,62 @@ def plate_mesh(case: Case, clamps: tuple[ClampSegment, ...] | None = None,
 
 def bending_modes(mesh: skfem.MeshTri, facets: np.ndarray, element: str, youngs_modulus: float,
                   poisson_ratio: float, density: float, thickness: float, n_modes: int,
-                  ) -> tuple[LinearModes, skfem.CellBasis]:
-    """Lowest bending modes of the clamped plate (and the basis they live on)."""
+                  section: "PlateSection | None" = None) -> tuple[LinearModes, skfem.CellBasis]:
+    """Lowest bending modes of the clamped plate (and the basis they live on).
+
+    ``section``: an orthotropic material or a thickness varying over the planform (then
+    ``youngs_modulus`` and ``poisson_ratio`` are unused, and ``thickness`` too)."""
     basis = fe.bending_basis(mesh, element)
-    D = youngs_modulus * thickness**3 / (12 * (1 - poisson_ratio**2))
-    K = fe.bending_stiffness(basis, D, poisson_ratio)
-    M = fe.mass(basis, density * thickness)
+    if section is not None:
+        K = fe.bending_stiffness_voigt(basis, section.voigt, section.thickness)
+        M = fe.mass(basis, section.mass_per_area)
+    else:
+        D = youngs_modulus * thickness**3 / (12 * (1 - poisson_ratio**2))
+        K = fe.bending_stiffness(basis, D, poisson_ratio)
+        M = fe.mass(basis, density * thickness)
     fixed = fe.bending_clamped_dofs(basis, facets, element, mesh)
     omega, phi = fe.generalized_modes(K, M, fe.free_dofs(basis.N, fixed), n_modes)
     phi = fe.sign_normalize(phi, np.asarray(basis.nodal_dofs[0]))
     return LinearModes(omega, phi, basis.N), basis
+
+
+@dataclass(frozen=True, eq=False)
+class PlateSection:
+    """The plate's stiffness and mass where they are not one isotropic uniform plate.
+
+    Attributes
+    ----------
+    voigt : (3, 3) plane-stress matrix in the x-y axes, Pa (orthotropic and rotated, or
+        isotropic)
+    thickness : h (m): a constant or a field ``h(x, y)`` of arrays
+    density : kg/m^3
+    """
+
+    voigt: np.ndarray
+    thickness: object
+    density: float
+
+    def mass_per_area(self, x, y):
+        """rho h (kg/m^2) at points (m)."""
+        h = self.thickness(x, y) if callable(self.thickness) else self.thickness
+        return self.density * h
+
+    def at(self, points: np.ndarray) -> np.ndarray:
+        """h (m) at points of shape (2, ...)."""
+        if callable(self.thickness):
+            return self.thickness(points[0], points[1])
+        return np.full(points.shape[1:], float(self.thickness))
+
+
+def plate_section(case: Case, youngs_modulus: float) -> PlateSection | None:
+    """The section of a case's plate, or None for an isotropic uniform plate (the
+    classical forms, bit-for-bit those of every earlier case)."""
+    g, mat = case.geometry, case.material
+    if not mat.orthotropic and not g.thickness_table:
+        return None
+    C = mat.voigt() if mat.orthotropic else fe.plane_stress_voigt(youngs_modulus,
+                                                                   mat.poisson_ratio)
+    return PlateSection(C, g.thickness_at if g.thickness_table else g.thickness, mat.density)
 
 
 @dataclass(frozen=True, eq=False)
@@ -240,6 +286,8 @@ def resolve_modulus(case: Case, first_frequency_hz: float, provisional: float) -
     With density and Poisson ratio fixed, every frequency scales with sqrt(E).
     """
     mat = case.material
+    if mat.orthotropic:
+        return float(mat.E1)  # the matrix is given whole; E1 names its scale
     if not mat.calibrate:
         return float(mat.youngs_modulus)
     return provisional * (mat.calibration_frequency_hz / first_frequency_hz) ** 2
@@ -257,17 +305,25 @@ def build_structure(case: Case, clamps: tuple[ClampSegment, ...] | None = None,
     g, mat, md = case.geometry, case.material, case.modes
     with stage("mesh"):
         mesh, facets = plate_mesh(case, clamps)
-    E0 = _PROVISIONAL_MODULUS if mat.calibrate else float(mat.youngs_modulus)
+    E0 = _PROVISIONAL_MODULUS if mat.calibrate else (
+        float(mat.E1) if mat.orthotropic else float(mat.youngs_modulus))
+    section = plate_section(case, E0)
     with stage(f"bending modes ({md.n_bending})"):
         lin, basis = bending_modes(mesh, facets, case.fe.element, E0, mat.poisson_ratio,
-                                   mat.density, g.thickness, md.n_bending)
+                                   mat.density, g.thickness, md.n_bending, section)
     E = resolve_modulus(case, lin.frequencies_hz[0], E0)
     omega = lin.omega * np.sqrt(E / E0)
+    if section is not None:  # the calibrated modulus scales the whole matrix
+        section = PlateSection(section.voigt * (E / E0), section.thickness, section.density)
 
     with stage(f"in-plane modes ({md.n_inplane})"):
         ubasis = fe.inplane_basis(mesh, like=basis)
-        Ku = fe.membrane_stiffness(ubasis, E, mat.poisson_ratio, g.thickness)
-        Mu = fe.mass(ubasis, mat.density * g.thickness)
+        if section is None:
+            Ku = fe.membrane_stiffness(ubasis, E, mat.poisson_ratio, g.thickness)
+            Mu = fe.mass(ubasis, mat.density * g.thickness)
+        else:
+            Ku = fe.membrane_stiffness_voigt(ubasis, section.voigt, section.thickness)
+            Mu = fe.mass(ubasis, section.mass_per_area)
         ufree = fe.free_dofs(ubasis.N, fe.inplane_fixed_dofs(ubasis, facets))
         if md.n_inplane >= ufree.size - 1:
             raise CaseError(f"modes.n_inplane must be below the {ufree.size - 1} free in-plane "
@@ -276,9 +332,12 @@ def build_structure(case: Case, clamps: tuple[ClampSegment, ...] | None = None,
         uomega, umodes = fe.generalized_modes(Ku, Mu, ufree, md.n_inplane, stiffness_factor=ulu)
 
     with stage("von Karman coefficients and condensation"):
+        voigt = fe.plane_stress_voigt(E, mat.poisson_ratio) if section is None else \
+            section.voigt
+        h = g.thickness if section is None else section.at(
+            np.asarray(ubasis.global_coordinates()))  # h at the in-plane quadrature points
         pairs, c, S, f = vonkarman.membrane_pair_terms(
-            ubasis, vonkarman.slope_fields(basis, lin.modes),
-            fe.plane_stress_voigt(E, mat.poisson_ratio), g.thickness)
+            ubasis, vonkarman.slope_fields(basis, lin.modes), voigt, h)
         n = md.n_bending
         integrals = fe.unit_load(basis) @ lin.modes
         cubic_modal = vonkarman.cubic_stiffness(S - vonkarman.condense_modal(umodes, uomega, f),
@@ -287,7 +346,8 @@ def build_structure(case: Case, clamps: tuple[ClampSegment, ...] | None = None,
                                                pairs, c, n, "full", 0)
     return StructuralModel(
         mesh_points=_readonly(mesh.p), mesh_triangles=_readonly(mesh.t),
-        element=case.fe.element, youngs_modulus=float(E), poisson_ratio=mat.poisson_ratio,
+        element=case.fe.element, youngs_modulus=float(E),
+        poisson_ratio=float(mat.nu12) if mat.orthotropic else mat.poisson_ratio,
         density=mat.density, thickness=g.thickness, omega=_readonly(omega),
         modes=_readonly(lin.modes), mode_integrals=_readonly(integrals),
         inplane_omega=_readonly(uomega),

@@ -190,8 +190,7 @@ PAIR_BLOCK_ELEMENTS = 4_000
 
 
 def membrane_pair_terms(inplane_basis: skfem.CellBasis, slopes: np.ndarray, voigt: np.ndarray,
-                        thickness: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                   np.ndarray]:
+                        thickness) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The membrane terms of the mode-pair strains, summed over blocks of quadrature points.
 
     Parameters
@@ -199,7 +198,7 @@ def membrane_pair_terms(inplane_basis: skfem.CellBasis, slopes: np.ndarray, voig
     inplane_basis : the in-plane basis (its quadrature points are those of ``slopes``)
     slopes : (2, n_modes, n_elements, n_qp) from :func:`slope_fields`
     voigt : (3, 3) plane-stress matrix, Pa
-    thickness : m
+    thickness : m, a constant or (n_elements, n_qp) at the quadrature points
 
     Returns
     -------
@@ -209,7 +208,7 @@ def membrane_pair_terms(inplane_basis: skfem.CellBasis, slopes: np.ndarray, voig
     f : (n_dofs, n_pairs) the in-plane loads of the pair strains
     """
     nel, nqp = inplane_basis.dx.shape
-    w = thickness * inplane_basis.dx.ravel()
+    w = (np.asarray(thickness, dtype=float) * inplane_basis.dx).ravel()
     pairs, c = mode_pairs(slopes.shape[1])
     S = np.zeros((len(pairs), len(pairs)))
     f = np.zeros((inplane_basis.N, len(pairs)))

@@ -14,9 +14,12 @@ Rows:
 - ``agard445-lift-slope``, ``agard445-lift-slope-compressibility``: the AGARD 445.6
   planform's incompressible lift slope (grid limit) and its Prandtl-Glauert rise at
   Mach 0.499 against the Helmbold-DATCOM lifting-surface formula;
-- ``agard445-measured-modes-M0.499``, ``-M0.678``: flutter speed index and frequency
-  ratio with Yates's finite-element modes imported, against the wind-tunnel test, with
-  the tolerance the established codes reach at the same point.
+- ``agard445-plate-modes``: the package's own plate model of the wing (orthotropic
+  mahogany, NACA 65A004 thickness) against Yates's finite-element frequencies;
+- ``agard445-measured-modes-M0.499``, ``-M0.678`` and ``agard445-plate-M0.499``,
+  ``-M0.678``: flutter speed index and frequency ratio with Yates's finite-element modes
+  imported, and with the own plate's modes, against the wind-tunnel test, with the
+  tolerance the established codes reach at the same point.
 """
 
 from __future__ import annotations
@@ -121,16 +124,47 @@ def _onset(result):
     return None
 
 
+AGARD_CASES = (("measured-modes", agard445.measured_modes_case),
+               ("plate", agard445.plate_case))
+
+
 def _agard_rows(quick: bool, progress):
+    rows, sens, flutter, notes = [], [], {}, []
+    for kind, make in AGARD_CASES:
+        r, s, f, n = _agard_flutter_rows(kind, make, quick, progress)
+        rows, sens, notes = rows + r, sens + s, notes + n
+        flutter.update(f)
+    return rows, sens, flutter, notes
+
+
+def _plate_mode_rows(progress):
+    from ..model import build
+    if progress is not None:
+        progress.note("AGARD 445.6: the own plate model's modes")
+    f = build(agard445.plate_case(), warn=False).structure.frequencies_hz
+    return [ValidationRow(
+        "agard445-plate-modes", f"frequency_hz_mode_{k + 1}", float(f[k]), ref,
+        "other code", AGARD_MODES_TOLERANCE, "Yates's finite-element model of the wing "
+        "(NASA TM-100492)", AGARD_MODES_WHY) for k, ref in enumerate(agard445.FE_FREQUENCIES_HZ)]
+
+
+AGARD_MODES_TOLERANCE = 0.075
+AGARD_MODES_WHY = ("Yates's own finite-element model misses the ground-vibration test by up "
+                   "to 7.1 % (mode 4); an equivalent plate (Kolonay's moduli, the NACA 65A004 "
+                   "thickness) is a model of the same wood of that accuracy, not a copy of "
+                   "Yates's")
+
+
+def _agard_flutter_rows(kind, make, quick: bool, progress):
     from ..model import build
     rows, sens, flutter, notes = [], [], {}, []
     lattices = [(10, 12, 40)] if quick else [(10, 12, 40), (15, 18, 60)]
     for mach, point in agard445.TEST_POINTS.items():
-        name = f"agard445-measured-modes-M{mach:.3f}"
+        name = f"agard445-{kind}-M{mach:.3f}"
         low = 0.8 * point.speed
         speeds = [low + 2.0 * k for k in range(int(0.4 * point.speed / 2.0) + 1)]
         for i, (km, kn, total) in enumerate(lattices):
-            case = agard445.measured_modes_case(mach, km, kn, total)
+            case = make(mach, km, kn, total)
             model = build(case, warn=False)
             for aero in (("rom",) if quick or i else ("rom", "full")):
                 if progress is not None:
@@ -161,10 +195,18 @@ def _agard_rows(quick: bool, progress):
                 else:
                     sens.append(Sensitivity(name, f"{km} x {kn}, {total - km} wake rows", aero,
                                             U, index, ratio))
-    m = agard445.implied_wing_mass(agard445.TEST_POINTS[0.499])
-    notes.append(f"AGARD 445.6: the test's mass ratio implies a wing mass of {m:.3f} kg; the "
-                 f"imported modes carry their own mass normalization (Yates's model), so the "
-                 f"mass ratio enters only the speed index, as published")
+    if kind == "measured-modes":
+        m = agard445.implied_wing_mass(agard445.TEST_POINTS[0.499])
+        notes.append(f"AGARD 445.6: the test's mass ratio implies a wing mass of {m:.3f} kg; "
+                     f"the imported modes carry their own mass normalization (Yates's "
+                     f"model), so the mass ratio enters only the speed index, as published")
+    else:
+        m = agard445.plate_mass(build(make(), warn=False).structure, make())
+        gap = m / agard445.implied_wing_mass(agard445.TEST_POINTS[0.499]) - 1
+        notes.append(f"AGARD 445.6 plate model: its own mass is {m:.3f} kg (density 381.98 "
+                     f"kg/m^3 times the NACA 65A004 volume), {100 * gap:+.1f} % from the mass "
+                     f"the test's mass ratio implies; the modes are the plate's, the speed "
+                     f"index uses the test's mass ratio, as published")
     return rows, sens, flutter, notes
 
 
@@ -223,8 +265,6 @@ def validation(quick: bool = False, progress=None) -> ValidationReport:
     if progress is not None:
         progress.note("rigid lift slopes and their grid limits")
     rows += _lift_rows()
+    rows += _plate_mode_rows(progress)
     agard, sens, flutter, notes = _agard_rows(quick, progress)
-    notes.append("the AGARD 445.6 rows with the package's own plate model "
-                 "(agard445-plate-*) need orthotropic material and a thickness table, "
-                 "which the case format does not have yet: not computed")
     return ValidationReport(tuple(rows + agard), tuple(sens), quick, tuple(notes), flutter)

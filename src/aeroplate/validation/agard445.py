@@ -43,6 +43,19 @@ MEASURED_FREQUENCIES_HZ = (9.60, 38.10, 50.70, 98.50)
 
 MODE_TABLE = "agard445_yates_modes.csv"
 
+#: NACA 65A004 half-thickness t / 2c at x / c (Yates 1987; 4 % thick at 40-45 % chord).
+NACA_65A004_X_C = (0.0, 0.005, 0.0075, 0.0125, 0.025, 0.05, 0.075, 0.10, 0.15, 0.20, 0.25,
+                   0.30, 0.35, 0.40, 0.45, 0.50, 0.55, 0.60, 0.65, 0.70, 0.75, 0.80, 0.85,
+                   0.90, 0.95, 1.0)
+NACA_65A004_T_C = tuple(v / 100 for v in (
+    0.0, 0.304, 0.368, 0.469, 0.647, 0.875, 1.059, 1.213, 1.459, 1.645, 1.789, 1.892, 1.962,
+    1.997, 1.996, 1.954, 1.868, 1.743, 1.586, 1.402, 1.195, 0.967, 0.729, 0.49, 0.25, 0.0))
+
+#: The equivalent-plate material of most later studies (Kolonay 1996): laminated mahogany,
+#: axis 1 (the grain) along the 45-deg swept mid-chord line.
+KOLONAY = dict(E1=3.1511e9, E2=0.4162e9, G12=0.4392e9, nu12=0.31, density=381.98)
+GRAIN_AXIS_DEG = 45.0
+
 
 @dataclass(frozen=True)
 class TestPoint:
@@ -130,3 +143,41 @@ def measured_modes_case(mach: float = 0.499, chordwise: int = 10, spanwise: int 
                 lattice=Lattice(chordwise_elements=chordwise, spanwise_elements=spanwise,
                                 total_rows=total_rows),
                 model=ModelChoices(choices="recommended"))
+
+
+def plate_case(mach: float = 0.499, chordwise: int = 10, spanwise: int = 12,
+               total_rows: int = 40, mesh_level: int = 3, n_bending: int = 10):
+    """The AGARD 445.6 wing with the package's own plate model: the orthotropic mahogany
+    of Kolonay (1996) along the 45-deg grain, the NACA 65A004 thickness scaled with the
+    local chord, the root clamped from 20 to 80 % of its chord (``examples/cases/agard445.toml``
+    at Mach 0.499)."""
+    from ..case import (Air, Case, Damping, FiniteElements, Geometry, Lattice, Material,
+                        ModelChoices, Modes)
+    point = TEST_POINTS[mach]
+    geometry = Geometry(planform="trapezoid", root_chord=ROOT_CHORD, semi_span=SEMI_SPAN,
+                        leading_edge_sweep_deg=LEADING_EDGE_SWEEP_DEG,
+                        trailing_edge_sweep_deg=TRAILING_EDGE_SWEEP_DEG,
+                        thickness=ROOT_THICKNESS, clamp_start_c=0.2, clamp_end_c=0.8,
+                        half_thickness_x_c=NACA_65A004_X_C,
+                        half_thickness_t_c=NACA_65A004_T_C)
+    material = Material(youngs_modulus="orthotropic", axis_1_deg=GRAIN_AXIS_DEG, **KOLONAY)
+    return Case(geometry=geometry, material=material, fe=FiniteElements(mesh_level=mesh_level),
+                modes=Modes(n_bending=n_bending), damping=Damping(zeta_1=0.0),
+                air=Air(density=point.density, mach=point.mach),
+                lattice=Lattice(chordwise_elements=chordwise, spanwise_elements=spanwise,
+                                total_rows=total_rows),
+                model=ModelChoices(choices="recommended"))
+
+
+def plate_mass(structure, case) -> float:
+    """The plate's own mass (kg): the integral of rho h over its mesh."""
+    import numpy as np
+    import skfem
+    mesh = skfem.MeshTri(np.ascontiguousarray(structure.mesh_points),
+                         np.ascontiguousarray(structure.mesh_triangles))
+
+    @skfem.Functional
+    def mass(w):
+        return case.material.density * case.geometry.thickness_at(w.x[0], w.x[1])
+
+    return float(mass.assemble(skfem.CellBasis(mesh, skfem.ElementTriP1(), intorder=4)))
