@@ -6,9 +6,10 @@ linear sweeps), their conditions (airspeed, incidence, sample rate), the
 channels (column, unit and sensor position of the time, the gust-angle probe
 and the tip vibrometer) and the file of each run.  Campaign-wide channel
 settings sit in ``[channels]``; a run may override any of their keys in its own
-``[runs.channels.NAME]`` table.  Series files are CSV with a header line,
-NetCDF (``.nc``, read with xarray/h5netcdf) or UFF-58 (``.uff``/``.unv``, read
-with the optional ``pyuff``).  The format is described with a full example in
+``[runs.channels.NAME]`` table.  Series files are CSV (the dialects of lab software
+detected), NetCDF 3 or 4 (``.nc``) or UFF-58 (``.uff``/``.unv``, read with the optional
+``pyuff``; a channel's dataset selected by id1 and, where needed, node, direction or id2):
+:mod:`aeroplate.measured.readers`.  The format is described with a full example in
 ``docs/measurements.md``.
 
 :func:`load_campaign` reads and validates everything before any analysis: the
@@ -18,12 +19,13 @@ readable, holding the named channels), and the time column (finite, strictly
 increasing, consistent with the declared sample rate, without gaps).  Every
 problem is a :class:`aeroplate.errors.CaseError` that names the file, the run id
 and the field.  Loaded series are in SI units (time s, velocity m/s, deflection
-m) and degrees for the gust angle.
+m, acceleration m/s^2) and degrees for the gust angle; an acceleration alone is integrated
+to a velocity (:func:`integrate_acceleration`).  Each run keeps what it read, what the file
+held that no channel uses, and how the file was read, for the report.
 """
 
 from __future__ import annotations
 
-import csv
 import difflib
 import math
 import tomllib
@@ -35,33 +37,22 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import CaseError
+from .readers import (ARTICLE, UNITS, normalise_unit, read_csv, read_netcdf,  # noqa: F401
+                      read_uff, select_uff, time_resolution, unit_dimension, unit_factor)
 
 MANIFEST = "campaign.toml"
 FORMAT_VERSION = 1
 KINDS = ("harmonic", "sweep")
 SERIES_FORMATS = {".csv": "csv", ".nc": "netcdf", ".uff": "uff58", ".unv": "uff58"}
 
-# Units: factor to the internal unit of each dimension (s, deg, m/s, m).  The gust
-# angle is kept in degrees, the package's interface unit for angles.
-UNITS: dict[str, dict[str, float]] = {
-    "time": {"s": 1.0, "ms": 1e-3, "us": 1e-6},
-    "angle": {"deg": 1.0, "rad": 180.0 / math.pi, "mrad": 0.18 / math.pi},
-    "velocity": {"m/s": 1.0, "mm/s": 1e-3, "um/s": 1e-6, "in/s": 0.0254},
-    "length": {"m": 1.0, "mm": 1e-3, "um": 1e-6, "in": 0.0254},
-}
-_UNIT_ALIASES = {"sec": "s", "second": "s", "seconds": "s", "degree": "deg", "degrees": "deg",
-                 "radian": "rad", "m s-1": "m/s", "m s^-1": "m/s", "m.s-1": "m/s",
-                 "mm s-1": "mm/s", "mm s^-1": "mm/s", "\u00b5m": "um", "\u00b5m/s": "um/s",
-                 "\u00b5s": "us", "meter": "m", "metre": "m"}
-
 CHANNELS = {"time": "time", "gust_angle": "angle", "velocity": "velocity",
-            "deflection": "length"}
+            "deflection": "length", "acceleration": "acceleration"}
 """Channel names and the dimension of each."""
 
-RESPONSE_CHANNELS = ("velocity", "deflection")
+RESPONSE_CHANNELS = ("velocity", "deflection", "acceleration")
 
 _CAMPAIGN_KEYS = ("name", "description", "synthetic", "format_version")
-_CHANNEL_KEYS = ("column", "unit", "position_m")
+_CHANNEL_KEYS = ("column", "unit", "position_m", "uff_node", "uff_direction", "uff_id2")
 _RUN_KEYS = {
     "common": ("id", "kind", "speed_m_s", "alpha0_deg", "sample_rate_hz", "file", "channels",
                "notes"),
@@ -70,10 +61,11 @@ _RUN_KEYS = {
 }
 _TOP_KEYS = ("campaign", "channels", "runs", "truth")
 
-# Sampling checks: the median interval may differ from 1 / sample_rate_hz by this
-# fraction (UFF-58 stores the increment with six significant digits); a single
-# interval may differ by this fraction before it is called irregular, and one
-# longer than GAP_FACTOR intervals is a gap.
+# Sampling checks: the rate of the record (its span over n - 1 intervals) may differ from
+# sample_rate_hz by this fraction, or by what the time column's resolution implies when that
+# is more (a column rounded to 6 decimals, epoch seconds); a single interval may differ by
+# JITTER_TOLERANCE (plus that resolution) before it is called irregular, and one longer
+# than GAP_FACTOR intervals is a gap.
 RATE_TOLERANCE = 1e-4
 JITTER_TOLERANCE = 0.25
 GAP_FACTOR = 1.5
@@ -82,33 +74,6 @@ GAP_FACTOR = 1.5
 def _suggest(key: str, valid) -> str:
     close = difflib.get_close_matches(key, list(valid), n=1)
     return f" (did you mean {close[0]!r}?)" if close else f"; valid keys: {', '.join(valid)}"
-
-
-def normalise_unit(unit: str) -> str:
-    """Canonical spelling of a unit name ('m s-1' -> 'm/s'); unknown names are returned as given."""
-    text = str(unit).strip()
-    return _UNIT_ALIASES.get(text.lower(), _UNIT_ALIASES.get(text, text))
-
-
-def unit_factor(unit: str, dimension: str, where: str) -> float:
-    """Factor converting ``unit`` to the internal unit of ``dimension``; CaseError if it cannot.
-
-    Parameters
-    ----------
-    unit : unit name as written in the manifest (e.g. ``"mm/s"``)
-    dimension : ``"time"``, ``"angle"``, ``"velocity"`` or ``"length"``
-    where : prefix for the error message (file, run and field)
-    """
-    name = normalise_unit(unit)
-    table = UNITS[dimension]
-    if name in table:
-        return table[name]
-    for other, units in UNITS.items():
-        if name in units:
-            raise CaseError(f"{where}: unit {unit!r} is a {other} unit; expected a {dimension} "
-                            f"unit, one of {', '.join(table)}")
-    raise CaseError(f"{where}: unknown unit {unit!r}; expected a {dimension} unit, one of "
-                    f"{', '.join(table)}")
 
 
 def _frozen(a) -> np.ndarray:
@@ -125,15 +90,25 @@ class Channel:
     column: str
     unit: str
     position_m: tuple[float, ...] | None = None
+    uff_node: int | None = None
+    uff_direction: int | None = None
+    uff_id2: str | None = None
 
     @property
     def dimension(self) -> str:
         return CHANNELS[self.name]
 
+    @property
+    def selectors(self) -> dict[str, Any]:
+        """What selects this channel's UFF dataset besides its id1 (``column``)."""
+        return {"uff_node": self.uff_node, "uff_direction": self.uff_direction,
+                "uff_id2": self.uff_id2}
+
     def to_dict(self) -> dict[str, Any]:
         out = {"column": self.column, "unit": self.unit}
         if self.position_m is not None:
             out["position_m"] = list(self.position_m)
+        out.update({k: v for k, v in self.selectors.items() if v is not None})
         return out
 
 
@@ -152,7 +127,12 @@ class Run:
     channels : {name: Channel}
     time : (n,) s, as recorded
     gust_angle_deg : (n,) probe gust angle (deg)
-    velocity_m_s, deflection_m : (n,) vibrometer channels (None when not recorded)
+    velocity_m_s, deflection_m : (n,) vibrometer channels (None when not recorded); the
+        velocity integrated from an accelerometer when the run records acceleration
+    acceleration_m_s2 : (n,) accelerometer channel as recorded (None when not recorded)
+    read : what was read, one line per channel (column, unit and where the unit came from)
+    ignored : columns or datasets of the file no channel uses
+    reading_notes : how the file was read (a dialect, an encoding, an integration)
     """
 
     id: str
@@ -172,6 +152,10 @@ class Run:
     period_s: float | None = None
     dead_time_s: float | None = None
     notes: str = ""
+    acceleration_m_s2: np.ndarray | None = None
+    read: tuple[str, ...] = ()
+    ignored: tuple[str, ...] = ()
+    reading_notes: tuple[str, ...] = ()
 
     @property
     def duration_s(self) -> float:
@@ -194,7 +178,10 @@ class Run:
 
     @property
     def response_position_m(self) -> tuple[float, float]:
-        pos = self.channels[self.response_name].position_m
+        name = self.response_name
+        if name not in self.channels:  # a velocity integrated from an accelerometer
+            name = "acceleration"
+        pos = self.channels[name].position_m
         return (float(pos[0]), float(pos[1]))
 
     def describe(self) -> str:
@@ -289,7 +276,18 @@ def _channel(name: str, body: Mapping[str, Any], where: str) -> Channel:
         pos = tuple(float(p) for p in pos)
     if name in RESPONSE_CHANNELS and pos is None:
         raise CaseError(f"{w}.position_m is missing: the theory needs the sensor's [x, y] (m)")
-    return Channel(name=name, column=column, unit=unit, position_m=pos)
+    sel = {}
+    for key in ("uff_node", "uff_direction"):
+        v = body.get(key)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int)):
+            raise CaseError(f"{w}.{key} must be a whole number (the UFF dataset's response "
+                            f"{key[4:]}); got {v!r}")
+        sel[key] = v
+    if body.get("uff_id2") is not None and not isinstance(body["uff_id2"], str):
+        raise CaseError(f"{w}.uff_id2 must be a string (the UFF dataset's second ID line); "
+                        f"got {body['uff_id2']!r}")
+    return Channel(name=name, column=column, unit=unit, position_m=pos,
+                   uff_id2=body.get("uff_id2"), **sel)
 
 
 def _run_spec(raw: Any, k: int, channels: Mapping[str, Mapping], source: str) -> dict[str, Any]:
@@ -351,7 +349,8 @@ def _run_spec(raw: Any, k: int, channels: Mapping[str, Mapping], source: str) ->
             raise CaseError(f"{where}: channel {name!r} is not described (add [channels.{name}] "
                             f"or [runs.channels.{name}] with column and unit)")
     if not any(n in merged for n in RESPONSE_CHANNELS):
-        raise CaseError(f"{where}: no response channel; describe 'velocity' or 'deflection'")
+        raise CaseError(f"{where}: no response channel; describe 'velocity', 'deflection' or "
+                        f"'acceleration'")
     spec["channels"] = {name: _channel(name, body, f"{where}: channels")
                         for name, body in merged.items()}
     return spec
@@ -414,128 +413,13 @@ def read_manifest(path: str | Path) -> dict[str, Any]:
 
 # ----------------------------------------------------------------------------- series files
 
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
-def _read_csv(path: Path, where: str) -> dict[str, np.ndarray]:
-    # UTF-8 whatever the locale; the byte-order mark of a spreadsheet's "CSV UTF-8" export
-    # dropped (it had become part of the first column's name)
-    try:
-        with open(path, newline="", encoding="utf-8-sig") as fh:
-            lines = [(k + 1, row) for k, row in enumerate(csv.reader(fh))]
-    except UnicodeDecodeError as exc:
-        raise CaseError(f"{where}: the file is not UTF-8 text: byte "
-                        f"0x{exc.object[exc.start]:02x} at offset {exc.start}") from None
-    lines = [(k, row) for k, row in lines if row and not row[0].lstrip().startswith("#")]
-    if not lines:
-        raise CaseError(f"{where}: the file is empty (expected a header line and rows)")
-    _, header = lines[0]
-    header = [h.strip() for h in header]
-    if all(_is_number(h) for h in header):
-        raise CaseError(f"{where}: the first line has no column names; expected a header line "
-                        f"such as 'time,gust_angle,tip_velocity'")
-    body = lines[1:]
-    if not body:
-        raise CaseError(f"{where}: the file has a header but no data rows")
-    values = np.empty((len(body), len(header)))
-    for i, (lineno, row) in enumerate(body):
-        if len(row) != len(header):
-            raise CaseError(f"{where}: line {lineno} has {len(row)} values; the header has "
-                            f"{len(header)} columns")
-        try:
-            values[i] = [float(v) for v in row]
-        except ValueError:
-            raise CaseError(f"{where}: line {lineno} holds a value that is not a number: "
-                            f"{row!r}") from None
-    return {name: values[:, j] for j, name in enumerate(header)}
-
-
-def _read_netcdf(path: Path, where: str, channels: Mapping[str, Channel]) -> dict[str, np.ndarray]:
-    import xarray as xr
-
-    try:
-        ds = xr.open_dataset(path, engine="h5netcdf")
-    except Exception as exc:  # noqa: BLE001 - any reader failure is a bad file
-        raise CaseError(f"{where}: cannot read the NetCDF file: {exc}") from None
-    with ds:
-        out = {}
-        for name in list(ds.variables):
-            var = ds[name]
-            if var.ndim != 1:
-                continue
-            out[str(name)] = np.asarray(var.values, dtype=float)
-            units = var.attrs.get("units")
-            for ch in channels.values():
-                if ch.column == name and units is not None and normalise_unit(units) != \
-                        normalise_unit(ch.unit):
-                    raise CaseError(f"{where}: variable {name!r} has units {units!r} in the "
-                                    f"file but channels.{ch.name}.unit = {ch.unit!r} in the "
-                                    f"manifest")
-    return out
-
-
-def _read_uff(path: Path, where: str, channels: Mapping[str, Channel]) -> dict[str, np.ndarray]:
-    try:
-        import pyuff
-    except ImportError:
-        raise CaseError(f"{where}: reading UFF-58 files needs the optional package pyuff "
-                        f"(pip install pyuff)") from None
-    try:
-        sets = pyuff.UFF(str(path)).read_sets()
-    except Exception as exc:  # noqa: BLE001
-        raise CaseError(f"{where}: cannot read the UFF file: {exc}") from None
-    sets = [sets] if isinstance(sets, dict) else list(sets)
-    out: dict[str, np.ndarray] = {}
-    time = None
-    for s in sets:
-        if s.get("type") != 58:
-            continue
-        name = str(s.get("id1", "")).strip()
-        x = np.asarray(s["x"], dtype=float)
-        if time is None:
-            time = x
-        elif x.shape != time.shape or np.max(np.abs(x - time)) > 1e-9 * max(1.0, abs(x[-1])):
-            raise CaseError(f"{where}: dataset {name!r} has another abscissa than the first; "
-                            f"all channels of a run must share one time base")
-        out[name] = np.asarray(s["data"], dtype=float)
-        units = str(s.get("ordinate_axis_units_lab", "")).strip()
-        for ch in channels.values():
-            if ch.column == name and units not in ("", "NONE") and \
-                    normalise_unit(units) != normalise_unit(ch.unit):
-                raise CaseError(f"{where}: dataset {name!r} has units {units!r} in the file but "
-                                f"channels.{ch.name}.unit = {ch.unit!r} in the manifest")
-    if time is None:
-        raise CaseError(f"{where}: no UFF dataset 58 (function at nodal DOF) in the file")
-    tcol = channels["time"].column
-    out.setdefault(tcol, time)
-    return out
-
-
-def read_series(path: str | Path, channels: Mapping[str, Channel],
-                where: str = "") -> dict[str, np.ndarray]:
-    """Raw columns of a series file, {column: values} (no units applied)."""
-    p = Path(path)
-    where = where or str(p)
-    fmt = SERIES_FORMATS.get(p.suffix.lower())
-    if fmt is None:
-        raise CaseError(f"{where}: unknown series format {p.suffix!r}; expected one of "
-                        f"{', '.join(SERIES_FORMATS)}")
-    if not p.is_file():
-        raise CaseError(f"{where}: the series file is missing")
-    if fmt == "csv":
-        return _read_csv(p, where)
-    if fmt == "netcdf":
-        return _read_netcdf(p, where, channels)
-    return _read_uff(p, where, channels)
-
-
 def check_time(time: np.ndarray, sample_rate_hz: float, where: str) -> None:
-    """Validate a time column (s): finite, strictly increasing, uniform at the declared rate."""
+    """Validate a time column (s): finite, strictly increasing, uniform at the declared rate.
+
+    The rate of the record is its span over its n - 1 intervals, checked against
+    ``sample_rate_hz`` to :data:`RATE_TOLERANCE` or to what the column's resolution implies
+    (:func:`aeroplate.measured.readers.time_resolution`: 6 decimals, ms to 3, epoch seconds).
+    """
     t = np.asarray(time, dtype=float)
     if t.size < 8:
         raise CaseError(f"{where}: only {t.size} samples; a run needs at least 8")
@@ -549,25 +433,113 @@ def check_time(time: np.ndarray, sample_rate_hz: float, where: str) -> None:
         raise CaseError(f"{where}: time is not strictly increasing at sample {i + 1} "
                         f"(t = {t[i]:.6g} s then {t[i + 1]:.6g} s)")
     dt = 1.0 / sample_rate_hz
-    median = float(np.median(d))
-    if abs(median / dt - 1.0) > RATE_TOLERANCE:
-        raise CaseError(f"{where}: sample_rate_hz = {sample_rate_hz:g} does not match the time "
-                        f"column, whose median interval {median:.6g} s means "
-                        f"{1.0 / median:.6g} Hz")
-    gaps = np.flatnonzero(d > GAP_FACTOR * dt)
+    span = float(t[-1] - t[0])
+    resolution = time_resolution(t)
+    gaps = np.flatnonzero(d > GAP_FACTOR * dt + 2 * resolution)
     if gaps.size:
         i = int(gaps[0])
         raise CaseError(f"{where}: gap in time of {d[i]:.6g} s (about {d[i] / dt - 1:.0f} missing "
                         f"samples) after t = {t[i]:.6g} s; expected samples every {dt:.6g} s")
-    irregular = np.flatnonzero(np.abs(d / dt - 1.0) > JITTER_TOLERANCE)
+    rate = (t.size - 1) / span
+    tolerance = max(RATE_TOLERANCE, 4 * resolution / span)
+    if abs(rate / sample_rate_hz - 1.0) > tolerance:
+        raise CaseError(f"{where}: sample_rate_hz = {sample_rate_hz:g} does not match the time "
+                        f"column: {t.size} samples over {span:.6g} s are {rate:.6g} Hz "
+                        f"(tolerance {tolerance:.2g}, the column's resolution "
+                        f"{resolution:.2g} s)")
+    irregular = np.flatnonzero(np.abs(d - dt) > JITTER_TOLERANCE * dt + 2 * resolution)
     if irregular.size:
         i = int(irregular[0])
         raise CaseError(f"{where}: irregular sampling: interval {d[i]:.6g} s after t = "
                         f"{t[i]:.6g} s; expected {dt:.6g} s within {JITTER_TOLERANCE:.0%}")
-    drift = abs((t[-1] - t[0]) - (t.size - 1) * dt)
-    if drift > max(2 * dt, RATE_TOLERANCE * (t[-1] - t[0])):
-        raise CaseError(f"{where}: the record spans {t[-1] - t[0]:.6g} s, but {t.size} samples "
-                        f"at sample_rate_hz = {sample_rate_hz:g} span {(t.size - 1) * dt:.6g} s")
+
+
+def _check_unit(file_unit: str | None, ch: Channel, kind: str, column: str,
+                where: str) -> bool:
+    """Whether the file states the channel's unit; refused when it states another."""
+    if file_unit is None or file_unit.strip() in ("", "NONE"):
+        return False
+    if unit_dimension(file_unit) != ch.dimension:
+        raise CaseError(f"{where}: {kind} {column!r} has units {file_unit!r} in the file, "
+                        f"which is not {ARTICLE[ch.dimension]} {ch.dimension} unit "
+                        f"(channels.{ch.name}.unit = {ch.unit!r} in the manifest)")
+    if not math.isclose(unit_factor(file_unit, ch.dimension, where),
+                        unit_factor(ch.unit, ch.dimension, where), rel_tol=1e-12):
+        raise CaseError(f"{where}: {kind} {column!r} has units {file_unit!r} in the file but "
+                        f"channels.{ch.name}.unit = {ch.unit!r} in the manifest; correct the "
+                        f"one that is wrong")
+    return True
+
+
+def _uff_columns(path: Path, channels: Mapping[str, Channel], where: str):
+    sets = read_uff(path, where)
+    chosen = {name: select_uff(sets, ch.column, ch.selectors, where, name)
+              for name, ch in channels.items() if name != "time"}
+    names = list(chosen)
+    first = chosen[names[0]]
+
+    def rate(x):
+        return (x.size - 1) / (x[-1] - x[0]) if x.size > 1 else float("nan")
+    for name in names[1:]:
+        x = chosen[name].x
+        if x.shape != first.x.shape or np.max(np.abs(x - first.x)) > 1e-9 * max(
+                1.0, abs(float(first.x[-1]))):
+            raise CaseError(f"{where}: channels {names[0]!r} ({first.x.size} samples at "
+                            f"{rate(first.x):.5g} Hz) and {name!r} ({x.size} samples at "
+                            f"{rate(x):.5g} Hz) are on different time bases; resample them "
+                            f"to one before (the campaign compares them sample by sample)")
+    columns = {name: ds.data for name, ds in chosen.items()}
+    columns["time"] = first.x
+    units = {name: (ds.unit, "dataset", ds.id1) for name, ds in chosen.items()}
+    used = {id(ds) for ds in chosen.values()}
+    ignored = [s.label() for s in sets if id(s) not in used]
+    return columns, units, ignored, []
+
+
+def _table_columns(path: Path, fmt: str, channels: Mapping[str, Channel], where: str):
+    series = read_csv(path, where) if fmt == "csv" else read_netcdf(path, where)
+    kind = "column" if fmt == "csv" else "variable"
+    columns, units = {}, {}
+    for name, ch in channels.items():
+        if ch.column in series.duplicates:
+            at = series.duplicates[ch.column]
+            raise CaseError(f"{where}: channel {name!r}: the header names column "
+                            f"{ch.column!r} {len(at)} times (columns "
+                            f"{', '.join(map(str, at))}); rename all but one")
+        if ch.column not in series.columns:
+            raise CaseError(f"{where}: channel {name!r} (column {ch.column!r}) is missing from the"
+                            f" file; its columns are {', '.join(series.columns) or 'none'}")
+        columns[name] = series.columns[ch.column]
+        units[name] = (series.units.get(ch.column), kind, ch.column)
+    used = {ch.column for ch in channels.values()}
+    ignored = [c for c in series.columns if c not in used]
+    ignored += [f"{c} (named {len(at)} times)" for c, at in series.duplicates.items()
+                if c not in used]
+    return columns, units, ignored, list(series.notes)
+
+
+def integrate_acceleration(a: np.ndarray, sample_rate_hz: float,
+                           high_pass_hz: float) -> np.ndarray:
+    """Velocity (m/s) from an acceleration (m/s^2), band-limited: the trapezoidal integral,
+    its straight-line trend removed, then a zero-phase 2nd-order Butterworth high-pass at
+    ``high_pass_hz`` (scipy.signal.sosfiltfilt: amplitude 1 - (f_c / f)^4 / 2 above it, no
+    phase), which takes out the integration's unknown start and the sensor's drift."""
+    from scipy.integrate import cumulative_trapezoid
+    from scipy.signal import butter, sosfiltfilt
+    a = np.asarray(a, dtype=float)
+    v = cumulative_trapezoid(a - a.mean(), dx=1.0 / sample_rate_hz, initial=0.0)
+    i = np.arange(v.size)
+    v = v - np.polyval(np.polyfit(i, v, 1), i)
+    sos = butter(2, high_pass_hz / (0.5 * sample_rate_hz), btype="highpass", output="sos")
+    return sosfiltfilt(sos, v)
+
+
+def _high_pass_hz(spec: Mapping[str, Any]) -> float:
+    """The integration's high-pass: a tenth of the gust frequency (0.01 % at it), or 0.5 Hz
+    for a sweep (0.4 % at 2 Hz)."""
+    if spec["kind"] == "harmonic":
+        return 0.1 * spec["gust_frequency_hz"]
+    return 0.5
 
 
 def _load_run(spec: Mapping[str, Any], root: Path, source: str) -> Run:
@@ -578,18 +550,23 @@ def _load_run(spec: Mapping[str, Any], root: Path, source: str) -> Run:
         raise CaseError(f"{source}: run {rid!r}: file {spec['file']!r} is missing "
                         f"(looked for {path})")
     channels = spec["channels"]
-    columns = read_series(path, channels, where)
-    data = {}
+    fmt = SERIES_FORMATS[path.suffix.lower()]
+    if fmt == "uff58":
+        columns, units, ignored, notes = _uff_columns(path, channels, where)
+    else:
+        columns, units, ignored, notes = _table_columns(path, fmt, channels, where)
+    data, read = {}, []
     for name, ch in channels.items():
-        if ch.column not in columns:
-            raise CaseError(f"{where}: channel {name!r} (column {ch.column!r}) is missing from the"
-                            f" file; its columns are {', '.join(columns) or 'none'}")
-        values = np.asarray(columns[ch.column], dtype=float)
+        values = np.asarray(columns[name], dtype=float)
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
             raise CaseError(f"{where}: channel {name!r} (column {ch.column!r}) is not finite at "
                             f"sample {bad[0]}")
+        file_unit, kind, column = units.get(name, (None, "abscissa", "x"))
+        stated = _check_unit(file_unit, ch, kind, column, where)
         data[name] = values * unit_factor(ch.unit, ch.dimension, f"{where}: channels.{name}.unit")
+        read.append(f"{name}: {kind} {column!r} in {ch.unit}"
+                    f"{' (the file states it too)' if stated else ''}")
     n = data["time"].size
     for name, values in data.items():
         if values.size != n:
@@ -602,6 +579,20 @@ def _load_run(spec: Mapping[str, Any], root: Path, source: str) -> Run:
     if spec["kind"] == "sweep" and duration < 2 * spec["period_s"]:
         raise CaseError(f"{where}: the record ({duration:.3g} s) is shorter than two sweep "
                         f"periods (period_s = {spec['period_s']:g})")
+    if "acceleration" in data and "velocity" not in data and "deflection" not in data:
+        fc = _high_pass_hz(spec)
+        data["velocity"] = integrate_acceleration(data["acceleration"], spec["sample_rate_hz"],
+                                                  fc)
+        notes.append(f"velocity integrated from the acceleration: trapezoidal integral, trend "
+                     f"removed, zero-phase 2nd-order Butterworth high-pass at {fc:g} Hz")
+    if "velocity" in data:  # a unit the file does not state, wrong by 1000: caught here
+        peak = float(np.max(np.abs(data["velocity"] - np.mean(data["velocity"]))))
+        if peak > spec["speed_m_s"]:
+            raise CaseError(f"{where}: implausible velocity: the sensor's peak "
+                            f"{peak:.4g} m/s exceeds the airspeed {spec['speed_m_s']:g} m/s; "
+                            f"check channels.velocity.unit = "
+                            f"{channels['velocity'].unit if 'velocity' in channels else 'm/s^2'!r}"
+                            f" (mm/s read as m/s?)")
     kw = {k: spec[k] for k in ("gust_frequency_hz", "f_start_hz", "f_end_hz", "period_s",
                                "dead_time_s") if k in spec}
     return Run(id=rid, kind=spec["kind"], speed_m_s=spec["speed_m_s"],
@@ -610,7 +601,9 @@ def _load_run(spec: Mapping[str, Any], root: Path, source: str) -> Run:
                gust_angle_deg=_frozen(data["gust_angle"]),
                velocity_m_s=_frozen(data["velocity"]) if "velocity" in data else None,
                deflection_m=_frozen(data["deflection"]) if "deflection" in data else None,
-               notes=spec["notes"], **kw)
+               acceleration_m_s2=_frozen(data["acceleration"]) if "acceleration" in data
+               else None, read=tuple(read), ignored=tuple(ignored),
+               reading_notes=tuple(notes), notes=spec["notes"], **kw)
 
 
 def load_campaign(path: str | Path) -> Campaign:

@@ -524,6 +524,16 @@ def _pct(x):
     return "-" if x is None else f"{100 * x:+.2f} %"
 
 
+def data_read_lines(runs) -> list[str]:
+    """The report's account of the files: per run, each channel read (column and unit),
+    what the file held that no channel uses, and how it was read."""
+    lines = ["## Data read", "", "| run | file | read | ignored | how |", "|---|---|---|---|---|"]
+    for r in runs:
+        lines.append(f"| {r.id} | {r.file.name} | {'; '.join(r.read)} | "
+                     f"{'; '.join(r.ignored) or '-'} | {'; '.join(r.reading_notes) or '-'} |")
+    return lines + [""]
+
+
 def report_markdown(corr: Correlation) -> str:
     """The markdown report of a correlation (tables and figure links)."""
     c = corr.campaign
@@ -547,6 +557,7 @@ def report_markdown(corr: Correlation) -> str:
             lines += ["", "Noise: " + ", ".join(f"{k} = {v}" for k, v in noise.items())]
         lines += [""]
 
+    lines += data_read_lines(c.runs)
     lines += ["## Gust identification", "",
               "| run | kind | U (m/s) | alpha0 (deg) | f (Hz) | A1 (deg) | A2 (deg) | "
               "phi12 (deg) | truth A1, A2 (deg) | error A1, A2 | phase error (deg) |",
