@@ -40,7 +40,7 @@ import numpy as np
 
 from .._arrays import readonly as _readonly
 from ..errors import CaseError
-from .modal import ModeShapes
+from .modal import ModalDynamics, ModeShapes
 
 #: Length units a table's columns may carry (metres per unit).
 LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "in": 0.0254, "ft": 0.3048}
@@ -293,7 +293,7 @@ def held_back_error(points: np.ndarray, values: np.ndarray, every: int = 7) -> n
 
 
 @dataclass(frozen=True, eq=False)
-class ImportedModes:
+class ImportedModes(ModalDynamics):
     """A structural model made of imported modes (the linear part of a StructuralModel).
 
     Attributes
@@ -322,28 +322,6 @@ class ImportedModes:
     build_seconds: float = 0.0
 
     nonlinear_capable = False
-
-    @property
-    def n_modes(self) -> int:
-        return self.omega.size
-
-    @property
-    def frequencies_hz(self) -> np.ndarray:
-        return self.omega / (2 * np.pi)
-
-    @property
-    def stiffness_matrix(self) -> np.ndarray:
-        return np.diag(self.omega**2)
-
-    @property
-    def damping_matrix(self) -> np.ndarray:
-        if self.damping_rule == "constant-decay":
-            return 2 * self.zeta_1 * self.omega[0] * np.eye(self.n_modes)
-        return np.diag(2 * self.zeta_1 * self.omega)
-
-    @property
-    def damping_ratios(self) -> np.ndarray:
-        return np.diag(self.damping_matrix) / (2 * self.omega)
 
     @property
     def cubic(self):

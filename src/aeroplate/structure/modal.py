@@ -136,8 +136,40 @@ def plate_section(case: Case, youngs_modulus: float) -> PlateSection | None:
     return PlateSection(C, g.thickness_at if g.thickness_table else g.thickness, mat.density)
 
 
+class ModalDynamics:
+    """The modal stiffness and damping of anything with ``omega`` (rad/s), ``zeta_1`` and
+    ``damping_rule`` (docs/model.md section 2.3): the plate's modes and imported ones."""
+
+    @property
+    def n_modes(self) -> int:
+        """The number of bending modes, n."""
+        return self.omega.size
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        """(n,) natural frequencies of the bending modes, Hz."""
+        return self.omega / (2 * np.pi)
+
+    @property
+    def stiffness_matrix(self) -> np.ndarray:
+        """Modal stiffness diag(omega^2), s^-2."""
+        return np.diag(self.omega**2)
+
+    @property
+    def damping_matrix(self) -> np.ndarray:
+        """Modal damping C, s^-1: 2 zeta_1 omega_1 I (constant decay) or diag(2 zeta_1 omega_n)."""
+        if self.damping_rule == "constant-decay":
+            return 2 * self.zeta_1 * self.omega[0] * np.eye(self.n_modes)
+        return np.diag(2 * self.zeta_1 * self.omega)
+
+    @property
+    def damping_ratios(self) -> np.ndarray:
+        """(n,) modal damping ratios zeta_n of the damping rule."""
+        return np.diag(self.damping_matrix) / (2 * self.omega)
+
+
 @dataclass(frozen=True, eq=False)
-class StructuralModel:
+class StructuralModel(ModalDynamics):
     """Linear modes and von Karman cubic stiffness of the plate of a case.
 
     Attributes
@@ -186,16 +218,6 @@ class StructuralModel:
     build_seconds: float = 0.0
 
     @property
-    def n_modes(self) -> int:
-        """The number of bending modes, n."""
-        return self.omega.size
-
-    @property
-    def frequencies_hz(self) -> np.ndarray:
-        """(n_bending,) natural frequencies of the bending modes, Hz."""
-        return self.omega / (2 * np.pi)
-
-    @property
     def inplane_frequencies_hz(self) -> np.ndarray:
         """(n_inplane,) natural frequencies of the in-plane modes, Hz."""
         return self.inplane_omega / (2 * np.pi)
@@ -204,23 +226,6 @@ class StructuralModel:
     def cubic(self) -> vonkarman.CubicStiffness:
         """The cubic stiffness of the selected condensation."""
         return self.cubic_full if self.condensation == "full" else self.cubic_inplane_modes
-
-    @property
-    def stiffness_matrix(self) -> np.ndarray:
-        """Modal stiffness diag(omega^2), s^-2."""
-        return np.diag(self.omega**2)
-
-    @property
-    def damping_matrix(self) -> np.ndarray:
-        """Modal damping C, s^-1: 2 zeta_1 omega_1 I (constant decay) or diag(2 zeta_1 omega_n)."""
-        if self.damping_rule == "constant-decay":
-            return 2 * self.zeta_1 * self.omega[0] * np.eye(self.n_modes)
-        return np.diag(2 * self.zeta_1 * self.omega)
-
-    @property
-    def damping_ratios(self) -> np.ndarray:
-        """(n_bending,) modal damping ratios zeta_n of the damping rule."""
-        return np.diag(self.damping_matrix) / (2 * self.omega)
 
     @functools.cached_property
     def _evaluation_basis(self) -> skfem.CellBasis:
