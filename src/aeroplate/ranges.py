@@ -36,10 +36,11 @@ def deflection(tip_over_thickness: float, what: str = "the tip deflection") -> l
             f"plate theory is stretched there"]
 
 
-def mach(speed: float) -> list[str]:
-    """A warning when U / a exceeds 0.2 (the incompressible lattice)."""
+def mach(speed: float, corrected_mach: float = 0.0) -> list[str]:
+    """A warning when U / a exceeds 0.2 and the lattice is incompressible; none when the
+    case applies its own Mach number's correction (``corrected_mach`` > 0, ``air.mach``)."""
     m = float(speed) / SPEED_OF_SOUND_M_S
-    if m <= MACH_LIMIT:
+    if m <= MACH_LIMIT or corrected_mach > 0:
         return []
     return [f"Mach {m:.2f} (U = {float(speed):g} m/s at sea level) is above {MACH_LIMIT:g}: the "
             f"lattice is incompressible and under-predicts the loads by about "

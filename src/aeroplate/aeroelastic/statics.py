@@ -90,7 +90,7 @@ def static_equilibrium(system, speed: float, alpha0_deg: float, q0: np.ndarray |
     w_tip = float(system.tip_shape @ sol.q)
     from .. import ranges
     notes = ranges.deflection(w_tip / s.thickness, "the static tip deflection") + \
-        ranges.mach(speed)
+        ranges.mach(speed, system.lattice.mach)
     if beyond:
         notes.append(f"U = {speed:g} m/s is beyond the static divergence speed (the linear "
                      f"aeroelastic stiffness K - Kaero has lost definiteness): this equilibrium "

@@ -248,7 +248,8 @@ def simulation_result(system: CoupledSystem, speed: float, alpha0_deg: float, gu
                 "nonlinear": bool(system.nonlinear)}
     from .. import ranges
     notes = ranges.deflection(np.nanmax(np.abs(w_tip)) / s.thickness if w_tip.size else 0.0,
-                              "the largest tip deflection of the run") + ranges.mach(speed)
+                              "the largest tip deflection of the run") + ranges.mach(
+                                  speed, system.lattice.mach)
     if gust.highest_frequency_hz() > 0:
         notes += ranges.resolution(gust.highest_frequency_hz(), speed, dt,
                                    "the gust's highest frequency")

@@ -7,6 +7,18 @@ from typing import Optional
 
 import typer
 
+from ..inputs import COMPRESSIBLE_MAX_SPEED as COMPRESSIBLE  # each case's own bound after
+
+
+def _case_speeds(U, case, option: str) -> None:
+    """Airspeeds checked against the case's bound (100 m/s incompressible, 400 m/s with a
+    Mach number): the options are read before the case, with the larger bound."""
+    import numpy as np
+
+    from ..inputs import speed, speed_bound
+    speed(float(np.max(U)), option, maximum=speed_bound(case.air.mach))
+
+
 from .common import (_aero, AeroOption, _warn, AlphaOption, app, _case, CaseOption,
                      _check_turbulence_options, emit, Flag, JsonOption, _model, _netcdf, _onset,
                      _out_file, _outcome, Progress, say, SpeedOption, _table, _write)
@@ -22,11 +34,14 @@ def static(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
     """Static aeroelastic equilibrium: tip deflection at (U, alpha0)."""
     from ..analyses.static import static_report
     from ..inputs import alpha0_deg as check_alpha, speed as check_speed
-    U, a = check_speed(speed, "--speed"), check_alpha(alpha0_deg, "--alpha0-deg")
+    U = check_speed(speed, "--speed", maximum=COMPRESSIBLE)
+    a = check_alpha(alpha0_deg, "--alpha0-deg")
     c = _case(case)
+    _case_speeds(U, c, "--speed")
     with Progress("static") as progress:
         model = _model(c, progress)
-        report = static_report(model.system("rom", nonlinear=not linear), U, a)
+        # without --linear, the von Karman terms wherever the structure has them
+        report = static_report(model.system("rom", nonlinear=False if linear else None), U, a)
     data = report.to_dict()
     _warn(data, c)
     if json_out:
@@ -44,9 +59,11 @@ def stability(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
               json_out: bool = JsonOption) -> None:
     """Linear stability about the static equilibrium at (U, alpha0)."""
     from ..inputs import alpha0_deg as check_alpha, speed as check_speed
-    U, a, kind = check_speed(speed, "--speed"), check_alpha(alpha0_deg, "--alpha0-deg"), \
+    U, a, kind = check_speed(speed, "--speed", maximum=COMPRESSIBLE), \
+        check_alpha(alpha0_deg, "--alpha0-deg"), \
         _aero(aero)
     c = _case(case)
+    _case_speeds(U, c, "--speed")
     with Progress("stability") as progress:
         p = _model(c, progress).stability(U, a, kind)
     data = p.to_dict()
@@ -196,9 +213,11 @@ def lco(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
     """Free response from the perturbed static state: limit-cycle amplitude and frequency."""
     from ..inputs import alpha0_deg as check_alpha, duration as check_duration, \
         speed as check_speed
-    U, a = check_speed(speed, "--speed"), check_alpha(alpha0_deg, "--alpha0-deg")
+    U = check_speed(speed, "--speed", maximum=COMPRESSIBLE)
+    a = check_alpha(alpha0_deg, "--alpha0-deg")
     T, kind = check_duration(duration, "--duration"), _aero(aero)
     c = _case(case)
+    _case_speeds(U, c, "--speed")
     with Progress("lco") as progress:
         lc = _model(c, progress).limit_cycle(U, a, T, kind)
     data = lc.to_dict()
@@ -232,7 +251,8 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
     from ..errors import InputError
     from ..inputs import alpha0_deg as check_alpha, parse_range, speed as check_speed
     a = check_alpha(alpha0_deg, "--alpha0-deg")
-    U = parse_range(speeds, "--speeds", positive=True, each=check_speed)
+    U = parse_range(speeds, "--speeds", positive=True,
+                    each=lambda x, n: check_speed(x, n, maximum=COMPRESSIBLE))
     if direction not in DIRECTIONS:
         raise InputError(f"--direction must be one of {', '.join(DIRECTIONS)}; got {direction!r}")
     kind, plot = _aero(aero), _out_file(plot, "--plot")
@@ -240,6 +260,7 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
         raise InputError(f"--method must be 'march' or 'hb'; got {method!r}")
     out = _out_file(out, "--out")
     c = _case(case)
+    _case_speeds(U, c, "--speeds")
     if method == "hb":
         from ..analyses.harmonic_balance import lco_branch_hb
         from ..plots.periodic import plot_lco_branch
@@ -344,7 +365,8 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
     from .. import inputs as v
     from ..gusts.options import GUST_KINDS, from_options
     from ..errors import InputError
-    U, a = v.speed(speed, "--speed"), v.alpha0_deg(alpha0_deg, "--alpha0-deg")
+    U = v.speed(speed, "--speed", maximum=COMPRESSIBLE)
+    a = v.alpha0_deg(alpha0_deg, "--alpha0-deg")
     T, kind = v.duration(duration, "--duration"), _aero(aero)
     if gust not in GUST_KINDS:
         raise InputError(f"--gust must be one of {', '.join(GUST_KINDS)}; got {gust!r}")
@@ -373,6 +395,7 @@ def simulate(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
         _check_turbulence_options(spectrum, scale_m, sigma_m_s, seed)
     out, plot = _out_file(out, "--out"), _out_file(plot, "--plot")
     c = _case(case)
+    _case_speeds(U, c, "--speed")
     with Progress("simulate") as progress:
         model = _model(c, progress)
         _covers_statistics(model.lattice, U, T, "--duration")  # before the system's build
@@ -433,10 +456,12 @@ def gust_envelope_cmd(speed: float = SpeedOption, alpha0_deg: float = AlphaOptio
     """Peak responses to 1-cosine gusts versus the gust gradient H, and the tuned gust."""
     from .. import inputs as v
     from ..analyses.gust_envelope import gust_envelope
-    U, a = v.speed(speed, "--speed"), v.alpha0_deg(alpha0_deg, "--alpha0-deg")
+    U = v.speed(speed, "--speed", maximum=COMPRESSIBLE)
+    a = v.alpha0_deg(alpha0_deg, "--alpha0-deg")
     H = v.parse_range(gradients, "--gradients", positive=True)
     kind, plot = _aero(aero), _out_file(plot, "--plot")
     c = _case(case)
+    _case_speeds(U, c, "--speed")
     with Progress("gust-envelope") as progress:
         system = _model(c, progress).system(kind)
         progress.note(f"marching {H.size} gusts")
@@ -473,7 +498,8 @@ def turbulence_response_cmd(
     from .. import inputs as v
     from ..analyses.random_response import turbulence_response
     from ..errors import InputError
-    U, a = v.speed(speed, "--speed"), v.alpha0_deg(alpha0_deg, "--alpha0-deg")
+    U = v.speed(speed, "--speed", maximum=COMPRESSIBLE)
+    a = v.alpha0_deg(alpha0_deg, "--alpha0-deg")
     T = v.duration(duration, "--duration")
     L, sigma = _positive_or_none(scale_m, "--scale-m"), _positive_or_none(sigma_m_s,
                                                                          "--sigma-m-s")
@@ -482,6 +508,7 @@ def turbulence_response_cmd(
     _check_turbulence_options(spectrum, L, sigma, seed)
     plot = _out_file(plot, "--plot")
     c = _case(case)
+    _case_speeds(U, c, "--speed")
     with Progress("turbulence-response") as progress:
         model = _model(c, progress)
         progress.note(f"{realizations} realizations of {T:g} s, nonlinear and linear")
@@ -556,7 +583,8 @@ def frequency_response_cmd(
     from .. import inputs as v
     from ..errors import InputError
     from ..analyses.response import DIRECTIONS, PHASES, frequency_response
-    U, a = v.speed(speed, "--speed"), v.alpha0_deg(alpha0_deg, "--alpha0-deg")
+    U = v.speed(speed, "--speed", maximum=COMPRESSIBLE)
+    a = v.alpha0_deg(alpha0_deg, "--alpha0-deg")
     f = v.parse_range(frequencies, "--frequencies", each=v.frequency_hz)
     if method == "hb":  # the march's options mean nothing to the continued curve
         given = [name for name, value in (("--direction", direction), ("--phase", phase),
@@ -580,6 +608,7 @@ def frequency_response_cmd(
         raise InputError(f"--phase must be one of {', '.join(PHASES)}; got {phase!r}")
     out, plot = _out_file(out, "--out"), _out_file(plot, "--plot")
     c = _case(case)
+    _case_speeds(U, c, "--speed")
     if method == "hb":
         from ..analyses.harmonic_balance import frequency_response_hb
         from ..plots.periodic import plot_periodic_curve
