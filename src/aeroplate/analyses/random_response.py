@@ -70,6 +70,8 @@ at equal cost its interval is up to 30 times narrower.
 
 from __future__ import annotations
 
+import functools
+
 import math
 from dataclasses import dataclass, field
 
@@ -110,17 +112,26 @@ def march(system, speed, alpha0_deg, duration, initial=None, gust_normalwash=Non
 _INTEGRAL_CACHE: dict = {}
 
 
-def inertia_integrals(structure) -> tuple[np.ndarray, np.ndarray]:
-    """(rho_m h int W_k dA, rho_m h int y W_k dA) per mode on the FE mesh (kg^0.5, kg^0.5 m).
+@functools.lru_cache(maxsize=8)
+def _mass_field(geometry, density: float):
+    """rho_m h(x, y) (kg/m^2) of a geometry with a thickness table (one function per
+    geometry, so that the integrals' cache recognises it)."""
+    return lambda x, y: density * geometry.thickness_at(x, y)
+
+
+def inertia_integrals(structure, mass_per_area=None) -> tuple[np.ndarray, np.ndarray]:
+    """(int m W_k dA, int m y W_k dA) per mode on the FE mesh (kg^0.5, kg^0.5 m), m = rho_m h
+    the plate's mass per area: uniform, or ``mass_per_area(x, y)`` (kg/m^2) for a thickness
+    that varies over the planform.
 
     Assembled as load vectors of the bending basis with a degree-4 rule, exact for
-    the Morley (P2) shapes times y.
+    the Morley (P2) shapes times y on a uniform plate.
     """
     import skfem
 
     from ..structure import fe
 
-    key = id(structure)
+    key = (id(structure), id(mass_per_area))
     hit = _INTEGRAL_CACHE.get(key)
     if hit is not None and hit[0] is structure:
         return hit[1], hit[2]
@@ -128,18 +139,22 @@ def inertia_integrals(structure) -> tuple[np.ndarray, np.ndarray]:
                          np.ascontiguousarray(structure.mesh_triangles))
     basis = skfem.CellBasis(mesh, fe.bending_element(structure.element), intorder=4)
 
+    uniform = structure.density * structure.thickness
+
+    def m(w):
+        return uniform if mass_per_area is None else mass_per_area(w.x[0], w.x[1])
+
     @skfem.LinearForm
     def area(v, w):
-        return 1.0 * v
+        return m(w) * v
 
     @skfem.LinearForm
     def first_moment(v, w):
-        return w.x[1] * v
+        return m(w) * w.x[1] * v
 
     modes = np.asarray(structure.modes)
-    mass = structure.density * structure.thickness
-    m0 = mass * (area.assemble(basis) @ modes)
-    m1 = mass * (first_moment.assemble(basis) @ modes)
+    m0 = area.assemble(basis) @ modes
+    m1 = first_moment.assemble(basis) @ modes
     if len(_INTEGRAL_CACHE) > 8:
         _INTEGRAL_CACHE.clear()
     _INTEGRAL_CACHE[key] = (structure, m0, m1)
@@ -163,7 +178,9 @@ def load_rows(system, speed: float) -> LoadRows:
     s = lat.load_scale(speed, system.case.air.density)
     ones = np.ones(lat.n_wing)
     y = np.asarray(lat.layout.y_mid, dtype=float)
-    m0, m1 = inertia_integrals(system.structure)
+    g = system.case.geometry
+    m0, m1 = inertia_integrals(system.structure, _mass_field(g, system.case.material.density)
+                               if g.thickness_table else None)
     return LoadRows(s * ones @ lat.L1, s * ones @ lat.L2, s * y @ lat.L1, s * y @ lat.L2, m0, m1)
 
 
