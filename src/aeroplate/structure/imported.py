@@ -40,7 +40,7 @@ import numpy as np
 
 from .._arrays import readonly as _readonly
 from ..errors import CaseError
-from .modal import ModalDynamics, ModeShapes
+from .modal import ModalDynamics, ModeShapes, as_points
 
 #: Length units a table's columns may carry (metres per unit).
 LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "in": 0.0254, "ft": 0.3048}
@@ -342,12 +342,7 @@ class ImportedModes(ModalDynamics):
 
     def shapes(self, points) -> ModeShapes:
         """Mode shapes and slopes at points ((2, n) or (n, 2), m) from the surface spline."""
-        pts = np.asarray(points, dtype=float)
-        if pts.ndim == 1:
-            pts = pts[:, None]
-        if pts.shape[0] != 2 and pts.shape[-1] == 2:
-            pts = pts.T
-        return self.spline.evaluate(pts)
+        return self.spline.evaluate(as_points(points))
 
 
 def imported_modes(case) -> ImportedModes:

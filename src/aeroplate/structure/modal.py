@@ -43,6 +43,16 @@ class ModeShapes:
     dy: np.ndarray
 
 
+def as_points(points) -> np.ndarray:
+    """Points as a (2, n) array (m), from (2, n), (n, 2) or one point (2,)."""
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim == 1:
+        pts = pts[:, None]
+    if pts.shape[0] != 2 and pts.shape[-1] == 2:
+        pts = pts.T
+    return pts
+
+
 @dataclass(frozen=True)
 class LinearModes:
     """Bending modes of a plate mesh at a given material.
@@ -235,12 +245,7 @@ class StructuralModel(ModalDynamics):
 
     def shapes(self, points) -> ModeShapes:
         """Mode shapes and their x- and y-slopes at points (shape (2, n) or (n, 2), m)."""
-        pts = np.asarray(points, dtype=float)
-        if pts.ndim == 1:
-            pts = pts[:, None]
-        if pts.shape[0] != 2 and pts.shape[-1] == 2:
-            pts = pts.T
-        ev = fe.point_evaluator(self._evaluation_basis, pts)
+        ev = fe.point_evaluator(self._evaluation_basis, as_points(points))
         return ModeShapes(ev.value @ self.modes, ev.dx @ self.modes, ev.dy @ self.modes)
 
     def vertex_values(self) -> np.ndarray:
