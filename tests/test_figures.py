@@ -130,6 +130,12 @@ def test_the_quick_f2l_shows_what_its_summary_says(default_model):
     assert norm.vmax == pytest.approx(float(np.nanmax(np.where(
         f.data["status"].values == "settled", f.data["tip_rms_over_thickness"].values,
         np.nan))))
+    # its axes say what its NetCDF says: the labelling function's units are the data's
+    from aeroplate.results import axis_label
+    ax = f.figure.get_axes()[0]
+    assert ax.get_xlabel() == axis_label("speed") and ax.get_ylabel() == axis_label("alpha0_deg")
+    for label, var in ((ax.get_xlabel(), "speed"), (ax.get_ylabel(), "alpha0_deg")):
+        assert label.endswith(f"({f.data[var].attrs['units']})"), (label, f.data[var].attrs)
     row0 = next(text for _, case, text in f.rows if case == "alpha0 = 0 deg")
     onset = float(re.search(r"flutter onset ([\d.]+) m/s \(modes 1-3", row0).group(1))
     bar = next(ln for ln in f.figure.get_axes()[0].get_lines()
@@ -182,3 +188,35 @@ def test_a_sweep_drawn_against_its_frequency_is_not_joined_across_its_restart():
     assert np.count_nonzero(np.isnan(x)) == 1
     steps = np.abs(np.diff(x[np.isfinite(x)][:2800]))
     assert steps.max() < 1.0  # within a sweep the line follows the frequency
+
+
+def test_every_axis_is_labelled_by_the_one_labelling_function():
+    # No figure writes an axis label by hand: every set_xlabel / set_ylabel of the drawing
+    # modules takes axis_label(...) or a name bound to one, never a string literal, so that
+    # an axis and its data's units cannot drift apart.
+    import re
+    from pathlib import Path
+    src = Path(__file__).resolve().parent.parent / "src" / "aeroplate"
+    files = sorted((src / "plots").glob("*.py")) + [src / "measured" / "figures.py"]
+    literal = re.compile(r"set_[xy]label\(\s*f?[\"']")
+    found = [f"{p.name}:{k + 1}" for p in files
+             for k, line in enumerate(p.read_text().splitlines()) if literal.search(line)]
+    assert not found, found
+    calls = sum(len(re.findall(r"set_[xy]label\(", p.read_text())) for p in files)
+    direct = sum(len(re.findall(r"set_[xy]label\(\s*axis_label\(", p.read_text()))
+                 for p in files)
+    assert calls >= 70 and direct >= calls - 4, (calls, direct)  # xlab, title, ... bound ones
+
+
+def test_axis_units_are_the_units_the_data_files_carry():
+    # The labelling function takes its units from results.VARIABLES (the NetCDF units of
+    # the results' datasets); the reference figures' NetCDF units (studies.figures.UNITS)
+    # must agree with it for every name both give.
+    from aeroplate.results import AXES, VARIABLES, axis_label
+    from aeroplate.studies.figures import UNITS
+    for name, (short, units) in AXES.items():
+        shown = units if units is not None else VARIABLES[name][0]
+        if name in UNITS:
+            assert UNITS[name] == shown, name
+        label = axis_label(name)
+        assert label.startswith(short) and (shown in ("", "1") or label.endswith(f"({shown})"))

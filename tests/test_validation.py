@@ -106,6 +106,15 @@ def test_validation_command_json_contract(tmp_path, default_model, capsys):
         assert r["relative_error"] == pytest.approx(r["value"] / r["reference"] - 1)
     assert (out / "validation.md").is_file() and (out / "agard445-vg-M0.499.png").is_file()
     assert "agard445-measured-modes-M0.499" in (out / "validation.md").read_text()
+    # the docs page's table is this run's: every row, value to 4 digits, error to 0.1 %
+    page = (ROOT / "docs" / "validation.md").read_text()
+    rows = {(c[1], c[2]): c for c in (ln.split("|") for ln in page.splitlines()
+                                      if ln.startswith("| ") and ln.count("|") == 9)}
+    for r in data["cases"]:
+        cells = [c.strip() for c in rows[(f" {r['name']} ", f" {r['quantity']} ")]]
+        assert float(cells[3]) == pytest.approx(r["value"], rel=6e-4), (r, cells)
+        assert cells[6] == f"{100 * r['relative_error']:+.1f} %", (r, cells)
+        assert cells[8].strip("*") == ("yes" if r["passed"] else "no"), (r, cells)
 
 
 @pytest.mark.slow

@@ -148,6 +148,59 @@ VARIABLES: dict[str, tuple[str, str]] = {
 }
 
 
+#: The quantities on the figures' axes: {name: (short name, units)}.  A units of None takes
+#: the name's units from :data:`VARIABLES`, the table the results' NetCDF files are written
+#: with, so that an axis and its data's file say the same unit; "1" is a ratio (no unit
+#: shown).  :func:`axis_label` is the one labelling function of every figure.
+AXES: dict[str, tuple[str, str | None]] = {
+    "x": ("x", "m"), "y": ("y", "m"),
+    "time": ("time", None), "record_time": ("time from the record start", "s"),
+    "sweep_time": ("time within the sweep period", "s"),
+    "speed": ("airspeed U", None), "alpha0_deg": ("alpha0", None),
+    "frequency": ("frequency", "Hz"), "gust_frequency": ("gust frequency", "Hz"),
+    "instantaneous_frequency": ("instantaneous gust frequency", None),
+    "dominant_frequency": ("dominant frequency", None),
+    "gust_angle_deg": ("gust angle", None), "gust_amplitude_deg": ("gust angle amplitude", "deg"),
+    "tip_velocity": ("tip velocity", None),
+    "velocity_fft_amplitude": ("FFT of tip velocity", None),
+    "tip_deflection_over_thickness": ("tip deflection / h", "1"),
+    "deflection_about_mean_over_thickness": ("tip deflection about mean / h", "1"),
+    "rms_deflection_over_thickness": ("tip w_rms / h", None),
+    "tip_rms_over_thickness": ("tip RMS / h", None),
+    "rms_velocity": ("tip velocity RMS", None),
+    "static_tip_over_thickness": ("static tip / h", None),
+    "lco_rms_over_thickness": ("LCO tip RMS / h", "1"), "lco_frequency": ("LCO frequency", "Hz"),
+    "fft_amplitude_over_thickness": ("FFT amplitude / h", "1"),
+    "boundary_speed": ("boundary speed", "m/s"), "onset_speed": ("onset speed", "m/s"),
+    "onset_frequency": ("onset frequency", "Hz"),
+    "damping_ratio": ("damping ratio g", None),
+    "eigenvalue_real": ("Re z", None), "eigenvalue_imag": ("Im z", None),
+    "growth_rate": ("Re s = ln|z| / dt", "1/s"), "branch_frequency": ("Im s / 2 pi", "Hz"),
+    "gradient_m": ("gust gradient H", None),
+    "peak_deflection_over_thickness": ("peak |tip - static| / h", None),
+    "peak_root_bending_moment_n_m": ("peak |root moment - static|", None),
+    "gust_psd": ("gust PSD", "(m/s)^2/Hz"), "deflection_psd": ("tip deflection PSD", "h^2/Hz"),
+}
+
+
+def axis_label(name: str | None = None, *, short: str | None = None,
+               units: str | None = None) -> str:
+    """The label of an axis showing quantity ``name`` (:data:`AXES`): "short name (units)",
+    the units those of the data's NetCDF (:data:`VARIABLES`) unless the axis states its own;
+    a ratio ("1") shows none.  ``short`` and ``units`` override (a figure's own wording,
+    e.g. a measured channel in its unit); ``name`` None labels from them alone.
+
+    >>> axis_label("speed"), axis_label("rms_deflection_over_thickness")
+    ('airspeed U (m/s)', 'tip w_rms / h')
+    """
+    base_short, base_units = AXES.get(name, (None, None)) if name else (None, None)
+    if name and base_units is None and name in VARIABLES:
+        base_units = VARIABLES[name][0]
+    text = short or base_short or (VARIABLES[name][1] if name in VARIABLES else str(name))
+    u = units if units is not None else base_units
+    return text if u in (None, "", "1") else f"{text} ({u})"
+
+
 def described(ds, **overrides):
     """``ds`` with a long name (and for numbers units) on every variable and coordinate:
     its own attributes first, then ``overrides`` ({name: (units, long_name)}), then

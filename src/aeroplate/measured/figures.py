@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..results import axis_label
+
 TEST_STYLE = {"color": "k", "linewidth": 0.9}
 THEORY_STYLE = {"color": "tab:red", "linewidth": 0.9, "linestyle": "--"}
 
@@ -63,14 +65,14 @@ def plot_gust_fits(corr, out: Path) -> list[Path]:
             U = float(name.split("_U")[1])
             group = [r for r in harmonic if abs(r.run.speed_m_s - U) < 1e-3]
             x = np.array([r.gust.frequency_hz for r in group])
-            xlab, tag = "gust frequency f (Hz)", f"U = {U:g} m/s"
+            xlab, tag = axis_label("gust_frequency", short="gust frequency f"), f"U = {U:g} m/s"
             grid = np.linspace(env.x_min, env.x_max, 200)
             xs1, xs2 = grid, 2 * grid
         else:
             f = float(name.split("_f")[1])
             group = [r for r in harmonic if abs(r.run.gust_frequency_hz - f) < 1e-6]
             x = np.array([r.run.speed_m_s for r in group])
-            xlab, tag = "airspeed U (m/s)", f"f = {f:g} Hz"
+            xlab, tag = axis_label("speed"), f"f = {f:g} Hz"
             grid = np.linspace(env.x_min, env.x_max, 200)
             xs1 = xs2 = grid
         a1 = np.array([r.gust.amplitudes[0] for r in group])
@@ -88,7 +90,7 @@ def plot_gust_fits(corr, out: Path) -> list[Path]:
                     label="truth (synthetic)")
             ax.plot(x, [t["amplitudes_deg"][1] for t in truths], "+", color="k", ms=9)
         ax.set_xlabel(xlab)
-        ax.set_ylabel("gust angle amplitude (deg)")
+        ax.set_ylabel(axis_label("gust_amplitude_deg"))
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
         kind = "frequency" if env.against == "frequency" else "speed"
@@ -118,8 +120,8 @@ def plot_sweep_gust(rc, out: Path, synthetic: bool) -> Path:
         coef = rc.truth["envelope_coefficients"]
         tenv = np.where(active, np.polyval(coef, f), np.nan)
         ax.plot(t, g.mean_deg + tenv, "k:", label="truth (synthetic)")
-    ax.set_xlabel("time within the sweep period (s)")
-    ax.set_ylabel("gust angle (deg)")
+    ax.set_xlabel(axis_label("sweep_time"))
+    ax.set_ylabel(axis_label("gust_angle_deg"))
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return _save(fig, out / f"gust_sweep_{_safe(rc.run.id)}.png",
@@ -141,15 +143,15 @@ def plot_run(rc, out: Path, synthetic: bool) -> Path:
     ax.plot(rc.time[sl], rc.measured_gust_deg[sl], color="0.6", linewidth=0.6, label="probe")
     ax.plot(rc.time[sl], rc.fitted_gust_deg[sl], color="tab:blue", linewidth=0.9,
             label="identified gust")
-    ax.set_xlabel("time from the record start (s)")
-    ax.set_ylabel("gust angle (deg)")
+    ax.set_xlabel(axis_label("record_time"))
+    ax.set_ylabel(axis_label("gust_angle_deg"))
     ax.legend(fontsize=8, loc="upper right")
     ax = axes[1, 0]
     ax.plot(rc.time[sl], rc.measured[sl], label="test", **TEST_STYLE)
     if rc.theory is not None:
         ax.plot(rc.time[sl], rc.theory[sl], label="theory", **THEORY_STYLE)
-    ax.set_xlabel("time from the record start (s)")
-    ax.set_ylabel(f"tip {name} ({unit})")
+    ax.set_xlabel(axis_label("record_time"))
+    ax.set_ylabel(axis_label(short=f"tip {name}", units=unit))
     ax.legend(fontsize=8, loc="upper right")
     ax = axes[2, 0]
     f, am, at = rc.spectra()
@@ -159,8 +161,8 @@ def plot_run(rc, out: Path, synthetic: bool) -> Path:
     ax.plot(f[keep], am[keep], label="test", **TEST_STYLE)
     if at is not None:
         ax.plot(f[keep], at[keep], label="theory", **THEORY_STYLE)
-    ax.set_xlabel("frequency (Hz)")
-    ax.set_ylabel(f"FFT amplitude ({unit})")
+    ax.set_xlabel(axis_label("frequency"))
+    ax.set_ylabel(axis_label(short="FFT amplitude", units=unit))
     ax.legend(fontsize=8)
     for a in axes.flat:
         a.grid(alpha=0.3)
@@ -179,8 +181,8 @@ def plot_psd(rc, out: Path, synthetic: bool) -> Path:
     ax.semilogy(f[keep], pm[keep], label="test", **TEST_STYLE)
     if pt is not None:
         ax.semilogy(f[keep], pt[keep], label="theory", **THEORY_STYLE)
-    ax.set_xlabel("frequency (Hz)")
-    ax.set_ylabel(f"PSD of tip {name} ({unit})$^2$/Hz")
+    ax.set_xlabel(axis_label("frequency"))
+    ax.set_ylabel(axis_label(short=f"PSD of tip {name}", units=f"{unit}$^2$/Hz"))
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     r = rc.run
@@ -215,8 +217,8 @@ def plot_rms_vs_frequency(corr, out: Path) -> list[Path]:
             ax.plot(f, [np.nan if v is None else v for v in th], "-", color=color,
                     label=f"theory, alpha0 = {a0:g} deg")
         unit, name = _units(group[0])
-        ax.set_xlabel("gust frequency (Hz)")
-        ax.set_ylabel(f"tip {name} RMS ({unit})")
+        ax.set_xlabel(axis_label("gust_frequency"))
+        ax.set_ylabel(axis_label(short=f"tip {name} RMS", units=unit))
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
         paths.append(_save(fig, out / f"rms_vs_frequency_U{U:g}.png",
@@ -250,8 +252,8 @@ def plot_rms_vs_speed(corr, out: Path) -> list[Path]:
         ax.plot(U, [np.nan if v is None else v for v in th], "-" if len(U) > 1 else "x",
                 color=color, label=f"theory, {key} deg")
     unit, name = _units(next(iter(groups.values()))[0])
-    ax.set_xlabel("airspeed U (m/s)")
-    ax.set_ylabel(f"tip {name} RMS ({unit})")
+    ax.set_xlabel(axis_label("speed"))
+    ax.set_ylabel(axis_label(short=f"tip {name} RMS", units=unit))
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     return [_save(fig, out / "rms_vs_speed.png", "Response RMS against airspeed",

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..results import axis_label
 from ..structure import StructuralModel
 from .base import figure, finish, save, subplots
 
@@ -39,8 +40,8 @@ def plot_mode_shapes(structure: StructuralModel, path: str | Path, n_modes: int 
             ax.plot(clamp, [0, 0], color="k", linewidth=4, solid_capstyle="butt")
         ax.set_aspect("equal")
         ax.set_title(f"mode {k + 1}: {structure.frequencies_hz[k]:.2f} Hz")
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
+        ax.set_xlabel(axis_label("x"))
+        ax.set_ylabel(axis_label("y"))
     fig.suptitle(f"Bending modes ({structure.element}, {structure.n_bending_dofs} dofs); "
                  "thick line: clamp, black: nodal lines")
     fig.tight_layout()
@@ -60,10 +61,10 @@ def plot_history(result, path: str | Path) -> Path:
     fig, (ax1, ax2) = subplots(2, 1, figsize=(9, 5), sharex=True)
     ax1.plot(result.time, w / h if np.isfinite(h) and h > 0 else w)
     ax1.axvline(result.time[result.steady_from], color="k", ls=":", lw=0.8)
-    ax1.set_ylabel("tip deflection / h")
+    ax1.set_ylabel(axis_label("tip_deflection_over_thickness"))
     ax2.plot(result.time, result.gust_angle_deg)
-    ax2.set_ylabel("gust angle (deg)")
-    ax2.set_xlabel("time (s)")
+    ax2.set_ylabel(axis_label("gust_angle_deg"))
+    ax2.set_xlabel(axis_label("time"))
     fig.suptitle(result.labels.aero)
     return finish(fig, path)
 
@@ -81,8 +82,8 @@ def plot_frequency_response(result, path: str | Path) -> Path:
         ax.axvline(result.stopped_hz, color="0.5", ls=":", lw=1,
                    label=f"stepping stopped at {result.stopped_hz:g} Hz")
     ax.legend(fontsize=8)
-    ax.set_xlabel("gust frequency (Hz)")
-    ax.set_ylabel("tip w_rms / h")
+    ax.set_xlabel(axis_label("gust_frequency"))
+    ax.set_ylabel(axis_label("rms_deflection_over_thickness"))
     ax.set_title(f"U = {result.speed:g} m/s, alpha0 = {result.alpha0_deg:g} deg, "
                  f"{result.direction}")
     return finish(fig, path)

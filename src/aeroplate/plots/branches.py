@@ -14,6 +14,8 @@ from typing import Iterable
 
 import numpy as np
 
+from ..results import axis_label
+
 PHYSICAL_ALPHA = 1.0
 ARTIFACT_ALPHA = 0.3
 
@@ -93,9 +95,9 @@ def plot_vg(scans, path=None, only_near: float | None = 0.98):
                         alpha=st["alpha"])
         ag.axhline(0.0, color="k", lw=0.8)
         ag.set_title(f"alpha0 = {scan.alpha0_deg:g} deg")
-        ag.set_ylabel("damping ratio g (-)")
-        af.set_ylabel("frequency (Hz)")
-        af.set_xlabel("airspeed U (m/s)")
+        ag.set_ylabel(axis_label("damping_ratio"))
+        af.set_ylabel(axis_label("frequency"))
+        af.set_xlabel(axis_label("speed"))
         ag.legend(fontsize=6, loc="best")
     fig.suptitle("V-g / V-f per tracked branch (artifacts faint, dashed)", fontsize=9)
     return _save(fig, path)
@@ -137,13 +139,13 @@ def plot_root_locus(scans, path=None, plane: str = "z", only_near: float | None 
         if plane == "z":
             t = np.linspace(0, np.pi, 200)
             ax.plot(np.cos(t), np.sin(t), "k", lw=0.8)
-            ax.set_xlabel("Re z")
-            ax.set_ylabel("Im z")
+            ax.set_xlabel(axis_label("eigenvalue_real"))
+            ax.set_ylabel(axis_label("eigenvalue_imag"))
             ax.set_aspect("equal")
         else:
             ax.axvline(0.0, color="k", lw=0.8)
-            ax.set_xlabel("Re s = ln|z| / dt (1/s)")
-            ax.set_ylabel("Im s / 2 pi (Hz)")
+            ax.set_xlabel(axis_label("growth_rate"))
+            ax.set_ylabel(axis_label("branch_frequency"))
         ax.set_title(f"alpha0 = {scan.alpha0_deg:g} deg", fontsize=9)
     if sc is not None:
         fig.colorbar(sc, ax=list(axes), label="airspeed U (m/s)")
@@ -207,10 +209,10 @@ def plot_boundaries(scans, path=None):
                 linestyle="none", label=f"no physical onset: stable to U_max = {top:g} m/s")
     from .base import cover
     cover((au, af), [s.alpha0_deg for s in scans])
-    au.set_xlabel("alpha0 (deg)")
-    au.set_ylabel("onset speed (m/s)")
-    af.set_xlabel("alpha0 (deg)")
-    af.set_ylabel("onset frequency (Hz)")
+    au.set_xlabel(axis_label("alpha0_deg"))
+    au.set_ylabel(axis_label("onset_speed"))
+    af.set_xlabel(axis_label("alpha0_deg"))
+    af.set_ylabel(axis_label("onset_frequency"))
     au.legend(fontsize=7)
     return _save(fig, path)
 
@@ -243,9 +245,9 @@ def plot_lco_map(maps, path=None):
             bad = [p.speed for p in pts if p.tip_rms_over_thickness is None]
             if bad:
                 aa.plot(bad, np.zeros(len(bad)), "x", color=colour)
-    aa.set_ylabel("tip RMS / h")
-    af.set_ylabel("frequency (Hz)")
-    af.set_xlabel("airspeed U (m/s)")
+    aa.set_ylabel(axis_label("tip_rms_over_thickness"))
+    af.set_ylabel(axis_label("frequency"))
+    af.set_xlabel(axis_label("speed"))
     aa.legend(fontsize=7)
     return _save(fig, path)
 
@@ -308,8 +310,8 @@ def plot_lco_amplitude_map(maps, path=None, onsets=None):
             labelled.add(label)
     if sc is not None:
         fig.colorbar(sc, ax=ax, label="LCO tip RMS / h (settled limit cycles)")
-    ax.set_xlabel("airspeed U (m/s)")
-    ax.set_ylabel("alpha0 (deg)")
+    ax.set_xlabel(axis_label("speed"))
+    ax.set_ylabel(axis_label("alpha0_deg"))
     if shown or onsets:  # below the axes: no marker of the map hidden under it
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=2,
                   frameon=False)

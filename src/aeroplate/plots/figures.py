@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..results import axis_label
 from .base import cover, is_constant, subplots
 
 
@@ -31,10 +32,10 @@ def draw_f2(scans, title: str):
     if not seen:
         ax1.text(0.5, 0.5, "no boundary in the scanned speeds", transform=ax1.transAxes,
                  ha="center")
-    ax1.set_xlabel("alpha0 (deg)")
-    ax1.set_ylabel("boundary speed (m/s)")
-    ax2.set_xlabel("alpha0 (deg)")
-    ax2.set_ylabel("frequency (Hz)")
+    ax1.set_xlabel(axis_label("alpha0_deg"))
+    ax1.set_ylabel(axis_label("boundary_speed"))
+    ax2.set_xlabel(axis_label("alpha0_deg"))
+    ax2.set_ylabel(axis_label("frequency"))
     if seen:
         ax1.legend(fontsize=7)
     fig.suptitle(title)
@@ -86,8 +87,8 @@ def draw_f3(curves: dict, speeds, alphas, periodic: dict | None = None):
         if unsettled:
             ax.plot([], [], "x", ms=4, color="0.55", label="not settled (either way)")
         ax.set_title(f"U = {U:g} m/s")
-        ax.set_xlabel("gust frequency (Hz)")
-    axes[0, 0].set_ylabel("tip w_rms / h")
+        ax.set_xlabel(axis_label("gust_frequency"))
+    axes[0, 0].set_ylabel(axis_label("rms_deflection_over_thickness"))
     axes[0, 0].legend(fontsize=7)
     fig.suptitle("F3: tip RMS vs gust frequency (0.75 deg); stepping up (dots) and down "
                  "(squares) over the harmonic-balance curve (dashed: unstable, x: folds)")
@@ -101,8 +102,9 @@ def draw_f4(runs: dict, thickness: float, max_frequency_hz: float = 60.0):
     for row, (f, (r, (fr, A))) in enumerate(runs.items()):
         w, _ = r.sensors["tip"]
         y = w / thickness
-        axes[row, 0].set_ylabel(f"{f:g} Hz: w_tip / h")
-        axes[row, 1].set_ylabel("FFT amplitude / h")
+        axes[row, 0].set_ylabel(axis_label("tip_deflection_over_thickness",
+                                           short=f"{f:g} Hz: w_tip / h"))
+        axes[row, 1].set_ylabel(axis_label("fft_amplitude_over_thickness"))
         if is_constant(y):
             # a response that does not change: its value, not its round-off magnified
             mean, ptp = float(np.mean(y)), float(np.ptp(y))
@@ -119,8 +121,8 @@ def draw_f4(runs: dict, thickness: float, max_frequency_hz: float = 60.0):
         axes[row, 0].plot(r.time, y)
         keep = fr <= max_frequency_hz
         axes[row, 1].plot(fr[keep], A[keep] / thickness)
-    axes[-1, 0].set_xlabel("time (s)")
-    axes[-1, 1].set_xlabel("frequency (Hz)")
+    axes[-1, 0].set_xlabel(axis_label("time"))
+    axes[-1, 1].set_xlabel(axis_label("frequency"))
     fig.suptitle("F4: tip deflection and FFT at U = 30 m/s, alpha0 = 1 deg")
     fig.tight_layout()
     return fig
@@ -139,8 +141,8 @@ def draw_vs_speed(name: str, responses: dict, variable: str, label: str):
                 if bad.any():
                     ax.plot(r.speed[bad], y[bad], "x", ms=4, color="0.55")
         ax.set_title(f"gust {f:g} Hz")
-        ax.set_xlabel("U (m/s)")
-        ax.set_ylabel(label)
+        ax.set_xlabel(axis_label("speed", short="U"))
+        ax.set_ylabel(axis_label(variable))
         ax.legend(fontsize=7)
     fig.suptitle(f"{name}: {label} vs airspeed (0.75 deg gust)")
     fig.tight_layout()
@@ -152,9 +154,9 @@ def draw_f7(sweeps: dict):
     fig, axes = subplots(len(sweeps), 1, figsize=(10, 9), sharex=True, squeeze=False)
     for ax, (k, r) in zip(axes[:, 0], sweeps.items()):
         ax.plot(r.time, r.tip_velocity, lw=0.6)
-        ax.set_ylabel("tip velocity (m/s)")
+        ax.set_ylabel(axis_label("tip_velocity"))
         ax.set_title(k, fontsize=9)
-    axes[-1, 0].set_xlabel("time (s)")
+    axes[-1, 0].set_xlabel(axis_label("time"))
     fig.suptitle("F7: tip velocity in 0-40 Hz sweeps over 2.8 s, U = 20 m/s")
     fig.tight_layout()
     return fig
@@ -167,8 +169,8 @@ def draw_f8(sweeps: dict, thickness: float):
         w = r.tip_deflection
         f, y = broken_at_jumps(r.instantaneous_frequency, (w - w.mean()) / thickness)
         ax.plot(f, y, lw=0.5, label=k)
-    ax.set_xlabel("instantaneous gust frequency (Hz)")
-    ax.set_ylabel("tip deflection about mean / h")
+    ax.set_xlabel(axis_label("instantaneous_frequency"))
+    ax.set_ylabel(axis_label("deflection_about_mean_over_thickness"))
     ax.legend(fontsize=7)
     fig.suptitle("F8: sweep response against the instantaneous gust frequency")
     fig.tight_layout()
@@ -196,9 +198,9 @@ def draw_f9(spectra: dict, alphas, speeds_shown):
             r = spectra[(a, U)]
             ax.plot(r.fft_frequency, r.velocity_fft_amplitude, lw=0.7, label=f"{U:g} m/s")
         ax.set_title(f"alpha0 = {a:g} deg")
-        ax.set_xlabel("frequency (Hz)")
+        ax.set_xlabel(axis_label("frequency"))
         ax.legend(fontsize=7)
-    axes[0, 0].set_ylabel("FFT of tip velocity (m/s)")
+    axes[0, 0].set_ylabel(axis_label("velocity_fft_amplitude"))
     fig.suptitle("F9: spectra of the 0-40 Hz sweep responses")
     fig.tight_layout()
     return fig
@@ -209,8 +211,8 @@ def draw_f10(speeds, dominant: np.ndarray, alphas):
     fig, ax = subplots(figsize=(7, 4))
     for k, a in enumerate(alphas):
         ax.plot(speeds, dominant[k], "o-", label=f"alpha0 = {a:g} deg")
-    ax.set_xlabel("U (m/s)")
-    ax.set_ylabel("dominant frequency (Hz)")
+    ax.set_xlabel(axis_label("speed", short="U"))
+    ax.set_ylabel(axis_label("dominant_frequency"))
     ax.legend()
     fig.suptitle("F10: dominant response frequency in the sweep vs airspeed")
     fig.tight_layout()

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..results import axis_label
 from .base import finish, subplots
 
 
@@ -15,11 +16,11 @@ def plot_gust_envelope(envelope, path: str | Path) -> Path:
     H = np.asarray(envelope.gradients_m)
     a1.plot(H, envelope.peak_deflection_over_thickness, "o-", ms=3)
     a1.axvline(envelope.tuned_gradient_m, color="k", ls=":", lw=0.8)
-    a1.set_xlabel("gust gradient H (m)")
-    a1.set_ylabel("peak |tip - static| / h")
+    a1.set_xlabel(axis_label("gradient_m"))
+    a1.set_ylabel(axis_label("peak_deflection_over_thickness"))
     a2.plot(H, envelope.peak_root_bending_moment_n_m, "o-", ms=3, color="C1")
-    a2.set_xlabel("gust gradient H (m)")
-    a2.set_ylabel("peak |root moment - static| (N m)")
+    a2.set_xlabel(axis_label("gradient_m"))
+    a2.set_ylabel(axis_label("peak_root_bending_moment_n_m"))
     fig.suptitle("1-cosine gust envelope (dotted: tuned gradient)")
     return finish(fig, path)
 
@@ -31,11 +32,11 @@ def plot_turbulence_response(response, path: str | Path) -> Path:
     f = np.asarray(lin.frequency)
     keep = f > 0
     a1.loglog(f[keep], np.asarray(lin.gust_psd)[keep])
-    a1.set_xlabel("frequency (Hz)")
-    a1.set_ylabel("gust PSD ((m/s)^2/Hz)")
+    a1.set_xlabel(axis_label("frequency"))
+    a1.set_ylabel(axis_label("gust_psd"))
     a2.loglog(f[keep], np.asarray(lin.tip_psd)[keep] / lin.thickness**2, color="C1")
-    a2.set_xlabel("frequency (Hz)")
-    a2.set_ylabel("tip deflection PSD (h^2/Hz)")
+    a2.set_xlabel(axis_label("frequency"))
+    a2.set_ylabel(axis_label("deflection_psd"))
     fig.suptitle(f"tip RMS / h: linear PSD {lin.rms_deflection_over_thickness:.3f}, nonlinear "
                  f"Monte Carlo {response.nonlinear.rms_deflection_over_thickness:.3f}")
     return finish(fig, path)

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..results import axis_label
 from .base import finish, subplots
 
 
@@ -37,8 +38,8 @@ def plot_periodic_curve(curve, path: str | Path) -> Path:
     """Tip RMS / h against gust frequency by harmonic balance (unstable dashed, folds x)."""
     fig, ax = subplots(figsize=(7, 4))
     draw_periodic_curve(ax, curve)
-    ax.set_xlabel("gust frequency (Hz)")
-    ax.set_ylabel("tip w_rms / h")
+    ax.set_xlabel(axis_label("gust_frequency"))
+    ax.set_ylabel(axis_label("rms_deflection_over_thickness"))
     ax.set_title(f"HB, H = {curve.harmonics}: U = {curve.speed:g} m/s, alpha0 = "
                  f"{curve.alpha0_deg:g} deg (dashed unstable, x folds)", fontsize=10)
     return finish(fig, path)
@@ -52,9 +53,9 @@ def plot_lco_branch(branch, path: str | Path) -> Path:
     for x, y, st in _segments(u, np.asarray(branch.rms_deflection_over_thickness), stable):
         a1.plot(x, y, "-" if st else "--", color="C0")
     a2.plot(u, branch.frequency_hz, "-", color="C1")
-    a1.set_xlabel("U (m/s)")
-    a1.set_ylabel("LCO tip RMS / h")
-    a2.set_xlabel("U (m/s)")
-    a2.set_ylabel("LCO frequency (Hz)")
+    a1.set_xlabel(axis_label("speed", short="U"))
+    a1.set_ylabel(axis_label("lco_rms_over_thickness"))
+    a2.set_xlabel(axis_label("speed", short="U"))
+    a2.set_ylabel(axis_label("lco_frequency"))
     fig.suptitle(f"LCO branch from the onset at {branch.onset_speed:.2f} m/s (dashed: unstable)")
     return finish(fig, path)

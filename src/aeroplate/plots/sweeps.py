@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from ..results import axis_label
 from .base import finish, subplots
 
 __all__ = ["model_choices_figure"]
@@ -36,7 +37,8 @@ def model_choices_figure(mc, path=None):
     if math.isfinite(ref.static_tip_over_thickness):
         ax.axvline(ref.static_tip_over_thickness, color="k", ls="--", lw=0.8)
     st = mc.settings["static"]
-    ax.set_xlabel(f"static tip / h at {st.get('U', 0):g} m/s, {st.get('alpha0_deg', 0):g} deg")
+    ax.set_xlabel(axis_label("static_tip_over_thickness", short=(
+        f"static tip / h at {st.get('U', 0):g} m/s, {st.get('alpha0_deg', 0):g} deg")))
     ax.set_yticks(range(len(names)), names[::-1])
 
     ax = axes[1]
@@ -60,15 +62,17 @@ def model_choices_figure(mc, path=None):
     s = ref.first_onset.get(alphas[0], (math.nan, math.nan))[0] if alphas else math.nan
     if math.isfinite(s):
         ax.axvline(s, color=_colour(alphas[0]), ls="--", lw=0.8)
-    ax.set_xlabel("stability boundaries, speed (m/s)")
+    ax.set_xlabel(axis_label("speed", short="stability boundaries, speed"))
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3,
                   frameon=False)
 
     for ax, values, title in (
             (axes[2], lambda v: v.rms_peak_hz,
-             f"RMS peak at {mc.settings['rms_peak'].get('U', 0):g} m/s (Hz)"),
+             axis_label("frequency",
+                        short=f"RMS peak at {mc.settings['rms_peak'].get('U', 0):g} m/s")),
             (axes[3], lambda v: v.sweep_dominant_hz,
-             f"sweep dominant at {mc.settings['sweep_dominant'].get('U', 0):g} m/s (Hz)")):
+             axis_label("frequency", short=f"sweep dominant at "
+                        f"{mc.settings['sweep_dominant'].get('U', 0):g} m/s"))):
         angles = sorted(values(ref))
         off = {a: 0.25 * (i - (len(angles) - 1) / 2) for i, a in enumerate(angles)}
         for a in angles:

@@ -36,6 +36,7 @@ from ..case import Case
 from ..errors import AeroplateError
 from ..gusts import Harmonic, NoGust, Sweep
 from ..model import build, variant_model
+from ..results import axis_label
 from ..plots import figures as draw
 from ..results import model_labels, provenance
 from ..signals import amplitude_spectrum
@@ -487,14 +488,15 @@ def _vs_speed(settings: StudySettings, name: str, variable: str, label: str,
 @blas_limited
 def figure_f5(settings: StudySettings) -> Figure:
     """Tip w_rms / h against airspeed at gust 10 and 20 Hz, alpha0 = 0, 1, 2 deg."""
-    return _vs_speed(settings, "F5", "rms_deflection_over_thickness", "tip w_rms / h",
+    return _vs_speed(settings, "F5", "rms_deflection_over_thickness",
+                     axis_label("rms_deflection_over_thickness"),
                      "w_rms/h {:.4g}")
 
 
 @blas_limited
 def figure_f6(settings: StudySettings) -> Figure:
     """Tip velocity RMS against airspeed at gust 10 and 20 Hz, alpha0 = 0, 1, 2 deg."""
-    return _vs_speed(settings, "F6", "rms_velocity", "tip velocity RMS (m/s)",
+    return _vs_speed(settings, "F6", "rms_velocity", axis_label("rms_velocity"),
                      "tip velocity RMS {:.4g} m/s")
 
 
