@@ -69,6 +69,8 @@ def test_imported_yates_modes_interpolate_to_a_few_per_cent(agard_model):
     # 3.8, 1.5 %); the third mode, the most wavy chordwise, is the worst
     err = agard_model.structure.interpolation_error
     assert err.shape == (4,) and err.max() < 0.05
+    quoted = ", ".join(f"{100 * e:.1f}" for e in err[:3]) + f", {100 * err[3]:.1f} %"
+    assert quoted in " ".join((ROOT / "docs" / "imported-modes.md").read_text().split())
     assert agard_model.structure.frequencies_hz == pytest.approx(agard445.FE_FREQUENCIES_HZ,
                                                                  rel=1e-12)
 
@@ -115,6 +117,20 @@ def test_validation_command_json_contract(tmp_path, default_model, capsys):
         assert float(cells[3]) == pytest.approx(r["value"], rel=6e-4), (r, cells)
         assert cells[6] == f"{100 * r['relative_error']:+.1f} %", (r, cells)
         assert cells[8].strip("*") == ("yes" if r["passed"] else "no"), (r, cells)
+    # and the README's summary of it
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    err = {(r["name"], r["quantity"]): 100 * r["relative_error"] for r in data["cases"]}
+    modes = [abs(v) for (n, _), v in err.items() if n == "default-wing-modes"]
+    plate = [v for (n, _), v in err.items() if n == "agard445-plate-modes"]
+    index = {n: v for (n, q), v in err.items() if q == "flutter_speed_index"}
+    ratio = [v for (n, q), v in err.items() if q == "frequency_ratio"]
+    assert f"within {max(modes):.1f} % of its ground-vibration test" in readme
+    assert (f"index {index['agard445-measured-modes-M0.499']:+.1f} % (Mach 0.499) and "
+            f"{index['agard445-measured-modes-M0.678']:+.1f} % (Mach 0.678)") in readme
+    assert f"frequencies {min(plate):+.1f} to {max(plate):+.1f} %" in readme
+    assert (f"{index['agard445-plate-M0.499']:+.1f} % and "
+            f"{index['agard445-plate-M0.678']:+.1f} %") in readme
+    assert f"is {min(ratio):.0f}-{max(ratio):.0f} % high" in readme
 
 
 @pytest.mark.slow
