@@ -522,8 +522,9 @@ def integrate_acceleration(a: np.ndarray, sample_rate_hz: float,
                            high_pass_hz: float) -> np.ndarray:
     """Velocity (m/s) from an acceleration (m/s^2), band-limited: the trapezoidal integral,
     its straight-line trend removed, then a zero-phase 2nd-order Butterworth high-pass at
-    ``high_pass_hz`` (scipy.signal.sosfiltfilt: amplitude 1 - (f_c / f)^4 / 2 above it, no
-    phase), which takes out the integration's unknown start and the sensor's drift."""
+    ``high_pass_hz`` (scipy.signal.sosfiltfilt: amplitude about 1 - (f_c / f)^4 above it, run
+    forward and back, no phase), which takes out the integration's unknown start and the
+    sensor's drift."""
     from scipy.integrate import cumulative_trapezoid
     from scipy.signal import butter, sosfiltfilt
     a = np.asarray(a, dtype=float)

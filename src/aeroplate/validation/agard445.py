@@ -52,7 +52,8 @@ NACA_65A004_T_C = tuple(v / 100 for v in (
     1.997, 1.996, 1.954, 1.868, 1.743, 1.586, 1.402, 1.195, 0.967, 0.729, 0.49, 0.25, 0.0))
 
 #: The equivalent-plate material of most later studies (Kolonay 1996): laminated mahogany,
-#: axis 1 (the grain) along the 45-deg swept mid-chord line.
+#: axis 1 (the grain) at 45 deg sweep, as the sources give it (they call it the mid-chord
+#: line; the wing's quarter-chord line is at 45 deg, its mid-chord line at 43.1 deg).
 KOLONAY = dict(E1=3.1511e9, E2=0.4162e9, G12=0.4392e9, nu12=0.31, density=381.98)
 GRAIN_AXIS_DEG = 45.0
 
