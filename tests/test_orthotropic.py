@@ -170,15 +170,15 @@ def test_root_load_inertia_follows_the_thickness_table():
     # The gust-envelope and turbulence root loads integrate rho_m h W_k over the plate:
     # with a table, h(x, y).  A uniform table gives the uniform plate's integrals (1e-12);
     # one twice as thick gives twice them on the same modes (the integrals are linear in m).
-    from aeroplate.analyses.random_response import _mass_field, inertia_integrals
+    from aeroplate.analyses.random_response import inertia_integrals
     iso = Material(youngs_modulus=E, poisson_ratio=NU, density=RHO)
     t2c = 0.001 / (2 * 0.05)
     case = strip(iso, n_bending=3, span_ratio=3.0, half_thickness_x_c=[0.0, 1.0],
                  half_thickness_t_c=[t2c, t2c])
     s = build_structure(case)
     plain = inertia_integrals(s)
-    table = inertia_integrals(s, _mass_field(case.geometry, RHO))
-    double = inertia_integrals(s, lambda x, y: 2 * RHO * case.geometry.thickness_at(x, y))
+    table = inertia_integrals(s, case.geometry.thickness_at)
+    double = inertia_integrals(s, lambda x, y: 2 * case.geometry.thickness_at(x, y))
     for a, b, c in zip(plain, table, double):
         assert np.allclose(b, a, rtol=1e-12, atol=0) and np.allclose(c, 2 * a, rtol=1e-12,
                                                                      atol=0)

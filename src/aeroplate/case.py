@@ -220,6 +220,13 @@ FIELD_RANGES: dict[str, FieldRange] = {
         "model)"),
 }
 
+#: Length units of an imported mode table (metres per unit).
+LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "in": 0.0254, "ft": 0.3048}
+#: Mass units of imported modes' generalized masses (kilograms per unit); lbf s^2/in is the
+#: consistent mass unit of an inch-pound model (4.4482216152605 N s^2 / 0.0254 m).
+MASS_UNITS = {"kg": 1.0, "g": 1e-3, "lbf s^2/in": 4.4482216152605 / 0.0254,
+              "slug": 4.4482216152605 / 0.3048, "lbf s^2/ft": 4.4482216152605 / 0.3048}
+
 #: Options of every choice field, keyed "section.key".
 FIELD_CHOICES: dict[str, tuple] = {
     "model.choices": MODEL_CHOICES,
@@ -227,8 +234,8 @@ FIELD_CHOICES: dict[str, tuple] = {
     "material.youngs_modulus": ("calibrate", "orthotropic"),  # or a modulus in Pa
     "fe.element": ELEMENTS,
     "modes.source": ("plate", "file"),
-    "modes.mass_unit": ("kg", "g", "lbf s^2/in", "slug", "lbf s^2/ft"),
-    "modes.length_unit": ("m", "mm", "cm", "in", "ft"),
+    "modes.mass_unit": tuple(MASS_UNITS),
+    "modes.length_unit": tuple(LENGTH_UNITS),
     "modes.condensation": CONDENSATIONS,
     "damping.rule": DAMPING_RULES,
     "lattice.wall_image": (True, False),

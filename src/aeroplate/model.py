@@ -128,14 +128,14 @@ class Model:
         """
         if nonlinear is None:
             nonlinear = self.nonlinear_capable
-        elif nonlinear and not self.nonlinear_capable:
-            from .structure.imported import NONLINEAR_REFUSAL
-            raise CaseError(f"nonlinear analysis refused: {NONLINEAR_REFUSAL}")
         if aero not in AERO_KINDS:
             raise CaseError(f"aero must be one of {', '.join(map(repr, AERO_KINDS))}; "
                             f"got {aero!r}")
         if not isinstance(nonlinear, (bool, np.bool_)):
             raise CaseError(f"nonlinear must be True or False; got {nonlinear!r}")
+        if nonlinear and not self.nonlinear_capable:
+            from .structure.imported import NONLINEAR_REFUSAL
+            raise CaseError(f"nonlinear analysis refused: {NONLINEAR_REFUSAL}")
         if n_aero_modes is not None and (isinstance(n_aero_modes, bool) or not isinstance(
                 n_aero_modes, (int, np.integer))):
             raise CaseError(f"n_aero_modes must be a whole number of aerodynamic modes; got "

@@ -70,8 +70,6 @@ at equal cost its interval is up to 30 times narrower.
 
 from __future__ import annotations
 
-import functools
-
 import math
 from dataclasses import dataclass, field
 
@@ -112,17 +110,12 @@ def march(system, speed, alpha0_deg, duration, initial=None, gust_normalwash=Non
 _INTEGRAL_CACHE: dict = {}
 
 
-@functools.lru_cache(maxsize=8)
-def _mass_field(geometry, density: float):
-    """rho_m h(x, y) (kg/m^2) of a geometry with a thickness table (one function per
-    geometry, so that the integrals' cache recognises it)."""
-    return lambda x, y: density * geometry.thickness_at(x, y)
 
 
-def inertia_integrals(structure, mass_per_area=None) -> tuple[np.ndarray, np.ndarray]:
+def inertia_integrals(structure, thickness=None) -> tuple[np.ndarray, np.ndarray]:
     """(int m W_k dA, int m y W_k dA) per mode on the FE mesh (kg^0.5, kg^0.5 m), m = rho_m h
-    the plate's mass per area: uniform, or ``mass_per_area(x, y)`` (kg/m^2) for a thickness
-    that varies over the planform.
+    the plate's mass per area: h uniform, or ``thickness(x, y)`` (m) where it varies over
+    the planform (a geometry's ``thickness_at``; the cache knows it by equality).
 
     Assembled as load vectors of the bending basis with a degree-4 rule, exact for
     the Morley (P2) shapes times y on a uniform plate.
@@ -131,7 +124,7 @@ def inertia_integrals(structure, mass_per_area=None) -> tuple[np.ndarray, np.nda
 
     from ..structure import fe
 
-    key = (id(structure), id(mass_per_area))
+    key = (id(structure), thickness)
     hit = _INTEGRAL_CACHE.get(key)
     if hit is not None and hit[0] is structure:
         return hit[1], hit[2]
@@ -139,10 +132,9 @@ def inertia_integrals(structure, mass_per_area=None) -> tuple[np.ndarray, np.nda
                          np.ascontiguousarray(structure.mesh_triangles))
     basis = skfem.CellBasis(mesh, fe.bending_element(structure.element), intorder=4)
 
-    uniform = structure.density * structure.thickness
-
     def m(w):
-        return uniform if mass_per_area is None else mass_per_area(w.x[0], w.x[1])
+        h = structure.thickness if thickness is None else thickness(w.x[0], w.x[1])
+        return structure.density * h
 
     @skfem.LinearForm
     def area(v, w):
@@ -179,8 +171,7 @@ def load_rows(system, speed: float) -> LoadRows:
     ones = np.ones(lat.n_wing)
     y = np.asarray(lat.layout.y_mid, dtype=float)
     g = system.case.geometry
-    m0, m1 = inertia_integrals(system.structure, _mass_field(g, system.case.material.density)
-                               if g.thickness_table else None)
+    m0, m1 = inertia_integrals(system.structure, g.thickness_at if g.thickness_table else None)
     return LoadRows(s * ones @ lat.L1, s * ones @ lat.L2, s * y @ lat.L1, s * y @ lat.L2, m0, m1)
 
 

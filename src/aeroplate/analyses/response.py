@@ -210,7 +210,7 @@ class FrequencyResponse(_Stopped):
         out = ranges.deflection(np.sqrt(2) * self.peak_rms_over_thickness,
                                 "the largest settled tip amplitude (sqrt 2 RMS)") \
             if np.isfinite(self.peak_rms_over_thickness) else []
-        out += ranges.mach(self.speed, getattr(getattr(self.case, "air", None), "mach", 0.0))
+        out += ranges.mach(self.speed, self.case.air.mach)
         if self.unsettled_hz:
             out.append(f"{len(self.unsettled_hz)} run(s) did not settle "
                        f"({_hz_list(self.unsettled_hz)}): listed in unsettled_hz, not peaks")

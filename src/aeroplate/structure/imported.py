@@ -39,15 +39,10 @@ from pathlib import Path
 import numpy as np
 
 from .._arrays import readonly as _readonly
+from ..case import LENGTH_UNITS, MASS_UNITS  # noqa: F401  (the case's choices)
 from ..errors import CaseError
 from .modal import ModalDynamics, ModeShapes, as_points
 
-#: Length units a table's columns may carry (metres per unit).
-LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "in": 0.0254, "ft": 0.3048}
-#: Mass units of the generalized masses (kilograms per unit); lbf s^2/in is the
-#: consistent mass unit of an inch-pound model (4.4482216152605 N s^2 / 0.0254 m).
-MASS_UNITS = {"kg": 1.0, "g": 1e-3, "lbf s^2/in": 4.4482216152605 / 0.0254,
-              "slug": 4.4482216152605 / 0.3048, "lbf s^2/ft": 4.4482216152605 / 0.3048}
 
 NONLINEAR_REFUSAL = ("imported modes carry no von Karman coefficients (no in-plane field or "
                      "stiffness matrix): a case with [modes] source = \"file\" serves the "

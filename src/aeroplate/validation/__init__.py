@@ -116,12 +116,10 @@ def datcom_lift_slope(aspect_ratio: float, tan_half_chord_sweep: float,
 
 
 def _onset(result):
-    """(speed, frequency) of the first physical flutter onset of a scan's first angle."""
-    for pt in result.to_dict()["points"]:
-        for b in pt["boundaries"]:
-            if b["kind"] == "onset":
-                return b["speed_m_s"], b["frequency_hz"]
-    return None
+    """(speed, frequency) of the first physical flutter onset of a study's first angle: the
+    tracked branches' (artifacts excluded), or None."""
+    first = result.branches[0].first_physical_onset if result.branches else None
+    return None if first is None else (first["speed_m_s"], first["frequency_hz"])
 
 
 AGARD_CASES = (("measured-modes", agard445.measured_modes_case),
