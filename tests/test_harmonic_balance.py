@@ -146,6 +146,101 @@ def test_hill_agrees_with_the_exact_one_period_map(rom):
     assert res.max_abs == pytest.approx(exact, abs=1e-4)
 
 
+def test_monodromy_of_a_linear_system_is_the_eigenvalues_of_phi(model):
+    # Without F_N every step map is Phi itself: the monodromy's multipliers are eig(Phi).
+    lin = model.system("rom", nonlinear=False)
+    res = floquet.monodromy_stability(lin, SPEED, 2 * np.pi * 10.0, np.zeros((7, lin.n_modes)))
+    z = np.linalg.eigvals(lin.transition_matrix(SPEED))
+    np.testing.assert_allclose(np.sort(np.abs(res.multipliers)), np.sort(np.abs(z)), rtol=1e-10)
+    assert res.method == "monodromy" and res.max_abs == pytest.approx(np.abs(z).max(), rel=1e-12)
+
+
+def test_monodromy_steps_cover_whole_periods():
+    # 64 steps a period exactly: one period, no phase left over.  T / dt = 64.3: p = 10
+    # periods are 643 steps exactly.  An irrational T / dt: the phase miss per step is
+    # within the bound asked for (the rational approximations of T / dt reach it).
+    assert floquet.monodromy_steps(64.0) == (64, 0.0)
+    N, delta = floquet.monodromy_steps(64.3)
+    assert N == 643 and abs(delta) < 1e-12
+    for tol in (1e-4, 1e-6):
+        N, delta = floquet.monodromy_steps(20 * np.pi, tol=tol)
+        p = round(N / (20 * np.pi))
+        assert abs(delta - 2 * np.pi * (N / (20 * np.pi) - p)) < 1e-12
+        assert abs(delta) / N <= tol
+
+
+def test_monodromy_equals_the_exact_one_period_map(rom):
+    # The same orbit as test_hill_agrees_with_the_exact_one_period_map (f = 1 / (64 dt)):
+    # there the product over one period is exact, and the monodromy forms it (block
+    # elimination of the structural rows, rescaled product) to round-off.
+    dt = rom.blocks(SPEED).dt
+    f = 1.0 / (64 * dt)
+    p = hb.forced_problem(rom, SPEED, 0.0, hb.GustHarmonics(0.75), 5)
+    x, _ = hb.solve_forced(p, 2 * np.pi * f)
+    X = x.reshape(-1, rom.n_modes)
+    E0, A0, _ = floquet._matrices(rom, SPEED)
+    n = rom.n_modes
+    J = rom.structure.cubic.jacobian(hb_basis(5, 2 * np.pi * np.arange(65) / 64) @ X)
+    M = np.eye(E0.shape[0])
+    for j in range(64):
+        E, A = E0.copy(), A0.copy()
+        E[-n:, -n:] += 0.5 * J[j + 1]
+        A[-n:, -n:] -= 0.5 * J[j]
+        M = np.linalg.solve(E, A @ M)
+    exact = np.abs(np.linalg.eigvals(M)).max() ** (1.0 / 64)
+    res = floquet.monodromy_stability(rom, SPEED, 2 * np.pi * f, X)
+    assert res.steps == 64
+    assert res.max_abs == pytest.approx(exact, rel=1e-10)
+
+
+def hb_basis(H, theta):
+    """The columns 1, cos k theta, sin k theta written out (independent of fourier.basis_at)."""
+    return np.stack([np.ones(theta.size)] + [g(k * theta) for k in range(1, H + 1)
+                                             for g in (np.cos, np.sin)], axis=1)
+
+
+def test_monodromy_is_the_limit_of_hills_method(rom, fold_curve):
+    # Hill's method converges in its harmonics H_s; the monodromy truncates none.  On the
+    # fold curve (H = 5), at the points where Hill's H_s = H + 1 is furthest off, the
+    # monodromy with a tight phase bound (1e-8) lies within Hill's last step of
+    # convergence (H_s = 15 to 21) of Hill's H_s = 21, and the default (bound 1e-5, error
+    # measured up to 15 times the bound) within 1.5e-4; Hill's H_s = 6 is off by up to 1.5e-3
+    # there, so this test tells the two apart.
+    X, f = fold_curve.coefficients, fold_curve.frequency_hz
+    w = 2 * np.pi * f
+    off = [abs(floquet.hill_stability(rom, SPEED, w[i], X[i]).max_abs
+               - fold_curve.max_multiplier[i]) if np.isfinite(fold_curve.max_multiplier[i])
+           else 0.0 for i in range(len(X))]
+    worst = np.argsort(off)[-3:]
+    assert max(off) > 5e-4  # the test points are where the truncation matters
+    for i in worst:
+        h15, h21 = (floquet.hill_stability(rom, SPEED, w[i], X[i], hill_harmonics=k).max_abs
+                    for k in (15, 21))
+        tight = floquet.monodromy_stability(rom, SPEED, w[i], X[i], tol=1e-8,
+                                            max_steps=200000).max_abs
+        default = floquet.monodromy_stability(rom, SPEED, w[i], X[i]).max_abs
+        assert abs(tight - h21) <= max(abs(h21 - h15), 2e-6)
+        assert abs(default - h21) <= 1.5e-4
+
+
+def test_stability_labels_equal_hills_where_hill_is_converged(rom, fold_curve):
+    # The fold curve labelled by Hill's method (H_s = H + 1, the earlier default): the same
+    # folds, and the same stable / unstable labels wherever Hill's verdict is the one it
+    # converges to (Hill at H_s = 3 H); a label that differs is Hill's truncation.
+    hill = hb.frequency_response_hb(rom, SPEED, 0.0, 11.8, 12.8, n_harmonics=5,
+                                    stability_method="hill")
+    assert hill.stability_method == "hill" and hill.to_dict()["stability_method"] == "hill"
+    assert hill.folds == fold_curve.folds
+    differ = np.flatnonzero(hill.stable != fold_curve.stable)
+    assert differ.size <= 2
+    for i in differ:
+        converged = floquet.hill_stability(rom, SPEED, 2 * np.pi * hill.frequency_hz[i],
+                                           hill.coefficients[i], hill_harmonics=15)
+        assert converged.stable == fold_curve.stable[i]
+    with pytest.raises(CaseError, match="stability_method must be 'monodromy' or 'hill'"):
+        hb.frequency_response_hb(rom, SPEED, 0.0, 11.8, 12.8, stability_method="floquet")
+
+
 def _march_from_orbit(rom, frequency, X, periods):
     q, v, a = hb.periodic_state(rom, SPEED, 0.0, frequency, X, hb.GustHarmonics(0.75))
     dt = rom.blocks(SPEED).dt
@@ -213,7 +308,8 @@ def test_curve_dictionary_is_the_cli_contract(fold_curve):
     assert set(d) == {"method", "harmonics", "points", "folds", "peak_frequency_hz", "aero",
                       "condensation", "condensation_note", "lattice", "package_version",
                       "model_choices", "warnings", "status", "completed", "message",
-                      "harmonics_converged", "steps", "convergence"}
+                      "harmonics_converged", "steps", "convergence", "stability_method"}
+    assert d["stability_method"] == "monodromy"  # the default
     assert d["method"] == "hb" and d["harmonics"] == fold_curve.harmonics
     # the 11.8-12.8 Hz curve covers its range; H = 5 is fixed there and the criterion's
     # verdict is reported, not imposed
@@ -382,7 +478,7 @@ def test_stability_along_on_threads_equals_one_thread_and_a_real_curve(rom, fold
 
 def test_curves_together_equal_each_alone_and_a_failure_stops_only_its_own(rom, fold_curve,
                                                                          monkeypatch):
-    # frequency_responses_hb continues each curve while the previous one's Hill stability
+    # frequency_responses_hb continues each curve while the previous one's stability
     # runs on a background thread: each curve must be what frequency_response_hb gives alone
     # (the same calls on the same inputs), point for point and verdict for verdict.
     conditions = [(SPEED, 0.0), (SPEED, 0.5)]
@@ -395,16 +491,16 @@ def test_curves_together_equal_each_alone_and_a_failure_stops_only_its_own(rom, 
         np.testing.assert_array_equal(a.max_multiplier, b.max_multiplier)
     assert not together[0].stable.all()  # the fold curve's unstable segment is there
     # a curve whose stability fails is reported as its error; the next one still runs
-    real = floquet.hill_stability
+    real = floquet.monodromy_stability
 
     def failing(system, speed, omega, X, *a, **k):
         if np.abs(X[0]).max() < 1e-12 * np.abs(X).max():  # alpha0 = 0: no mean deflection
-            raise ConvergenceError("Hill test failure")
+            raise ConvergenceError("stability test failure")
         return real(system, speed, omega, X, *a, **k)
 
-    monkeypatch.setattr(floquet, "hill_stability", failing)
+    monkeypatch.setattr(floquet, "monodromy_stability", failing)
     out = hb.frequency_responses_hb(rom, conditions, 11.8, 12.8, n_harmonics=5)
-    assert isinstance(out[0], ConvergenceError) and "Hill test failure" in str(out[0])
+    assert isinstance(out[0], ConvergenceError) and "stability test failure" in str(out[0])
     assert out[1].to_dict() == alone.to_dict()
     out = hb.frequency_responses_hb(rom, [(SPEED, 0.0), (SPEED, 0.5)], 12.0, 12.8,
                                     n_harmonics=5, stability=False)

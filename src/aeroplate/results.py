@@ -138,7 +138,7 @@ VARIABLES: dict[str, tuple[str, str]] = {
     "peak_deflection_over_thickness": ("1", "peak tip deflection change / h"),
     "peak_root_bending_moment_n_m": ("N m", "peak root bending moment change"),
     "peak_root_shear_n": ("N", "peak root shear force change"),
-    "stable": ("1", "1 stable, 0 unstable (Hill's method), NaN not computed"),
+    "stable": ("1", "1 stable, 0 unstable (Floquet multipliers), NaN not computed"),
     "max_multiplier": ("1", "largest Floquet multiplier modulus"),
     "n_steps": ("1", "time steps asked for"),
     "steps_done": ("1", "time steps computed"),

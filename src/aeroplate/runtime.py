@@ -117,7 +117,7 @@ def _check_taken(threads: int) -> None:
     OpenBLAS ignores a thread count set from another thread once the main thread has set
     one (measured with OpenBLAS 0.3.30-0.3.31): the package's calls from that thread then
     run on the main thread's count, and their round-off may differ from the policy's.
-    The package's own threads (Hill's method along a branch, the batched march) start
+    The package's own threads (the stability along a branch, the batched march) start
     inside a limit set by their caller, where this does not arise.
     """
     now = current_blas_threads()

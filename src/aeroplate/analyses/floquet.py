@@ -1,7 +1,18 @@
-"""Stability of periodic solutions of the discrete-time coupled system: Hill's method.
+"""Stability of periodic solutions of the discrete-time coupled system: the monodromy of
+the step map, and Hill's method.
 
 A gust period is in general not a whole number of time steps, so there is no
-sampled one-period map to take eigenvalues of.  Instead the perturbation
+sampled one-period map to take eigenvalues of.  Two ways round it:
+
+- :func:`monodromy_stability` (the default of the harmonic-balance curves) multiplies
+  the linearized step maps over N steps where N dt is p whole periods to within a
+  small phase (N chosen from the rational approximations of T / dt); the eigenvalues
+  of the product are Lambda^N up to an error bounded by that phase.  Nothing is
+  truncated but the orbit itself; the cost is N small solves and products.
+- :func:`hill_stability` seeks the perturbation in Floquet form with H_s harmonics and
+  solves one dense eigenproblem; its truncation error is the larger of the two.
+
+In Hill's method the perturbation
 dx_j about the periodic response q(theta), theta_j = omega j dt, is sought in
 Floquet form dx_j = mu^j sum_k P_k exp(i k theta_j), |k| <= H_s: mu is the growth
 factor per step (the per-period multiplier is mu^(T / dt)), stable when all
@@ -36,9 +47,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..runtime import blas_limited, usable_cpus
-from .fourier import real_basis
+from .fourier import basis_at, real_basis
 
-__all__ = ["FloquetResult", "hill_stability", "stability_along"]
+__all__ = ["FloquetResult", "hill_stability", "monodromy_steps", "monodromy_stability",
+           "periodic_stability", "stability_along"]
 
 
 @dataclass(frozen=True)
@@ -51,7 +63,9 @@ class FloquetResult:
     max_abs : largest |mu| (excluding the trivial phase multiplier of an LCO)
     per_period : max_abs ** (T / dt), the largest |Floquet multiplier| over one period
     stable : max_abs < 1
-    hill_harmonics : H_s used in the Hill matrix
+    hill_harmonics : H_s used in the Hill matrix (0 for the monodromy)
+    method : "hill" or "monodromy"
+    steps : time steps in the monodromy product (0 for Hill's method)
     """
 
     multipliers: np.ndarray
@@ -59,6 +73,8 @@ class FloquetResult:
     per_period: float
     stable: bool
     hill_harmonics: int
+    method: str = "hill"
+    steps: int = 0
 
 
 def _matrices(system, speed):
@@ -199,6 +215,143 @@ def hill_stability(system, speed: float, omega: float, coefficients: np.ndarray,
     return FloquetResult(multipliers=kept, max_abs=max_abs,
                          per_period=float(max_abs ** period_steps), stable=bool(max_abs < 1.0),
                          hill_harmonics=Hs)
+
+
+def monodromy_steps(steps_per_period: float, tol: float = 1e-5,
+                    max_steps: int = 50000) -> tuple[int, float]:
+    """(N, delta): the number of steps whose product stands for whole periods, and its phase miss.
+
+    A period is ``steps_per_period`` = T / dt steps, in general not a whole number.  Of
+    N_p = round(p T / dt), p = 1, 2, ..., the first with |delta_p| / N_p <= ``tol``
+    (the bound on the relative error it brings to |mu|, per unit of the Floquet vectors'
+    phase derivative; see :func:`monodromy_stability`), else the one with the least such
+    error among N_p <= ``max_steps``.  delta = 2 pi (N dt / T - p) is the orbit's phase
+    left over (rad).
+    """
+    x = 1.0 / float(steps_per_period)  # periods per step
+    p_max = max(1, int(max(max_steps, np.ceil(steps_per_period)) * x))
+    p = np.arange(1, p_max + 1)
+    N = np.maximum(1, np.round(p / x)).astype(np.int64)
+    delta = 2 * np.pi * (N * x - p)
+    err = np.abs(delta) / N
+    ok = np.flatnonzero(err <= tol)
+    i = int(ok[0]) if ok.size else int(np.argmin(err))
+    return int(N[i]), float(delta[i])
+
+
+def _step_maps(system, speed: float, omega: float, X: np.ndarray, N: int) -> np.ndarray:
+    """(N, d, d): the linearized step maps M_j = E(theta_(j+1))^-1 A(theta_j), j < N.
+
+    E is block upper triangular, [[T, e], [0, K]] with the structural block
+    K(theta) = H + J(q(theta)) / 2 last, and only K and A's last block row depend on
+    theta: q' = K_(j+1)^-1 R_j x (R_j that row, with Rq - J_j / 2), then the rest
+    from T^-1 (A_top x - e q').  This costs N solves of size n instead of d.
+    """
+    E0, A0, dt = _matrices(system, speed)
+    d, n = E0.shape[0], system.n_modes
+    k = d - n
+    Ti = np.linalg.inv(E0[:k, :k])
+    top = Ti @ A0[:k]  # (k, d): the constant part of the aerodynamic and velocity rows
+    lift = np.vstack([-Ti @ E0[:k, k:], np.eye(n)])  # (d, n): how q' enters x'
+    Hn = (X.shape[0] - 1) // 2
+    if system.nonlinear:
+        J = system.structure.cubic.jacobian(basis_at(Hn, omega * dt * np.arange(N + 1)) @ X)
+    else:
+        J = np.zeros((N + 1, n, n))
+    R = np.broadcast_to(A0[k:], (N, n, d)).copy()
+    R[:, :, k:] -= 0.5 * J[:-1]
+    M = lift @ np.linalg.solve(E0[k:, k:] + 0.5 * J[1:], R)
+    M[:, :k] += top
+    return M
+
+
+def _largest_multipliers(M: np.ndarray) -> np.ndarray:
+    """Per-step growth factors mu = eig(M_(N-1) ... M_0)^(1/N) (principal branch).
+
+    The product is formed in order, rescaled to max |.| = 1 every 16 steps (the scale
+    kept as a logarithm), so that it neither overflows nor underflows.
+    """
+    N, d, _ = M.shape
+    P = np.eye(d)
+    log_s = 0.0
+    for j in range(N):
+        P = M[j] @ P
+        if j % 16 == 15 or j == N - 1:
+            s = float(np.abs(P).max())
+            if s == 0.0:
+                return np.zeros(d, dtype=complex)
+            P /= s
+            log_s += np.log(s)
+    lam = np.linalg.eigvals(P).astype(complex)
+    with np.errstate(divide="ignore"):
+        return np.exp((np.log(lam) + log_s) / N)
+
+
+@blas_limited
+def monodromy_stability(system, speed: float, omega: float, coefficients: np.ndarray,
+                        autonomous: bool = False, tol: float = 1e-5,
+                        max_steps: int = 50000) -> FloquetResult:
+    """Floquet stability of the periodic solution q(t) from the product of the step Jacobians.
+
+    The linearized step about the orbit, E(theta_(j+1)) dx_(j+1) = A(theta_j) dx_j
+    (:func:`hill_stability`'s E and A, with J = dF_N/dq at q(theta_j), theta_j = omega j dt),
+    multiplied over N steps: Phi_N = M_(N-1) ... M_0, M_j = E(theta_(j+1))^-1 A(theta_j).
+    When N dt is p whole periods, Phi_N = P(theta_0) Lambda^N P(theta_0)^-1 in the Floquet
+    form dx_j = P(theta_j) Lambda^j c, and |mu| = |eig(Phi_N)|^(1/N) exactly: the
+    monodromy of the discrete-time map.  A period is in general not a whole number of
+    steps; N is chosen (:func:`monodromy_steps`) so that the phase left over, delta, is
+    small: then Phi_N = P(theta_0 + delta) Lambda^N P(theta_0)^-1 and the relative error of
+    |mu| is about |delta| / N times the phase derivative of the Floquet vectors.  Measured
+    on the reference curves against N for |delta| / N = 1e-8, the error of max |mu| was
+    up to 15 times that bound (``tol``, 1e-5 by default).  Where |max |mu| - 1| < 30
+    ``tol`` (a verdict the error could turn) the product is formed again with ``tol`` / 10,
+    then / 100.
+
+    Unlike Hill's method the perturbation is not truncated in harmonics (only the orbit
+    is, at its H): on the reference curves it agrees with Hill's method at H_s = 3 H to
+    the error above, where Hill's method at H_s = H + 1 is off by up to 3e-3
+    (``tests/test_harmonic_balance.py``).  The cost is N solves of size n and N products
+    of size d (a few tens): N is about 1000 at ``tol`` = 1e-5, against one dense
+    eigenproblem of size d (2 H_s + 1) for Hill's method.
+
+    Only the multipliers the product resolves are meaningful: those whose |mu|^N is above
+    about 1e-13 of the largest; the others are reported (they are all smaller than the
+    resolved ones) but their magnitudes are bounds.  ``multipliers`` holds per-step
+    growth factors mu = eig(Phi_N)^(1/N) (principal branch: the phase is known modulo
+    2 pi / N), largest first.  ``autonomous`` drops the trivial multiplier (closest to 1)
+    of a limit cycle.  A linear system's step does not depend on the orbit: its
+    multipliers are the eigenvalues of the one step map, exactly.
+    """
+    X = np.asarray(coefficients, dtype=float)
+    dt = system.blocks(speed).dt
+    steps_per_period = 2 * np.pi / (float(omega) * dt)
+    for level in range(3):
+        t = tol / 10 ** level
+        N, _ = monodromy_steps(steps_per_period, t, max_steps) if system.nonlinear else (1, 0.0)
+        mu = _largest_multipliers(_step_maps(system, speed, omega, X, N))
+        mags = np.abs(mu)
+        ok = np.isfinite(mags)
+        if autonomous and ok.any():
+            trivial = int(np.argmin(np.where(ok, np.abs(mu - 1.0), np.inf)))
+            ok[trivial] = False
+        max_abs = float(mags[ok].max()) if ok.any() else float("nan")
+        if not system.nonlinear or not abs(max_abs - 1.0) < 30 * t:
+            break
+    order = np.argsort(-mags, kind="stable")
+    return FloquetResult(multipliers=mu[order], max_abs=max_abs,
+                         per_period=float(max_abs ** steps_per_period),
+                         stable=bool(max_abs < 1.0), hill_harmonics=0, method="monodromy",
+                         steps=N)
+
+
+def periodic_stability(system, speed: float, omega: float, coefficients: np.ndarray,
+                       method: str = "monodromy", autonomous: bool = False) -> FloquetResult:
+    """Stability of a periodic solution by ``method``: "monodromy" (the default) or "hill"."""
+    if method == "monodromy":
+        return monodromy_stability(system, speed, omega, coefficients, autonomous=autonomous)
+    if method == "hill":
+        return hill_stability(system, speed, omega, coefficients, autonomous=autonomous)
+    raise ValueError(f"stability method must be 'monodromy' or 'hill', got {method!r}")
 
 
 @blas_limited  # set here, in the caller's thread, before the worker threads start

@@ -12,7 +12,16 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["real_basis"]
+__all__ = ["basis_at", "real_basis"]
+
+
+def basis_at(n_harmonics: int, theta: np.ndarray) -> np.ndarray:
+    """(len(theta), 2H + 1): the columns 1, cos theta, sin theta, ..., cos H theta, sin H theta
+    at the given angles (rad)."""
+    th = np.asarray(theta, dtype=float)
+    k = np.arange(1, int(n_harmonics) + 1)
+    cs = np.stack([np.cos(th[:, None] * k), np.sin(th[:, None] * k)], axis=2)
+    return np.concatenate([np.ones((th.size, 1)), cs.reshape(th.size, -1)], axis=1)
 
 
 def real_basis(n_harmonics: int, n_time: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -23,11 +32,7 @@ def real_basis(n_harmonics: int, n_time: int) -> tuple[np.ndarray, np.ndarray, n
     W : (M, 2H + 1, 2H + 1), W[m, r, s] = P[r, m] V[m, s]: the coefficients of g(theta)
         f(theta) are sum_m W[m] g(theta_m) applied to those of f (for a band-limited product)
     """
-    th = 2 * np.pi * np.arange(n_time) / n_time
-    cols = [np.ones(n_time)]
-    for k in range(1, int(n_harmonics) + 1):
-        cols += [np.cos(k * th), np.sin(k * th)]
-    V = np.stack(cols, axis=1)
+    V = basis_at(n_harmonics, 2 * np.pi * np.arange(n_time) / n_time)
     P = V.T * (2.0 / n_time)
     P[0] *= 0.5
     W = P.T[:, :, None] * V[:, None, :]

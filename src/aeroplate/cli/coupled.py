@@ -26,6 +26,25 @@ from .common import (_aero, AeroOption, _warn, AlphaOption, app, _case, CaseOpti
 
 # ----------------------------------------------------------------------------- coupled system
 
+StabilityMethodOption = typer.Option(
+    None, "--stability-method", help="hb: monodromy (default: the product of the step "
+    "Jacobians over whole periods) | hill (Hill's method at H + 1 harmonics)")
+
+
+def _stability_method(value, method: str) -> str:
+    """The --stability-method given (monodromy by default), checked; it applies to --method
+    hb only."""
+    from ..errors import InputError
+    if value is None:
+        return "monodromy"
+    if method != "hb":
+        raise InputError("--stability-method applies to --method hb; the march's runs are "
+                         "their own verdict")
+    if value not in ("monodromy", "hill"):
+        raise InputError(f"--stability-method must be 'monodromy' or 'hill'; got {value!r}")
+    return value
+
+
 @app.command()
 def static(speed: float = SpeedOption, alpha0_deg: float = AlphaOption,
            case: Optional[str] = CaseOption, linear: bool = Flag(
@@ -244,6 +263,7 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
                                                     "frequency versus speed, PNG."),
                 out: Optional[str] = typer.Option(None, "--out", help="The marched map as "
                                                   "NetCDF (--method march)."),
+                stability_method: Optional[str] = StabilityMethodOption,
                 json_out: bool = JsonOption) -> None:
     """LCO amplitude and frequency versus airspeed: marched from speed to speed, or the
     periodic branch by harmonic balance (--method hb)."""
@@ -258,6 +278,7 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
     kind, plot = _aero(aero), _out_file(plot, "--plot")
     if method not in ("march", "hb"):
         raise InputError(f"--method must be 'march' or 'hb'; got {method!r}")
+    stability_method = _stability_method(stability_method, method)
     out = _out_file(out, "--out")
     c = _case(case)
     _case_speeds(U, c, "--speeds")
@@ -268,7 +289,7 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
             system = _model(c, progress).system(kind)
             progress.note("LCO branch by harmonic balance from the flutter onset")
             branch = lco_branch_hb(system, a, float(U[-1]), speed_start=float(U[0]),
-                                   stability=kind == "rom")
+                                   stability=kind == "rom", stability_method=stability_method)
         data = branch.to_dict()
         _write(out, lambda p: _netcdf(p, branch.to_xarray()), data, "out")
         _write(plot, lambda p: plot_lco_branch(branch, p), data, "plot")
@@ -574,6 +595,7 @@ def frequency_response_cmd(
                                       help="hb: continuation steps before it stops"),
         max_folds: int = typer.Option(20, "--max-folds",
                                       help="hb: folds of the curve before it stops"),
+        stability_method: Optional[str] = StabilityMethodOption,
         out: Optional[str] = typer.Option(None, "--out", help="NetCDF file."),
         plot: Optional[str] = typer.Option(None, "--plot", help="PNG file."),
         json_out: bool = JsonOption) -> None:
@@ -595,6 +617,7 @@ def frequency_response_cmd(
         settings = _hb_settings(f, step, max_steps, max_folds)
         H = None if harmonics is None else v.count(harmonics, "--harmonics", low=1, high=41)
         max_h = v.count(max_harmonics, "--max-harmonics", low=1, high=41)
+    stability_method = _stability_method(stability_method, method)
     direction = "up" if direction is None else direction
     phase = "continuous" if phase is None else phase
     run_duration = 3.0 if run_duration is None else run_duration
@@ -618,7 +641,8 @@ def frequency_response_cmd(
             curve = frequency_response_hb(system, U, a, float(f[0]), float(f[-1]),
                                           amplitude_deg=amp, stability=kind == "rom",
                                           n_harmonics=H, max_harmonics=max(max_h, H or 0),
-                                          settings=settings, progress=progress)
+                                          settings=settings, progress=progress,
+                                          stability_method=stability_method)
         data = curve.to_dict()
         _warn(data, c)
         _write(out, lambda p: _netcdf(p, curve.to_xarray()), data, "out")

@@ -133,7 +133,8 @@ def frequency_response_hb(system, speed: float, alpha0_deg: float, f_start: floa
                           n_harmonics: int | None = None, rms_tol: float = 1e-3,
                           energy_tol: float = 1e-4, max_harmonics: int = 15,
                           stability: bool = True, stability_stride: int = 10, settings=None,
-                          n_time: int | None = None, progress=None) -> PeriodicCurve:
+                          n_time: int | None = None, progress=None,
+                          stability_method: str = "monodromy") -> PeriodicCurve:
     """Periodic tip response vs gust frequency by harmonic balance and pseudo-arclength
     continuation, with the stability of every point.
 
@@ -152,13 +153,13 @@ def frequency_response_hb(system, speed: float, alpha0_deg: float, f_start: floa
     rms_tol : the criterion's relative change of the tip RMS between H and H + 2
     energy_tol : the criterion's share of the energy in the two highest harmonics
     max_harmonics : the largest H the criterion may raise to
-    stability : label every point stable or not by Hill's method (:mod:`.floquet`; ROM
-        sizes only: a CaseError names the size for the full-order lattice),
-        evaluated at the ends of every fold-free segment and every ``stability_stride``-th
-        point, a change of verdict inside a segment bisected to adjacent points
-        (``floquet.stability_along``); False leaves ``stable`` all True and
-        ``max_multiplier`` NaN
-    stability_stride : Hill's method on every this many points of a segment
+    stability : label every point stable or not by its Floquet multipliers
+        (:mod:`.floquet`, by ``stability_method``; ROM sizes only: a CaseError names the
+        size for the full-order lattice), evaluated at the ends of every fold-free segment
+        and every ``stability_stride``-th point, a change of verdict inside a segment
+        bisected to adjacent points (``floquet.stability_along``); False leaves ``stable``
+        all True and ``max_multiplier`` NaN
+    stability_stride : the multipliers at every this many points of a segment
     settings : :class:`.continuation.ContinuationSettings` in the scaled variables
         (tip deflection over h, frequency in Hz); default ``DEFAULT_SETTINGS``: ds = 0.1,
         ds_max = 0.3, up to 2000 steps and 20 folds (the 2-25 Hz curve at 30 m/s, 1 deg,
@@ -167,6 +168,10 @@ def frequency_response_hb(system, speed: float, alpha0_deg: float, f_start: floa
         aliasing; at least 4H + 2)
     progress : callable(step, max_steps, label), called every 25 continuation steps
         (the CLI's progress line); None: silent
+    stability_method : "monodromy" (the product of the step Jacobians over whole periods,
+        :func:`.floquet.monodromy_stability`: not truncated in harmonics, and 20-50 times
+        cheaper at H = 13) or "hill" (Hill's method at H_s = H + 1,
+        :func:`.floquet.hill_stability`: the method of earlier versions)
 
     Returns
     -------
@@ -187,7 +192,8 @@ def frequency_response_hb(system, speed: float, alpha0_deg: float, f_start: floa
     """
     job = _CurveJob(system, speed, alpha0_deg, f_start, f_stop, amplitude_deg,
                     second_amplitude_deg, phase_deg, n_harmonics, rms_tol, energy_tol,
-                    max_harmonics, bool(stability), stability_stride, settings, n_time, progress)
+                    max_harmonics, bool(stability), stability_stride, settings, n_time, progress,
+                    stability_method)
     branch = _curve_branch(job)
     return _curve(job, branch, _curve_stability(job, branch) if job.stability else None)
 
@@ -197,11 +203,11 @@ def frequency_responses_hb(system, conditions, f_start: float, f_stop: float,
                            **options) -> list:
     """Several harmonic-balance curves, each continued while the last one's stability runs.
 
-    The continuation of a curve is interpreter-bound and runs on this thread; Hill's
-    eigenproblems release the interpreter lock, so the stability of each curve runs on a
-    background thread (with its own ``floquet.stability_along`` workers) while the next
-    curve is continued.  Each curve is computed exactly as by :func:`frequency_response_hb`
-    alone (the same calls on the same inputs).
+    The continuation of a curve is interpreter-bound and runs on this thread; the
+    stability's linear algebra releases the interpreter lock, so the stability of each
+    curve runs on a background thread (with its own ``floquet.stability_along`` workers)
+    while the next curve is continued.  Each curve is computed exactly as by
+    :func:`frequency_response_hb` alone (the same calls on the same inputs).
 
     Parameters
     ----------
@@ -294,6 +300,7 @@ class _CurveJob:
     settings: object
     n_time: int | None
     progress: object = None
+    stability_method: str = "monodromy"
 
     def __post_init__(self):
         for name in ("speed", "f_start", "f_stop"):
@@ -317,11 +324,18 @@ class _CurveJob:
         if H is not None and (int(H) != H or H < 1):
             raise CaseError(f"n_harmonics must be a positive integer or None; got {H!r}")
         system = self.system
-        hill_size = (2 * (H or 5) + 3) * (system.aero.n_states + 2 * system.n_modes)
-        if self.stability and hill_size > 2000:
-            raise CaseError(f"stability=True needs a Hill eigenproblem of size {hill_size} for "
-                            f"this system ({system.aero.n_states} aerodynamic states): use the "
-                            "ROM, or stability=False for the full-order curve")
+        if self.stability_method not in ("monodromy", "hill"):
+            raise CaseError(f"stability_method must be 'monodromy' or 'hill'; got "
+                            f"{self.stability_method!r}")
+        state = system.aero.n_states + 2 * system.n_modes
+        if self.stability_method == "hill":
+            size, limit, what = (2 * (H or 5) + 3) * state, 2000, "a Hill eigenproblem"
+        else:
+            size, limit, what = state, 200, "products of step maps"
+        if self.stability and size > limit:
+            raise CaseError(f"stability=True needs {what} of size {size} for this system "
+                            f"({system.aero.n_states} aerodynamic states; at most {limit}): "
+                            "use the ROM, or stability=False for the full-order curve")
         if self.settings is None:
             object.__setattr__(self, "settings", DEFAULT_SETTINGS)
         elif not isinstance(self.settings, ContinuationSettings):
@@ -501,16 +515,18 @@ def _advice(reason: str) -> str:
 
 def _curve_stability(job: _CurveJob, curve: _CurveBranch,
                      stop=None) -> tuple[np.ndarray, np.ndarray]:
-    """(stable, max_multiplier) of every point by Hill's method (floquet.stability_along);
-    once the event ``stop`` is set, no further point is evaluated (raises _Stopped)."""
-    from ..floquet import hill_stability, stability_along
+    """(stable, max_multiplier) of every point by the job's stability method
+    (floquet.stability_along); once the event ``stop`` is set, no further point is
+    evaluated (raises _Stopped)."""
+    from ..floquet import periodic_stability, stability_along
 
     X, freq = curve.X, curve.freq
 
     def evaluate(i):
         if stop is not None and stop.is_set():
             raise _Stopped
-        return hill_stability(job.system, job.speed, 2 * np.pi * freq[i], X[i])
+        return periodic_stability(job.system, job.speed, 2 * np.pi * freq[i], X[i],
+                                  method=job.stability_method)
 
     stable, mult, _ = stability_along(evaluate, len(X), [fd.index for fd in curve.branch.folds],
                                       job.stability_stride)
@@ -540,4 +556,4 @@ def _curve(job: _CurveJob, curve: _CurveBranch, stability) -> PeriodicCurve:
         folds=folds, peak_frequency_hz=float(curve.freq[curve.peak]),
         convergence=curve.convergence, message=curve.message,
         stability_computed=stability is not None, completed=curve.completed,
-        steps=curve.steps, warnings=curve.warnings))
+        steps=curve.steps, warnings=curve.warnings, stability_method=job.stability_method))

@@ -57,7 +57,8 @@ def neimark_sacker_point(system, alpha0_deg: float, speed_start: float, speed_st
 def lco_branch_hb(system, alpha0_deg: float, speed_stop: float, speed_start: float = 5.0,
                   n_harmonics: int = 5, start_amplitude_over_thickness: float = 0.05,
                   max_amplitude_over_thickness: float = 20.0, stability: bool = True,
-                  stability_stride: int = 4, settings=None) -> LcoBranch:
+                  stability_stride: int = 4, settings=None,
+                  stability_method: str = "monodromy") -> LcoBranch:
     """Limit-cycle branch in airspeed by HB, switched on at the flutter onset.
 
     The onset (Neimark-Sacker point of the discrete-time step, ``neimark_sacker_point``)
@@ -67,11 +68,17 @@ def lco_branch_hb(system, alpha0_deg: float, speed_stop: float, speed_start: flo
     airspeed (pseudo-arclength, unknowns: harmonics and frequency) to ``speed_stop`` or
     until the amplitude exceeds ``max_amplitude_over_thickness``.
 
+    ``stability_method``: "monodromy" or "hill", as for :func:`.frequency_response_hb`
+    (the trivial multiplier of the autonomous orbit is left out of the verdict).
+
     Returns an LcoBranch (empty of points when there is no onset below speed_stop).
     """
     from ..continuation import ContinuationSettings, continue_branch, tangent
-    from ..floquet import hill_stability, stability_along
+    from ..floquet import periodic_stability, stability_along
 
+    if stability_method not in ("monodromy", "hill"):
+        raise CaseError(f"stability_method must be 'monodromy' or 'hill'; got "
+                        f"{stability_method!r}")
     found = neimark_sacker_point(system, alpha0_deg, speed_start, speed_stop)
     H = int(n_harmonics)
     n = system.n_modes
@@ -138,14 +145,15 @@ def lco_branch_hb(system, alpha0_deg: float, speed_stop: float, speed_start: flo
     mult = np.full(len(Xs), np.nan)
     if stability:
         stable, mult, _ = stability_along(
-            lambda i: hill_stability(system, U[i], 2 * np.pi * freq[i], Xs[i], autonomous=True),
+            lambda i: periodic_stability(system, U[i], 2 * np.pi * freq[i], Xs[i],
+                                         method=stability_method, autonomous=True),
             len(Xs), [fd.index for fd in branch.folds], stability_stride)
     folds = tuple((float(fd.p), tip_statistics((fd.x[:Nn] * xs).reshape(-1, n), tip)[1] / h)
                   for fd in branch.folds)
     return _labelled(system, LcoBranch("hb", H, float(alpha0_deg), Uc, wc / (2 * np.pi), _frozen(U),
                      _frozen(stats[:, 1] / h), _frozen(stats[:, 0]), _frozen(freq),
                      _frozen(stable), _frozen(mult), _frozen(Xs), folds, branch.message,
-                     bool(stability)))
+                     bool(stability), stability_method=stability_method))
 
 
 def periodic_state(system, speed: float, alpha0_deg: float, frequency_hz: float,

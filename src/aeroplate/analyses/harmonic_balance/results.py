@@ -66,11 +66,13 @@ class PeriodicCurve(Outcome):
         several branches)
     rms_deflection_over_thickness : (n_points,) tip RMS about the mean over h
     mean_deflection : (n_points,) m, mean tip deflection
-    stable : (n_points,) bool, from Hill's method (:mod:`.floquet`); ``to_dict`` gives
-        None for every point when ``stability_computed`` is False
+    stable : (n_points,) bool, from the Floquet multipliers (:mod:`.floquet`, by
+        ``stability_method``); ``to_dict`` gives None for every point when
+        ``stability_computed`` is False
     max_multiplier : (n_points,) largest |mu| per step (stable below 1; NaN where not
         evaluated, see ``floquet.stability_along``)
-    stability_computed : whether Hill's method ran
+    stability_computed : whether the stability was computed
+    stability_method : "monodromy" (the product of the step Jacobians) or "hill"
     coefficients : (n_points, 2H + 1, n) real harmonic coefficients of q
     folds : ((frequency_hz, rms_deflection_over_thickness), ...) located folds
     peak_frequency_hz : frequency of the largest RMS on the curve
@@ -104,6 +106,7 @@ class PeriodicCurve(Outcome):
     completed: bool = True
     steps: int = 0
     warnings: tuple = ()
+    stability_method: str = "monodromy"
 
     @property
     def status(self) -> str:
@@ -135,7 +138,9 @@ class PeriodicCurve(Outcome):
                    "folds_hz": ", ".join(f"{f:.4f}" for f, _ in self.folds),
                    "message": self.message, "completed": int(self.completed),
                    "harmonics_converged": int(self.harmonics_converged),
-                   "steps": int(self.steps)})
+                   "steps": int(self.steps),
+                   "stability_method": self.stability_method if self.stability_computed
+                   else "not computed"})
         if self.case is not None:
             ds.attrs.update(provenance(self.case, self.labels))
         if self.warnings:
@@ -156,6 +161,7 @@ class PeriodicCurve(Outcome):
         return {"method": self.method, "status": self.status, "completed": self.completed,
                 "message": self.message, "harmonics": int(self.harmonics),
                 "harmonics_converged": self.harmonics_converged, "steps": int(self.steps),
+                "stability_method": self.stability_method if known else None,
                 "convergence": self.convergence.to_dict(),
                 "points": [{"frequency_hz": float(f), "rms_deflection_over_thickness": float(r),
                             "stable": bool(s) if known else None}
@@ -179,7 +185,8 @@ class LcoBranch:
     coefficients : (n_points, 2H + 1, n)
     folds : ((speed, rms_deflection_over_thickness), ...)
     message : why the continuation stopped
-    stability_computed : whether Hill's method ran
+    stability_computed : whether the stability was computed
+    stability_method : "monodromy" (the product of the step Jacobians) or "hill"
     """
 
     method: str
@@ -199,12 +206,13 @@ class LcoBranch:
     stability_computed: bool = True
     labels: object = None  # ModelLabels of the system that produced it
     case: object = None  # the case of that system
+    stability_method: str = "monodromy"
 
     @describes()
     def to_xarray(self):
         """The branch as a Dataset over its points in continuation order (NetCDF-ready),
         with the case TOML and the package version attached (when the case is known).
-        ``stable`` is 1 / 0, or -1 everywhere when Hill's method did not run."""
+        ``stable`` is 1 / 0, or -1 everywhere when the stability was not computed."""
         import xarray as xr
         ds = xr.Dataset(
             {"speed": ("point", self.speed, {"units": "m/s"}),
@@ -219,7 +227,9 @@ class LcoBranch:
                    "onset_speed_m_s": float(self.onset_speed),
                    "onset_frequency_hz": float(self.onset_frequency_hz),
                    "folds_m_s": ", ".join(f"{u:.4f}" for u, _ in self.folds),
-                   "message": self.message})
+                   "message": self.message,
+                   "stability_method": self.stability_method if self.stability_computed
+                   else "not computed"})
         if self.case is not None:
             ds.attrs.update(provenance(self.case, self.labels))
         return ds
@@ -235,6 +245,7 @@ class LcoBranch:
                 "alpha0_deg": float(self.alpha0_deg),
                 "onset_speed_m_s": float(self.onset_speed),
                 "onset_frequency_hz": float(self.onset_frequency_hz),
+                "stability_method": self.stability_method if known else None,
                 "points": [{"speed_m_s": float(u), "rms_deflection_over_thickness": float(r),
                             "frequency_hz": float(f), "stable": bool(s) if known else None}
                            for u, r, f, s in zip(self.speed, self.rms_deflection_over_thickness,
