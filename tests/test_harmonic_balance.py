@@ -241,6 +241,28 @@ def test_stability_labels_equal_hills_where_hill_is_converged(rom, fold_curve):
         hb.frequency_response_hb(rom, SPEED, 0.0, 11.8, 12.8, stability_method="floquet")
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("speed, alpha0_deg", [(20.0, 0.0), (20.0, 1.0), (30.0, 0.0)])
+def test_reference_curve_labels_equal_hills_where_hill_is_converged(rom, speed, alpha0_deg):
+    # F3's harmonic-balance curves (2-25 Hz, 0.75 deg; H by the criterion: 5, 13 and 15)
+    # labelled both ways: the same points and folds; every label that differs (one at
+    # 12.438 Hz at 20 m/s, one at 12.000 Hz, between two folds 3e-4 Hz apart, at 30 m/s)
+    # is Hill's truncation at H_s = H + 1, shown by Hill at H_s = 2 H + 3.
+    from aeroplate.studies.figures import GUST_DEG, HB_STOP_HZ
+    mono, hill = (hb.frequency_response_hb(rom, speed, alpha0_deg, 2.0, HB_STOP_HZ,
+                                           amplitude_deg=GUST_DEG, stability_method=m)
+                  for m in ("monodromy", "hill"))
+    np.testing.assert_array_equal(mono.frequency_hz, hill.frequency_hz)
+    assert mono.folds == hill.folds
+    differ = np.flatnonzero(mono.stable != hill.stable)
+    assert differ.size <= 1
+    for i in differ:
+        converged = floquet.hill_stability(rom, speed, 2 * np.pi * mono.frequency_hz[i],
+                                           mono.coefficients[i],
+                                           hill_harmonics=2 * mono.harmonics + 3)
+        assert converged.stable == mono.stable[i]
+
+
 def _march_from_orbit(rom, frequency, X, periods):
     q, v, a = hb.periodic_state(rom, SPEED, 0.0, frequency, X, hb.GustHarmonics(0.75))
     dt = rom.blocks(SPEED).dt
