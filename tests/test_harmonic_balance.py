@@ -242,12 +242,16 @@ def test_stability_labels_equal_hills_where_hill_is_converged(rom, fold_curve):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("speed, alpha0_deg", [(20.0, 0.0), (20.0, 1.0), (30.0, 0.0)])
-def test_reference_curve_labels_equal_hills_where_hill_is_converged(rom, speed, alpha0_deg):
-    # F3's harmonic-balance curves (2-25 Hz, 0.75 deg; H by the criterion: 5, 13 and 15)
+@pytest.mark.parametrize("speed, alpha0_deg, at_most", [(20.0, 0.0, 1), (20.0, 1.0, 0),
+                                                       (30.0, 0.0, 1), (30.0, 2.0, 3)])
+def test_reference_curve_labels_equal_hills_where_hill_is_converged(rom, speed, alpha0_deg,
+                                                                    at_most):
+    # F3's harmonic-balance curves (2-25 Hz, 0.75 deg; H by the criterion: 5, 13, 15, 9)
     # labelled both ways: the same points and folds; every label that differs (one at
-    # 12.438 Hz at 20 m/s, one at 12.000 Hz, between two folds 3e-4 Hz apart, at 30 m/s)
-    # is Hill's truncation at H_s = H + 1, shown by Hill at H_s = 2 H + 3.
+    # 12.438 Hz at 20 m/s; at 30 m/s one at 12.000 Hz, between two folds 3e-4 Hz apart,
+    # and three at 18.96-18.98 Hz between the folds at 18.87 and 19.01 Hz, where a
+    # saddle-node makes the branch unstable and Hill at H + 1 says stable) is Hill's
+    # truncation at H_s = H + 1, shown by Hill at H_s = 2 H + 3.
     from aeroplate.studies.figures import GUST_DEG, HB_STOP_HZ
     mono, hill = (hb.frequency_response_hb(rom, speed, alpha0_deg, 2.0, HB_STOP_HZ,
                                            amplitude_deg=GUST_DEG, stability_method=m)
@@ -255,7 +259,7 @@ def test_reference_curve_labels_equal_hills_where_hill_is_converged(rom, speed, 
     np.testing.assert_array_equal(mono.frequency_hz, hill.frequency_hz)
     assert mono.folds == hill.folds
     differ = np.flatnonzero(mono.stable != hill.stable)
-    assert differ.size <= 1
+    assert differ.size <= at_most
     for i in differ:
         converged = floquet.hill_stability(rom, speed, 2 * np.pi * mono.frequency_hz[i],
                                            mono.coefficients[i],

@@ -11,7 +11,9 @@ problems", 1977; E. L. Allgower and K. Georg, "Introduction to numerical
 continuation methods", 2003):
 
 - tangent t = (t_x, t_p), |t| = 1, from [R_x R_p; t_prev^T] t = [0; 1] (orientation kept);
-- predictor y_i + ds t_i, corrector Newton on [R(y); t_i . (y - y_i) - ds] = 0;
+- predictor y_i + ds t_i, corrector Newton on [R(y); t_i . (y - y_i) - ds] = 0, stopped
+  one iteration early where its quadratic rate predicts the last step below the tolerance;
+  the tangent at the new point reuses the corrector's last factorization;
 - step control: ds grows by 1.4 after a corrector of <= 3 iterations, shrinks by
   0.6 after > 6, halves on failure or when successive tangents turn by more than
   ``max_turn`` (rad); bounded by [ds_min, ds_max];
@@ -137,18 +139,29 @@ def correct(jacobian: Callable, y_ref: np.ndarray, t_ref: np.ndarray,
         The corrected point [x; p] and the curve's unit tangent there (oriented along
         t_ref).  Raises ConvergenceError when Newton does not converge.
     """
-    y, _, Jx, Jp = _correct(jacobian, np.asarray(y_ref, dtype=float),
-                            np.asarray(t_ref, dtype=float), 0.0,
-                            np.asarray(y_ref, dtype=float), settings, [0])
-    return y, tangent(Jx, Jp, np.asarray(t_ref, dtype=float))
+    t_ref = np.asarray(t_ref, dtype=float)
+    y, _, _, _, lu = _correct(jacobian, np.asarray(y_ref, dtype=float), t_ref, 0.0,
+                              np.asarray(y_ref, dtype=float), settings, [0])
+    return y, _tangent_lu(lu, t_ref)
 
 
 def _correct(jac: Callable, y_ref: np.ndarray, t_ref: np.ndarray, ds: float, y0: np.ndarray,
-             s: ContinuationSettings, count: list) -> tuple[np.ndarray, int, np.ndarray,
-                                                             np.ndarray]:
-    """Newton on [R(y); t_ref . (y - y_ref) - ds]; returns (y, iterations, R_x, R_p)."""
+             s: ContinuationSettings, count: list, early: bool = False):
+    """Newton on [R(y); t_ref . (y - y_ref) - ds]; returns (y, iterations, R_x, R_p, lu).
+
+    ``lu`` is the LU factorization of the last bordered matrix [R_x R_p; t_ref], the
+    matrix of the tangent system oriented along t_ref (:func:`_tangent_lu`): the tangent
+    costs one more triangular solve, not another factorization.  With ``early`` the
+    iteration stops one step before the confirming one once Newton's quadratic rate
+    predicts that step below a tenth of the tolerance (|dy_k|^3 / |dy_(k-1)|^2, k >= 2);
+    the iteration count then includes the step not taken, so the step control is that of
+    the confirmed iteration.
+    """
+    from scipy.linalg.lapack import dgetrf, dgetrs
+
     y = y0.copy()
     N = y.size - 1
+    last = None
     for it in range(1, s.max_newton + 1):
         r, Jx, Jp = jac(y[:N], y[N])
         count[0] += 1
@@ -157,16 +170,33 @@ def _correct(jac: Callable, y_ref: np.ndarray, t_ref: np.ndarray, ds: float, y0:
         A = np.empty((N + 1, N + 1))
         A[:N, :N], A[:N, N], A[N] = Jx, Jp, t_ref
         rhs = np.append(r, t_ref @ (y - y_ref) - ds)
-        try:
-            dy = np.linalg.solve(A, rhs)
-        except np.linalg.LinAlgError:
-            raise ConvergenceError("continuation corrector: singular bordered Jacobian") from None
+        lu = dgetrf(A, overwrite_a=True)
+        if lu[2] != 0:  # a zero pivot
+            raise ConvergenceError("continuation corrector: singular bordered Jacobian")
+        dy = dgetrs(lu[0], lu[1], rhs)[0]
         y = y - dy
-        if np.linalg.norm(dy) <= s.tol * max(np.linalg.norm(y), 1.0):
+        size = np.linalg.norm(dy)
+        scale = s.tol * max(np.linalg.norm(y), 1.0)
+        if size <= scale:
             # the Jacobian of the last iterate (|dy| below tol away) serves for the tangent
-            return y, it, Jx, Jp
+            return y, it, Jx, Jp, lu
+        if early and last is not None and size < last and size ** 3 <= 0.1 * scale * last ** 2:
+            return y, it + 1, Jx, Jp, lu
+        last = size
     raise ConvergenceError(f"continuation corrector did not converge in {s.max_newton} "
                            "iterations")
+
+
+def _tangent_lu(lu, previous: np.ndarray) -> np.ndarray:
+    """The unit tangent from the LU (LAPACK getrf: factors, pivots) of
+    [R_x R_p; previous], as :func:`tangent`."""
+    from scipy.linalg.lapack import dgetrs
+
+    rhs = np.zeros(previous.size)
+    rhs[-1] = 1.0
+    t = dgetrs(lu[0], lu[1], rhs)[0]
+    t /= np.linalg.norm(t)
+    return -t if t @ previous < 0 else t
 
 
 def continue_branch(jacobian: Callable, x0: np.ndarray, p0: float, p_stop: float,
@@ -215,8 +245,9 @@ def continue_branch(jacobian: Callable, x0: np.ndarray, p0: float, p_stop: float
     for step in range(s.max_steps):
         while True:
             try:
-                y_new, it, Jx, Jp = _correct(jacobian, y, t, ds, y + ds * t, s, count)
-                t_new = tangent(Jx, Jp, t)
+                y_new, it, _, _, lu = _correct(jacobian, y, t, ds, y + ds * t, s, count,
+                                               early=True)
+                t_new = _tangent_lu(lu, t)
                 turn = float(np.arccos(np.clip(t_new @ t, -1.0, 1.0)))
                 if turn > s.max_turn and ds > s.ds_min:
                     raise ConvergenceError("turn")
@@ -266,7 +297,7 @@ def _land(jacobian, y_a, y_b, target, s, count, t_prev) -> BranchPoint | None:
     e = np.zeros(N + 1)
     e[N] = 1.0
     try:
-        y, it, Jx, Jp = _correct(jacobian, y, e, 0.0, y, s, count)
+        y, it, Jx, Jp, _ = _correct(jacobian, y, e, 0.0, y, s, count)
     except ConvergenceError:
         return None
     return BranchPoint(y[:N].copy(), float(target), tangent(Jx, Jp, t_prev), it)
@@ -276,8 +307,8 @@ def _locate_fold(jacobian, y, t, ds, s, count, index) -> Fold:
     """Secant on the parameter component of the tangent along the arc from (y, t)."""
     N = y.size - 1
     s0, g0 = 0.0, t[N]
-    y1, _, Jx, Jp = _correct(jacobian, y, t, ds, y + ds * t, s, count)
-    s1, g1 = ds, tangent(Jx, Jp, t)[N]
+    y1, _, _, _, lu = _correct(jacobian, y, t, ds, y + ds * t, s, count)
+    s1, g1 = ds, _tangent_lu(lu, t)[N]
     best = (abs(g1), y1)
     for _ in range(20):
         if g1 == g0:
@@ -286,10 +317,10 @@ def _locate_fold(jacobian, y, t, ds, s, count, index) -> Fold:
         if not (min(0.0, ds) - 0.5 * abs(ds) <= s2 <= max(0.0, ds) + 0.5 * abs(ds)):
             s2 = 0.5 * (s0 + s1)  # keep the secant inside the bracket (bisection fallback)
         try:
-            y2, _, Jx, Jp = _correct(jacobian, y, t, s2, y + s2 * t, s, count)
+            y2, _, _, _, lu = _correct(jacobian, y, t, s2, y + s2 * t, s, count)
         except ConvergenceError:
             break
-        g2 = tangent(Jx, Jp, t)[N]
+        g2 = _tangent_lu(lu, t)[N]
         if abs(g2) < best[0]:
             best = (abs(g2), y2)
         if abs(g2) < s.fold_tol:
