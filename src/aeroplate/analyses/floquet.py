@@ -94,6 +94,16 @@ def _matrices(system, speed):
     return E0, A0, dt
 
 
+def _largest(mu: np.ndarray, autonomous: bool) -> float:
+    """The largest finite |mu|, leaving out the trivial multiplier (closest to 1) of an
+    autonomous orbit; NaN when there is none."""
+    mags = np.abs(mu)
+    ok = np.isfinite(mags)
+    if autonomous and ok.any():
+        ok[int(np.argmin(np.where(ok, np.abs(mu - 1.0), np.inf)))] = False
+    return float(mags[ok].max()) if ok.any() else float("nan")
+
+
 def _eig_by_parity(Ereal, Areal, d, Hs):
     """Eigenpairs of Ereal^-1 Areal; split into even and odd harmonics when they decouple.
 
@@ -205,12 +215,7 @@ def hill_stability(system, speed: float, omega: float, coefficients: np.ndarray,
     centre = np.abs((np.arange(-Hs, Hs + 1)[:, None] * pw).sum(axis=0))
     keep = np.argsort(centre, kind="stable")[:d]
     kept = mu[keep]
-    mags = np.abs(kept)
-    ok = np.isfinite(mags)
-    if autonomous and ok.any():
-        trivial = int(np.argmin(np.where(ok, np.abs(kept - 1.0), np.inf)))
-        ok[trivial] = False
-    max_abs = float(mags[ok].max()) if ok.any() else float("nan")
+    max_abs = _largest(kept, autonomous)
     period_steps = 2 * np.pi / (omega * dt)
     return FloquetResult(multipliers=kept, max_abs=max_abs,
                          per_period=float(max_abs ** period_steps), stable=bool(max_abs < 1.0),
@@ -329,15 +334,10 @@ def monodromy_stability(system, speed: float, omega: float, coefficients: np.nda
         t = tol / 10 ** level
         N, _ = monodromy_steps(steps_per_period, t, max_steps) if system.nonlinear else (1, 0.0)
         mu = _largest_multipliers(_step_maps(system, speed, omega, X, N))
-        mags = np.abs(mu)
-        ok = np.isfinite(mags)
-        if autonomous and ok.any():
-            trivial = int(np.argmin(np.where(ok, np.abs(mu - 1.0), np.inf)))
-            ok[trivial] = False
-        max_abs = float(mags[ok].max()) if ok.any() else float("nan")
+        max_abs = _largest(mu, autonomous)
         if not system.nonlinear or not abs(max_abs - 1.0) < 30 * t:
             break
-    order = np.argsort(-mags, kind="stable")
+    order = np.argsort(-np.abs(mu), kind="stable")
     return FloquetResult(multipliers=mu[order], max_abs=max_abs,
                          per_period=float(max_abs ** steps_per_period),
                          stable=bool(max_abs < 1.0), hill_harmonics=0, method="monodromy",
