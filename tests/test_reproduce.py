@@ -560,3 +560,38 @@ def test_the_studies_table_of_the_model_page_has_every_figure_and_f2s_steps(defa
     (da, du, a1, u0, u1), (qa, qu, *_) = steps(False), steps(True)
     assert (f"`alpha0` 0-{a1:g} deg in steps of {da:g} ({qa:g}); speeds {u0:g}-{u1:g} m/s "
             f"in steps of {du:g} ({qu:g})") in rows["F2"]
+
+
+def test_f3s_steppings_beside_its_curves_return_both_and_stop_on_a_failure():
+    # figure_f3 runs the batched steppings on a helper thread beside the harmonic-balance
+    # curves: both values come back; when the curves fail, the steppings stop after the
+    # step they are in (their progress callback raises) and the curves' error is raised.
+    import threading
+    import time as _time
+
+    from aeroplate.studies.figures import _Cancelled, _beside
+
+    steps = []
+    started = threading.Event()
+
+    def background(progress):
+        for i in range(200):
+            progress(i, 200, "")
+            started.set()
+            steps.append(i)
+            _time.sleep(0.01)
+        return "stepped"
+
+    assert _beside(lambda progress: "stepped", lambda: "curves") == ("stepped", "curves")
+
+    def failing():
+        started.wait(5)
+        raise ValueError("curve failure")
+
+    with pytest.raises(ValueError, match="curve failure"):
+        _beside(background, failing)
+    assert 0 < len(steps) < 200  # stopped early, not run to its end
+    done = len(steps)
+    _time.sleep(0.05)
+    assert len(steps) == done  # and not running on after the call
+    assert issubclass(_Cancelled, Exception)

@@ -340,6 +340,39 @@ def _unsettled_note(up, dn) -> str:
     return "; not settled: " + ", ".join(bad) if bad else ""
 
 
+class _Cancelled(Exception):
+    """Raised in a background computation that its caller no longer waits for."""
+
+
+def _beside(background, foreground):
+    """(background(progress), foreground()): the first on a helper thread while the second
+    runs on this one.
+
+    The frequency steppings are a compiled batched march that releases the interpreter
+    lock; the harmonic-balance continuation is bound by it: side by side they share the
+    cores instead of taking turns.  ``background`` is given a progress callback that it
+    calls between its steps; once this thread fails (an error, Ctrl-C) the callback
+    raises, so the helper stops after the step it is in, and the failure is raised here.
+    """
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+
+    stop = threading.Event()
+
+    def progress(*_):
+        if stop.is_set():
+            raise _Cancelled
+
+    pool = ThreadPoolExecutor(max_workers=1)
+    try:
+        future = pool.submit(background, progress)
+        ahead = foreground()
+        return future.result(), ahead
+    finally:
+        stop.set()
+        pool.shutdown(wait=True)
+
+
 @blas_limited
 def figure_f3(settings: StudySettings) -> Figure:
     """Tip RMS against gust frequency 0-40 Hz, stepping up and down, at 10/20/30 m/s."""
@@ -350,15 +383,19 @@ def figure_f3(settings: StudySettings) -> Figure:
     speeds = (10.0, 20.0, 30.0)
     curves, periodic, sets, summary = {}, {}, [], []
     conditions = [(U, a, d) for U in speeds for a in ALPHAS for d in ("up", "down")]
-    stepped = iter(frequency_responses(system, conditions, freqs, GUST_DEG, dur))  # batched
     # the periodic curves by harmonic balance around the resonances, each continued while
     # the last one's stability runs (the quick run draws them at alpha0 = 0 only, where the
     # jump is, with H = 5 fixed instead of the convergence criterion and without stability)
     hb_conditions = [(U, a) for U in speeds for a in ALPHAS if not settings.quick or a == 0.0]
-    hb_curves = dict(zip(hb_conditions, frequency_responses_hb(
-        system, hb_conditions, 2.0, HB_STOP_HZ, amplitude_deg=GUST_DEG,
-        n_harmonics=QUICK_HARMONICS if settings.quick else None,
-        stability=not settings.quick)))
+    stepping, hb_list = _beside(
+        lambda progress: frequency_responses(system, conditions, freqs, GUST_DEG, dur,
+                                             progress=progress),  # batched
+        lambda: frequency_responses_hb(
+            system, hb_conditions, 2.0, HB_STOP_HZ, amplitude_deg=GUST_DEG,
+            n_harmonics=QUICK_HARMONICS if settings.quick else None,
+            stability=not settings.quick))
+    stepped = iter(stepping)
+    hb_curves = dict(zip(hb_conditions, hb_list))
     for U in speeds:
         for a in ALPHAS:
             up, dn = next(stepped), next(stepped)
