@@ -595,3 +595,23 @@ def test_f3s_steppings_beside_its_curves_return_both_and_stop_on_a_failure():
     _time.sleep(0.05)
     assert len(steps) == done  # and not running on after the call
     assert issubclass(_Cancelled, Exception)
+
+
+def test_a_workers_figure_tells_its_stages_on_stderr(default_model, tmp_path, capfd):
+    # A figure computed in a worker process reports its stages (F3: the steppings and
+    # each harmonic-balance curve) on the stderr it shares with the command line, named
+    # for the figure and marked as the worker's; without report it says nothing.
+    from aeroplate import Case
+    from aeroplate.studies.figures import StudySettings
+    from aeroplate.studies.reproduce import _compute
+
+    settings = StudySettings.of(Case.default(), quick=True)
+    _compute(settings, ("F3",), str(tmp_path), report=True)
+    err = capfd.readouterr().err
+    assert "reproduce: F3: 18 frequency steppings of 21 runs: " in err, err
+    for speed in (10, 20, 30):
+        assert f"reproduce: F3: harmonic-balance curve at {speed} m/s, 0 deg: " in err
+    assert all(line.endswith(" s (worker)") for line in err.splitlines()
+               if line.startswith("reproduce: F3:"))
+    _compute(settings, ("F3",), str(tmp_path))
+    assert "reproduce:" not in capfd.readouterr().err

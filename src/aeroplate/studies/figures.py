@@ -37,11 +37,11 @@ from ..errors import AeroplateError
 from ..gusts import Harmonic, NoGust, Sweep
 from ..model import build, variant_model
 from ..results import axis_label
+from ..runtime import blas_limited, stage
 from ..plots import figures as draw
 from ..results import model_labels, provenance
 from ..signals import amplitude_spectrum
 from ..analyses.response import frequency_responses, responses_vs_speed, sweep_responses
-from ..runtime import blas_limited
 
 GUST_DEG = 0.75
 HB_STOP_HZ = 25.0  # F3's harmonic-balance curves run from 2 Hz to here
@@ -363,9 +363,11 @@ def _beside(background, foreground):
         if stop.is_set():
             raise _Cancelled
 
+    import contextvars
+
     pool = ThreadPoolExecutor(max_workers=1)
-    try:
-        future = pool.submit(background, progress)
+    try:  # in this thread's context: its stage reporter tells the helper's stages too
+        future = pool.submit(contextvars.copy_context().run, background, progress)
         ahead = foreground()
         return future.result(), ahead
     finally:
@@ -387,9 +389,13 @@ def figure_f3(settings: StudySettings) -> Figure:
     # the last one's stability runs (the quick run draws them at alpha0 = 0 only, where the
     # jump is, with H = 5 fixed instead of the convergence criterion and without stability)
     hb_conditions = [(U, a) for U in speeds for a in ALPHAS if not settings.quick or a == 0.0]
+    def steppings(progress):
+        with stage(f"{len(conditions)} frequency steppings of {freqs.size} runs"):
+            return frequency_responses(system, conditions, freqs, GUST_DEG, dur,
+                                       progress=progress)  # batched
+
     stepping, hb_list = _beside(
-        lambda progress: frequency_responses(system, conditions, freqs, GUST_DEG, dur,
-                                             progress=progress),  # batched
+        steppings,
         lambda: frequency_responses_hb(
             system, hb_conditions, 2.0, HB_STOP_HZ, amplitude_deg=GUST_DEG,
             n_harmonics=QUICK_HARMONICS if settings.quick else None,

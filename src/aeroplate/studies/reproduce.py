@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from ..runtime import sigint_ignored
+from ..runtime import reporting_stages, sigint_ignored
 from .._locks import exclusive_lock
 from .._version import __version__
 from ..case import Case
@@ -153,14 +153,43 @@ _computing: list = []  # [(folder, names)] while a worker computes: left unfinis
 # its parent dies (see _exit_with_parent)
 
 
-def _compute(settings: StudySettings, names, folder: str) -> list:
-    """Compute and write the figures ``names`` in order: [(name, rows, seconds)]."""
+STAGE_MIN_S = 0.2
+"""A worker's stages shorter than this (s) are not told (as the command line's own)."""
+
+
+def _worker_stages(name: str, note=None):
+    """A stage reporter for figure ``name``: ``note("NAME: stage: T s")`` (this process's
+    progress line), or in a worker process ``reproduce: NAME: stage: T s (worker)`` on
+    stderr, which the worker shares with the command line."""
+    import sys
+
+    def tell(stage_name: str, seconds: float) -> None:
+        if seconds < STAGE_MIN_S:
+            return
+        if note is not None:
+            note(f"{name}: {stage_name}: {seconds:.1f} s")
+        else:
+            sys.stderr.write(f"reproduce: {name}: {stage_name}: {seconds:.1f} s (worker)\n")
+            sys.stderr.flush()
+    return tell
+
+
+def _compute(settings: StudySettings, names, folder: str, report=False) -> list:
+    """Compute and write the figures ``names`` in order: [(name, rows, seconds)].
+
+    ``report``: each figure's stages (the model builds, F3's steppings and curves) are
+    told as they end, named for the figure: True (a worker process) on stderr, a callable
+    ``note(text)`` (this process's progress) through it, False not at all."""
+    import contextlib
+
     out = []
     _computing[:] = [(folder, tuple(names))]
     try:
         for name in names:
             t0 = time.perf_counter()
-            fig = FIGURES[name](settings)
+            with (reporting_stages(_worker_stages(name, None if report is True else report))
+                  if report else contextlib.nullcontext()):
+                fig = FIGURES[name](settings)
             fig.data.attrs["summary_rows"] = "\n".join(" | ".join(r) for r in fig.rows)
             _write_figure(Path(folder), name, fig, settings)
             out.append((name, tuple(fig.rows), time.perf_counter() - t0))
@@ -251,12 +280,15 @@ def _reproduce_in(folder: Path, names, settings: StudySettings, n_proc: int, for
                 done_rows[name], timings[name] = list(rows), seconds
                 count[0] += 1
 
+    telling_stages = progress is not None and getattr(progress, "enabled", True)
+
     def here(group):  # compute a group in this process, telling each figure as it starts
         for name in group:
             if progress is not None:
                 with telling:
                     progress(count[0], len(names), name)
-            record(_compute(settings, (name,), str(folder)))
+            record(_compute(settings, (name,), str(folder),
+                            getattr(progress, "note", False) if telling_stages else False))
 
     by_workers = []
 
@@ -271,7 +303,9 @@ def _reproduce_in(folder: Path, names, settings: StudySettings, n_proc: int, for
         for group in groups:
             here(group)
     else:
-        _run_on_workers(settings, groups, folder, n_proc, here, came_back)
+        import functools
+        _run_on_workers(settings, groups, folder, n_proc, here, came_back,
+                        functools.partial(_compute, report=True) if telling_stages else None)
         if not by_workers:  # the workers could not start or died: all computed here
             n_proc = 1
     rows = [r for name in names for r in done_rows[name]]

@@ -14,7 +14,7 @@ from .operators import GustHarmonics
 from .problems import (ForcedProblem, _coordinate_scale, _tip, forced_problem, resize,
                        solve_forced, tip_statistics)
 from .results import HarmonicConvergence, PeriodicCurve, _frozen
-from ...runtime import blas_limited
+from ...runtime import blas_limited, stage
 from ..continuation import ContinuationSettings
 
 #: The continuation's default step control for a forced curve (scaled variables: tip
@@ -240,7 +240,8 @@ def frequency_responses_hb(system, conditions, f_start: float, f_stop: float,
         for U, a in pairs:
             try:  # a curve's inputs, its continuation and then its stability, in its slot
                 job = _CurveJob(system, U, a, f_start, f_stop, **options)
-                branch = _curve_branch(job)
+                with stage(f"harmonic-balance curve at {U:g} m/s, {a:g} deg"):
+                    branch = _curve_branch(job)
             except AeroplateError as exc:
                 pending.append((None, exc, None))
                 continue
