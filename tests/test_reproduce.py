@@ -563,9 +563,10 @@ def test_the_studies_table_of_the_model_page_has_every_figure_and_f2s_steps(defa
 
 
 def test_f3s_steppings_beside_its_curves_return_both_and_stop_on_a_failure():
-    # figure_f3 runs the batched steppings on a helper thread beside the harmonic-balance
-    # curves: both values come back; when the curves fail, the steppings stop after the
-    # step they are in (their progress callback raises) and the curves' error is raised.
+    # figure_f3 continues the harmonic-balance curves on a helper thread beside the batched
+    # steppings (which stay on the main thread, where Ctrl-C stops the march): both values
+    # come back; when the steppings fail, the curves stop at their next progress call
+    # (the callback raises) and the steppings' error is raised.
     import threading
     import time as _time
 
@@ -586,9 +587,9 @@ def test_f3s_steppings_beside_its_curves_return_both_and_stop_on_a_failure():
 
     def failing():
         started.wait(5)
-        raise ValueError("curve failure")
+        raise ValueError("stepping failure")
 
-    with pytest.raises(ValueError, match="curve failure"):
+    with pytest.raises(ValueError, match="stepping failure"):
         _beside(background, failing)
     assert 0 < len(steps) < 200  # stopped early, not run to its end
     done = len(steps)

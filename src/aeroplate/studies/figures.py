@@ -348,11 +348,13 @@ def _beside(background, foreground):
     """(background(progress), foreground()): the first on a helper thread while the second
     runs on this one.
 
-    The frequency steppings are a compiled batched march that releases the interpreter
-    lock; the harmonic-balance continuation is bound by it: side by side they share the
-    cores instead of taking turns.  ``background`` is given a progress callback that it
-    calls between its steps; once this thread fails (an error, Ctrl-C) the callback
-    raises, so the helper stops after the step it is in, and the failure is raised here.
+    F3's harmonic-balance continuation is bound by the interpreter lock; its frequency
+    steppings are a compiled batched march that releases it: side by side they share the
+    cores instead of taking turns.  The march stays on this thread, where a Ctrl-C stops
+    it at once (:mod:`aeroplate.aeroelastic.interruptible`).  ``background`` is given a
+    progress callback that it calls as it goes (the continuation: every 25 steps); once
+    this thread fails (an error, Ctrl-C) the callback raises, so the helper stops at its
+    next call, and the failure is raised here.
     """
     import threading
     from concurrent.futures import ThreadPoolExecutor
@@ -389,17 +391,18 @@ def figure_f3(settings: StudySettings) -> Figure:
     # the last one's stability runs (the quick run draws them at alpha0 = 0 only, where the
     # jump is, with H = 5 fixed instead of the convergence criterion and without stability)
     hb_conditions = [(U, a) for U in speeds for a in ALPHAS if not settings.quick or a == 0.0]
-    def steppings(progress):
-        with stage(f"{len(conditions)} frequency steppings of {freqs.size} runs"):
-            return frequency_responses(system, conditions, freqs, GUST_DEG, dur,
-                                       progress=progress)  # batched
 
-    stepping, hb_list = _beside(
-        steppings,
-        lambda: frequency_responses_hb(
+    def continued(progress):
+        return frequency_responses_hb(
             system, hb_conditions, 2.0, HB_STOP_HZ, amplitude_deg=GUST_DEG,
             n_harmonics=QUICK_HARMONICS if settings.quick else None,
-            stability=not settings.quick))
+            stability=not settings.quick, progress=progress)
+
+    def steppings():
+        with stage(f"{len(conditions)} frequency steppings of {freqs.size} runs"):
+            return frequency_responses(system, conditions, freqs, GUST_DEG, dur)  # batched
+
+    hb_list, stepping = _beside(continued, steppings)
     stepped = iter(stepping)
     hb_curves = dict(zip(hb_conditions, hb_list))
     for U in speeds:
