@@ -570,7 +570,7 @@ def test_f3s_steppings_beside_its_curves_return_both_and_stop_on_a_failure():
     import threading
     import time as _time
 
-    from aeroplate.studies.figures import _Cancelled, _beside
+    from aeroplate.studies.figures import _beside
 
     steps = []
     started = threading.Event()
@@ -595,7 +595,6 @@ def test_f3s_steppings_beside_its_curves_return_both_and_stop_on_a_failure():
     done = len(steps)
     _time.sleep(0.05)
     assert len(steps) == done  # and not running on after the call
-    assert issubclass(_Cancelled, Exception)
 
 
 def test_a_workers_figure_tells_its_stages_on_stderr(default_model, tmp_path, capfd):
@@ -604,10 +603,10 @@ def test_a_workers_figure_tells_its_stages_on_stderr(default_model, tmp_path, ca
     # for the figure and marked as the worker's; without report it says nothing.
     from aeroplate import Case
     from aeroplate.studies.figures import StudySettings
-    from aeroplate.studies.reproduce import _compute
+    from aeroplate.studies.reproduce import _compute, _on_stderr
 
     settings = StudySettings.of(Case.default(), quick=True)
-    _compute(settings, ("F3",), str(tmp_path), report=True)
+    _compute(settings, ("F3",), str(tmp_path), report=_on_stderr)
     err = capfd.readouterr().err
     assert "reproduce: F3: 18 frequency steppings of 21 runs: " in err, err
     for speed in (10, 20, 30):

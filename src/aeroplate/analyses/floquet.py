@@ -244,28 +244,37 @@ def monodromy_steps(steps_per_period: float, tol: float = 1e-5,
     return int(N[i]), float(delta[i])
 
 
-def _step_maps(system, speed: float, omega: float, X: np.ndarray, N: int) -> np.ndarray:
-    """(N, d, d): the linearized step maps M_j = E(theta_(j+1))^-1 A(theta_j), j < N.
+def _step_parts(system, speed: float):
+    """The parts of the linearized step that do not depend on the orbit:
+    (top, lift, R0, K0, dt), for :func:`_step_maps`.
 
     E is block upper triangular, [[T, e], [0, K]] with the structural block
     K(theta) = H + J(q(theta)) / 2 last, and only K and A's last block row depend on
     theta: q' = K_(j+1)^-1 R_j x (R_j that row, with Rq - J_j / 2), then the rest
-    from T^-1 (A_top x - e q').  This costs N solves of size n instead of d.
+    from T^-1 (A_top x - e q').  top = T^-1 A_top (k, d), lift = [-T^-1 e; I] (d, n),
+    R0 = A's last block row, K0 = H.
     """
     E0, A0, dt = _matrices(system, speed)
-    d, n = E0.shape[0], system.n_modes
-    k = d - n
+    k = E0.shape[0] - system.n_modes
     Ti = np.linalg.inv(E0[:k, :k])
-    top = Ti @ A0[:k]  # (k, d): the constant part of the aerodynamic and velocity rows
-    lift = np.vstack([-Ti @ E0[:k, k:], np.eye(n)])  # (d, n): how q' enters x'
+    lift = np.vstack([-Ti @ E0[:k, k:], np.eye(system.n_modes)])
+    return Ti @ A0[:k], lift, A0[k:], E0[k:, k:], dt
+
+
+def _step_maps(system, parts, omega: float, X: np.ndarray, N: int) -> np.ndarray:
+    """(N, d, d): the linearized step maps M_j = E(theta_(j+1))^-1 A(theta_j), j < N,
+    from :func:`_step_parts`: N solves of size n instead of d."""
+    top, lift, R0, K0, dt = parts
+    n, d = R0.shape
+    k = d - n
     Hn = (X.shape[0] - 1) // 2
     if system.nonlinear:
         J = system.structure.cubic.jacobian(basis_at(Hn, omega * dt * np.arange(N + 1)) @ X)
     else:
         J = np.zeros((N + 1, n, n))
-    R = np.broadcast_to(A0[k:], (N, n, d)).copy()
+    R = np.broadcast_to(R0, (N, n, d)).copy()
     R[:, :, k:] -= 0.5 * J[:-1]
-    M = lift @ np.linalg.solve(E0[k:, k:] + 0.5 * J[1:], R)
+    M = lift @ np.linalg.solve(K0 + 0.5 * J[1:], R)
     M[:, :k] += top
     return M
 
@@ -328,12 +337,12 @@ def monodromy_stability(system, speed: float, omega: float, coefficients: np.nda
     multipliers are the eigenvalues of the one step map, exactly.
     """
     X = np.asarray(coefficients, dtype=float)
-    dt = system.blocks(speed).dt
-    steps_per_period = 2 * np.pi / (float(omega) * dt)
+    parts = _step_parts(system, speed)
+    steps_per_period = 2 * np.pi / (float(omega) * parts[-1])
     for level in range(3):
         t = tol / 10 ** level
         N, _ = monodromy_steps(steps_per_period, t, max_steps) if system.nonlinear else (1, 0.0)
-        mu = _largest_multipliers(_step_maps(system, speed, omega, X, N))
+        mu = _largest_multipliers(_step_maps(system, parts, omega, X, N))
         max_abs = _largest(mu, autonomous)
         if not system.nonlinear or not abs(max_abs - 1.0) < 30 * t:
             break

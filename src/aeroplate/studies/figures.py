@@ -356,6 +356,7 @@ def _beside(background, foreground):
     this thread fails (an error, Ctrl-C) the callback raises, so the helper stops at its
     next call, and the failure is raised here.
     """
+    import contextvars
     import threading
     from concurrent.futures import ThreadPoolExecutor
 
@@ -364,8 +365,6 @@ def _beside(background, foreground):
     def progress(*_):
         if stop.is_set():
             raise _Cancelled
-
-    import contextvars
 
     pool = ThreadPoolExecutor(max_workers=1)
     try:  # in this thread's context: its stage reporter tells the helper's stages too

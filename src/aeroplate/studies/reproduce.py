@@ -157,29 +157,28 @@ STAGE_MIN_S = 0.2
 """A worker's stages shorter than this (s) are not told (as the command line's own)."""
 
 
-def _worker_stages(name: str, note=None):
-    """A stage reporter for figure ``name``: ``note("NAME: stage: T s")`` (this process's
-    progress line), or in a worker process ``reproduce: NAME: stage: T s (worker)`` on
-    stderr, which the worker shares with the command line."""
+def _on_stderr(text: str) -> None:
+    """A worker process's progress line, on the stderr it shares with the command line."""
     import sys
+    sys.stderr.write(f"reproduce: {text} (worker)\n")
+    sys.stderr.flush()
 
+
+def _figure_stages(name: str, note):
+    """A stage reporter for figure ``name``: ``note("NAME: stage: T s")`` for every stage
+    of at least STAGE_MIN_S."""
     def tell(stage_name: str, seconds: float) -> None:
-        if seconds < STAGE_MIN_S:
-            return
-        if note is not None:
+        if seconds >= STAGE_MIN_S:
             note(f"{name}: {stage_name}: {seconds:.1f} s")
-        else:
-            sys.stderr.write(f"reproduce: {name}: {stage_name}: {seconds:.1f} s (worker)\n")
-            sys.stderr.flush()
     return tell
 
 
-def _compute(settings: StudySettings, names, folder: str, report=False) -> list:
+def _compute(settings: StudySettings, names, folder: str, report=None) -> list:
     """Compute and write the figures ``names`` in order: [(name, rows, seconds)].
 
-    ``report``: each figure's stages (the model builds, F3's steppings and curves) are
-    told as they end, named for the figure: True (a worker process) on stderr, a callable
-    ``note(text)`` (this process's progress) through it, False not at all."""
+    ``report``: a callable ``note(text)`` (this process's progress line, or in a worker
+    :func:`_on_stderr`) told each figure's stages (the model builds, F3's steppings and
+    curves) as they end, named for the figure; None: not told."""
     import contextlib
 
     out = []
@@ -187,8 +186,8 @@ def _compute(settings: StudySettings, names, folder: str, report=False) -> list:
     try:
         for name in names:
             t0 = time.perf_counter()
-            with (reporting_stages(_worker_stages(name, None if report is True else report))
-                  if report else contextlib.nullcontext()):
+            with (reporting_stages(_figure_stages(name, report)) if report is not None
+                  else contextlib.nullcontext()):
                 fig = FIGURES[name](settings)
             fig.data.attrs["summary_rows"] = "\n".join(" | ".join(r) for r in fig.rows)
             _write_figure(Path(folder), name, fig, settings)
@@ -288,7 +287,7 @@ def _reproduce_in(folder: Path, names, settings: StudySettings, n_proc: int, for
                 with telling:
                     progress(count[0], len(names), name)
             record(_compute(settings, (name,), str(folder),
-                            getattr(progress, "note", False) if telling_stages else False))
+                            getattr(progress, "note", None) if telling_stages else None))
 
     by_workers = []
 
@@ -305,7 +304,7 @@ def _reproduce_in(folder: Path, names, settings: StudySettings, n_proc: int, for
     else:
         import functools
         _run_on_workers(settings, groups, folder, n_proc, here, came_back,
-                        functools.partial(_compute, report=True) if telling_stages else None)
+                        functools.partial(_compute, report=_on_stderr) if telling_stages else None)
         if not by_workers:  # the workers could not start or died: all computed here
             n_proc = 1
     rows = [r for name in names for r in done_rows[name]]
