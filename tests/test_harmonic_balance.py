@@ -178,6 +178,14 @@ def test_monodromy_equals_the_exact_one_period_map(rom):
     p = hb.forced_problem(rom, SPEED, 0.0, hb.GustHarmonics(0.75), 5)
     x, _ = hb.solve_forced(p, 2 * np.pi * f)
     X = x.reshape(-1, rom.n_modes)
+    exact = np.abs(np.linalg.eigvals(_period_map(rom, X))).max() ** (1.0 / 64)
+    res = floquet.monodromy_stability(rom, SPEED, 2 * np.pi * f, X)
+    assert res.steps == 64
+    assert res.max_abs == pytest.approx(exact, rel=1e-10)
+
+
+def _period_map(rom, X):
+    """The one-period map of the orbit X (64 steps a period), one full step at a time."""
     E0, A0, _ = floquet._matrices(rom, SPEED)
     n = rom.n_modes
     J = rom.structure.cubic.jacobian(hb_basis(5, 2 * np.pi * np.arange(65) / 64) @ X)
@@ -187,10 +195,32 @@ def test_monodromy_equals_the_exact_one_period_map(rom):
         E[-n:, -n:] += 0.5 * J[j + 1]
         A[-n:, -n:] -= 0.5 * J[j]
         M = np.linalg.solve(E, A @ M)
-    exact = np.abs(np.linalg.eigvals(M)).max() ** (1.0 / 64)
-    res = floquet.monodromy_stability(rom, SPEED, 2 * np.pi * f, X)
-    assert res.steps == 64
-    assert res.max_abs == pytest.approx(exact, rel=1e-10)
+    return M
+
+
+def test_a_longer_monodromy_extends_the_shorter_one_in_blocks(rom):
+    # The product is formed in blocks of maps, each multiplied pairwise, and a longer
+    # product (a finer phase bound) continues the shorter one.  On the orbit of 64 steps
+    # a period, 3 periods in blocks of 50 steps (odd lengths at the pairwise rounds),
+    # after 64 steps asked first, are the one-period map cubed: the same multipliers.
+    dt = rom.blocks(SPEED).dt
+    f = 1.0 / (64 * dt)
+    p = hb.forced_problem(rom, SPEED, 0.0, hb.GustHarmonics(0.75), 5)
+    X = hb.solve_forced(p, 2 * np.pi * f)[0].reshape(-1, rom.n_modes)
+    exact = np.sort(np.abs(np.linalg.eigvals(_period_map(rom, X)))) ** (1.0 / 64)
+    product = floquet._Monodromy(rom, floquet._step_parts(rom, SPEED), 2 * np.pi * f, X,
+                                 block=50)
+    one = np.sort(np.abs(product.multipliers(64)))
+    three = np.sort(np.abs(product.multipliers(192)))
+    # a multiplier whose |mu|^N is a share r of the largest one's carries round-off of
+    # about 1e-16 / r in |mu|^N (the monodromy_stability docstring): the comparison to
+    # 1e-10 is of those with r above 1e-6 over the 192 steps, the largest among them
+    resolved = exact ** 192 > 1e-6 * exact.max() ** 192
+    assert resolved.sum() >= 4
+    np.testing.assert_allclose(one[resolved], exact[resolved], rtol=1e-10)
+    np.testing.assert_allclose(three[resolved], exact[resolved], rtol=1e-10)
+    with pytest.raises(ValueError):
+        product.multipliers(100)
 
 
 def hb_basis(H, theta):

@@ -261,44 +261,86 @@ def _step_parts(system, speed: float):
     return Ti @ A0[:k], lift, A0[k:], E0[k:, k:], dt
 
 
-def _step_maps(system, parts, omega: float, X: np.ndarray, N: int) -> np.ndarray:
-    """(N, d, d): the linearized step maps M_j = E(theta_(j+1))^-1 A(theta_j), j < N,
-    from :func:`_step_parts`: N solves of size n instead of d."""
+def _step_maps(system, parts, omega: float, X: np.ndarray, stop: int,
+               start: int = 0) -> np.ndarray:
+    """(stop - start, d, d): the linearized step maps M_j = E(theta_(j+1))^-1 A(theta_j),
+    start <= j < stop, from :func:`_step_parts`: one solve of size n per step instead of d."""
     top, lift, R0, K0, dt = parts
     n, d = R0.shape
     k = d - n
+    count = stop - start
     Hn = (X.shape[0] - 1) // 2
     if system.nonlinear:
-        J = system.structure.cubic.jacobian(basis_at(Hn, omega * dt * np.arange(N + 1)) @ X)
+        theta = omega * dt * np.arange(start, stop + 1)
+        J = system.structure.cubic.jacobian(basis_at(Hn, theta) @ X)
     else:
-        J = np.zeros((N + 1, n, n))
-    R = np.broadcast_to(R0, (N, n, d)).copy()
+        J = np.zeros((count + 1, n, n))
+    R = np.broadcast_to(R0, (count, n, d)).copy()
     R[:, :, k:] -= 0.5 * J[:-1]
-    M = lift @ np.linalg.solve(K0 + 0.5 * J[1:], R)
+    S = np.linalg.solve(K0 + 0.5 * J[1:], R)  # (count, n, d)
+    # lift @ S for every step as one product: (d, n) @ (n, count d)
+    M = (lift @ S.transpose(1, 0, 2).reshape(n, count * d)).reshape(d, count, d)
+    M = M.transpose(1, 0, 2).copy()
     M[:, :k] += top
     return M
 
 
-def _largest_multipliers(M: np.ndarray) -> np.ndarray:
-    """Per-step growth factors mu = eig(M_(N-1) ... M_0)^(1/N) (principal branch).
+def _chain(M: np.ndarray) -> tuple[np.ndarray, float]:
+    """(P, log_s) with M[-1] ... M[1] M[0] = exp(log_s) P and max |P| = 1 (P = 0 when the
+    product vanishes).
 
-    The product is formed in order, rescaled to max |.| = 1 every 16 steps (the scale
-    kept as a logarithm), so that it neither overflows nor underflows.
+    The product is formed pairwise, log2(len(M)) rounds of batched products, each product
+    rescaled to max |.| = 1 with its scale kept as a logarithm, so that it neither
+    overflows nor underflows (the same product as one factor at a time, to round-off).
     """
-    N, d, _ = M.shape
-    P = np.eye(d)
-    log_s = 0.0
-    for j in range(N):
-        P = M[j] @ P
-        if j % 16 == 15 or j == N - 1:
+    M = np.asarray(M, dtype=float)
+    logs = np.zeros(len(M))
+    while len(M) > 1:
+        odd = M[-1:] if len(M) % 2 else M[:0]
+        odd_log = logs[-1:] if len(M) % 2 else logs[:0]
+        Q = M[1:len(M) - len(odd):2] @ M[0:len(M) - len(odd):2]  # later @ earlier
+        s = np.abs(Q).max(axis=(1, 2))
+        if not np.all(s > 0):
+            return np.zeros(M.shape[1:]), 0.0
+        Q /= s[:, None, None]
+        logs = np.concatenate([logs[1:len(logs) - len(odd):2] + logs[0:len(logs) - len(odd):2]
+                               + np.log(s), odd_log])
+        M = np.concatenate([Q, odd])
+    s = float(np.abs(M[0]).max())
+    if s == 0.0:
+        return np.zeros(M.shape[1:]), 0.0
+    return M[0] / s, float(logs[0] + np.log(s))
+
+
+class _Monodromy:
+    """The product Phi_N = M_(N-1) ... M_0 of one orbit's step maps, extended on demand: a
+    longer product reuses the shorter one (its first N factors are the same maps), and
+    the maps are formed in blocks of at most ``block`` steps."""
+
+    def __init__(self, system, parts, omega: float, X: np.ndarray, block: int = 2048):
+        self.args = (system, parts, float(omega), X)
+        self.block = int(block)
+        d = parts[1].shape[0]
+        self.P, self.log_s, self.N = np.eye(d), 0.0, 0
+
+    def multipliers(self, N: int) -> np.ndarray:
+        """Per-step growth factors mu = eig(Phi_N)^(1/N) (principal branch); N must not be
+        less than an earlier call's."""
+        if N < self.N:
+            raise ValueError(f"the product has {self.N} steps; cannot shorten it to {N}")
+        while self.N < N:
+            stop = min(N, self.N + self.block)
+            Q, log_q = _chain(_step_maps(*self.args, stop, self.N))
+            P = Q @ self.P
             s = float(np.abs(P).max())
             if s == 0.0:
-                return np.zeros(d, dtype=complex)
-            P /= s
-            log_s += np.log(s)
-    lam = np.linalg.eigvals(P).astype(complex)
-    with np.errstate(divide="ignore"):
-        return np.exp((np.log(lam) + log_s) / N)
+                return np.zeros(P.shape[0], dtype=complex)
+            self.P, self.log_s, self.N = P / s, self.log_s + log_q + np.log(s), stop
+        lam = np.linalg.eigvals(self.P).astype(complex)
+        mu = np.zeros(lam.size, dtype=complex)
+        nonzero = lam != 0
+        mu[nonzero] = np.exp((np.log(lam[nonzero]) + self.log_s) / N)
+        return mu
 
 
 @blas_limited
@@ -318,15 +360,17 @@ def monodromy_stability(system, speed: float, omega: float, coefficients: np.nda
     |mu| is about |delta| / N times the phase derivative of the Floquet vectors.  Measured
     on the reference curves against N for |delta| / N = 1e-8, the error of max |mu| was
     up to 15 times that bound (``tol``, 1e-5 by default).  Where |max |mu| - 1| < 30
-    ``tol`` (a verdict the error could turn) the product is formed again with ``tol`` / 10,
-    then / 100.
+    ``tol`` (a verdict the error could turn) the product is extended to the N of ``tol`` /
+    10, then / 100 (the longer product's first factors are the shorter one's: only the
+    further steps are formed).
 
     Unlike Hill's method the perturbation is not truncated in harmonics (only the orbit
     is, at its H): on the reference curves it agrees with Hill's method at H_s = 3 H to
     the error above, where Hill's method at H_s = H + 1 is off by up to 3e-3
     (``tests/test_harmonic_balance.py``).  The cost is N solves of size n and N products
-    of size d (a few tens): N is about 1000 at ``tol`` = 1e-5, against one dense
-    eigenproblem of size d (2 H_s + 1) for Hill's method.
+    of size d (a few tens; formed pairwise in batches, :func:`_chain`): N is about 1000
+    at ``tol`` = 1e-5, against one dense eigenproblem of size d (2 H_s + 1) for Hill's
+    method.
 
     Only the multipliers the product resolves are meaningful: those whose |mu|^N is above
     about 1e-13 of the largest; the others are reported (they are all smaller than the
@@ -339,10 +383,11 @@ def monodromy_stability(system, speed: float, omega: float, coefficients: np.nda
     X = np.asarray(coefficients, dtype=float)
     parts = _step_parts(system, speed)
     steps_per_period = 2 * np.pi / (float(omega) * parts[-1])
+    product = _Monodromy(system, parts, omega, X)
     for level in range(3):
         t = tol / 10 ** level
         N, _ = monodromy_steps(steps_per_period, t, max_steps) if system.nonlinear else (1, 0.0)
-        mu = _largest_multipliers(_step_maps(system, parts, omega, X, N))
+        mu = product.multipliers(N)
         max_abs = _largest(mu, autonomous)
         if not system.nonlinear or not abs(max_abs - 1.0) < 30 * t:
             break
