@@ -92,3 +92,53 @@ def written_figures(monkeypatch):
         return real(path, fig, **kw)
     monkeypatch.setattr(storage, "write_figure", capture)
     return written
+
+
+class PageQuotes:
+    """The check that a page quotes the number a run gives (issue: docs whose numbers cannot
+    drift): ``quotes(page, pattern, *values)`` finds ``pattern`` (a regular expression whose
+    groups are the quoted numbers) in ``docs/<page>`` or ``README.md``, exactly once, and
+    checks each group against the run's value to one unit of the last digit the page shows
+    (a value that round-off puts on a rounding boundary may round either way; nothing else
+    may differ).  ``values`` are numbers, or None for a group that is not a number to check.
+    Returns the match."""
+
+    ROOT = os.path.dirname(os.path.abspath(__file__))
+
+    def text(self, page: str) -> str:
+        path = os.path.join(self.ROOT, page if page == "README.md" else os.path.join("docs", page))
+        with open(path, encoding="utf-8") as f:
+            return f.read()
+
+    def __call__(self, page: str, pattern: str, *values):
+        import re
+
+        found = list(re.finditer(pattern, self.text(page), flags=re.M))
+        assert len(found) == 1, f"{page}: {pattern!r} found {len(found)} times, expected once"
+        m = found[0]
+        assert len(m.groups()) == len(values), (pattern, m.groups(), values)
+        for quoted, value in zip(m.groups(), values):
+            if value is None:
+                continue
+            assert quoted is not None, (page, pattern)
+            assert self.same(quoted, value), \
+                f"{page} quotes {quoted} where the run gives {value!r} ({pattern!r})"
+        return m
+
+    @staticmethod
+    def same(quoted: str, value: float) -> bool:
+        """``quoted`` (text such as "-25.0", "3.7e4", "1,870") is ``value`` to one unit of its
+        last digit."""
+        import re
+
+        q = quoted.replace(",", "").replace("\u2212", "-")
+        m = re.fullmatch(r"([-+]?\d+)(?:\.(\d+))?(?:e([-+]?\d+))?", q)
+        assert m, f"not a number: {quoted!r}"
+        unit = 10.0 ** (int(m.group(3) or 0) - len(m.group(2) or ""))
+        return abs(float(q) - float(value)) <= 1.0001 * unit
+
+
+@pytest.fixture
+def quotes():
+    """See :class:`PageQuotes`."""
+    return PageQuotes()
