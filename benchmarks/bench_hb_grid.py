@@ -13,7 +13,11 @@ machine unit of benchmarks/_unit.py measured in the same run.
     python benchmarks/bench_hb_grid.py [--out hb-grid.json] [--timeout 900] [--hb-only]
         [--cases default,study,template,recommended]
 
-The models are built (and cached) before the timed runs.
+The models are built (and cached) before the timed runs.  The harmonic-balance runs are
+made without ``--quiet``: their stage lines on stderr ("continuation with H = 13: 3.8 s",
+"stability (monodromy) of 566 points: 1.9 s") give the split of their time, and the
+summary says, of the runs slower than the march, in how many the continuation at the
+final H alone takes longer than the whole march.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import argparse
 import itertools
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -45,8 +50,17 @@ ENV = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
        "MKL_NUM_THREADS": "1"}
 
 
+#: the stage lines of a harmonic-balance run on stderr (printed without --quiet, >= 0.2 s)
+CONTINUATION = re.compile(r"^frequency-response: continuation with H = (\d+): ([\d.]+) s$",
+                          flags=re.M)
+STABILITY = re.compile(r"^frequency-response: stability \((\w+)\) of \d+ points: ([\d.]+) s$",
+                       flags=re.M)
+
+
 def _command(case, U, a, g, method):
-    cmd = [AEROPLATE, "--quiet", "frequency-response", "--speed", str(U),
+    # the harmonic balance without --quiet: its stage lines give the split of its time
+    quiet = ["--quiet"] if method == "march" else []
+    cmd = [AEROPLATE, *quiet, "frequency-response", "--speed", str(U),
            "--alpha0-deg", str(a), "--gust-amplitude-deg", str(g), "--frequencies",
            FREQUENCIES, "--method", method, "--json"]
     return cmd + ([] if case is None else ["--case", str(case)])
@@ -67,6 +81,11 @@ def _run(case, U, a, g, method, timeout):
     except json.JSONDecodeError:
         return out
     if method == "hb":
+        by_h: dict = {}
+        for h, sec in CONTINUATION.findall(p.stderr):
+            by_h[int(h)] = by_h.get(int(h), 0.0) + float(sec)
+        out.update(continuation_s=by_h,
+                   stability_s=sum(float(sec) for _, sec in STABILITY.findall(p.stderr)))
         f = [q["frequency_hz"] for q in d["points"]]
         out.update(completed=d["completed"], message=d["message"], harmonics=d["harmonics"],
                    harmonics_converged=d["harmonics_converged"], steps=d["steps"],
@@ -76,6 +95,23 @@ def _run(case, U, a, g, method, timeout):
         out.update(completed=d.get("completed"), message=d.get("stopped") or d.get("message"),
                    computed_hz=d.get("computed_hz"))
     return out
+
+
+def _split(slow: list) -> str:
+    """Where the time of the runs slower than the march went: the continuation at the
+    final H alone, against the march's whole run."""
+    if not slow:
+        return "no run slower than the march"
+    final = [r["hb"].get("continuation_s", {}).get(r["hb"].get("harmonics"), 0.0)
+             for r in slow]
+    floor = sum(f > r["march"]["wall_s"] for f, r in zip(final, slow))
+    other = [r["hb"]["wall_s"] - f - r["hb"].get("stability_s", 0.0)
+             for f, r in zip(final, slow)]
+    stab = [r["hb"].get("stability_s", 0.0) for r in slow]
+    return (f"of those {len(slow)}: the continuation at the final H alone takes longer "
+            f"than the march in {floor}; totals: final-H continuation {sum(final):.0f} s, "
+            f"stability {sum(stab):.0f} s, the rest (start, other H, checks) "
+            f"{sum(other):.0f} s")
 
 
 def main(argv=None):
@@ -119,9 +155,11 @@ def main(argv=None):
                 f"total {sum(t):.0f} s")
         if "march" in mine[0]:
             tm = [r["march"]["wall_s"] for r in mine]
-            slower = sum(r["hb"]["wall_s"] > r["march"]["wall_s"] for r in mine)
+            slow = [r for r in mine if r["hb"]["wall_s"] > r["march"]["wall_s"]]
             line += (f"; march total {sum(tm):.0f} s, hb slower than the march in "
-                     f"{slower}/{len(mine)}")
+                     f"{len(slow)}/{len(mine)}")
+            print(line)
+            line = "             " + _split(slow)
         print(line)
     Path(args.out).write_text(json.dumps({"rows": rows, "unit_s": unit,
                                           "unit_end_s": unit_end, "settings": settings()},

@@ -395,7 +395,8 @@ def _continued(job, H: int, xs: float):
     while True:
         problem = forced_problem(job.system, job.speed, job.alpha0_deg, job.gust, H,
                                  job.n_time)
-        branch = _forced_branch(job, problem, job.settings, xs, _progress_callback(job, H))
+        with stage(f"continuation with H = {H}"):
+            branch = _forced_branch(job, problem, job.settings, xs, _progress_callback(job, H))
         steps += branch.steps
         if best is None or _reach(branch, f0, f1) > _reach(best[1], f0, f1):
             best = (H, branch)
@@ -529,8 +530,10 @@ def _curve_stability(job: _CurveJob, curve: _CurveBranch,
         return periodic_stability(job.system, job.speed, 2 * np.pi * freq[i], X[i],
                                   method=job.stability_method)
 
-    stable, mult, _ = stability_along(evaluate, len(X), [fd.index for fd in curve.branch.folds],
-                                      job.stability_stride)
+    with stage(f"stability ({job.stability_method}) of {len(X)} points"):
+        stable, mult, _ = stability_along(evaluate, len(X),
+                                          [fd.index for fd in curve.branch.folds],
+                                          job.stability_stride)
     return stable, mult
 
 
