@@ -642,6 +642,53 @@ def test_a_failed_harmonic_check_keeps_the_curve(rom, monkeypatch):
     json.dumps(d, allow_nan=False)
 
 
+def test_a_harmonic_check_that_fails_at_the_peak_is_made_near_it(rom, monkeypatch):
+    # The H + 2 solve at the peak is made to fail (injected): the check continues the H + 2
+    # curve from below the peak through it, not over the whole range.  Its peak RMS is the
+    # peak of the H + 2 curve continued over the whole range by itself, to within the
+    # sampling of the two peaks: the largest RMS of the points of a curve lies within the
+    # RMS difference to its lower neighbour of the curve's own maximum.
+    from aeroplate.analyses import continuation
+    real_raise, real_continue = hb.curves._raise_harmonics, continuation.continue_branch
+    segments = []
+
+    def raise_but_not_at_the_peak(*args, **kwargs):
+        if "to" not in kwargs:  # the solve at the peak (the segment names its H)
+            raise ConvergenceError("injected")
+        return real_raise(*args, **kwargs)
+
+    def continue_and_keep(*args, **kwargs):
+        branch = real_continue(*args, **kwargs)
+        segments.append(branch)
+        return branch
+
+    def no_whole_curve(*args):
+        raise AssertionError("the whole H + 2 curve was continued")
+
+    monkeypatch.setattr(hb.curves, "_raise_harmonics", raise_but_not_at_the_peak)
+    monkeypatch.setattr(continuation, "continue_branch", continue_and_keep)
+    monkeypatch.setattr(hb.curves, "_check_by_curve", no_whole_curve)
+    c = hb.frequency_response_hb(rom, SPEED, 0.0, 4.0, 14.0, n_harmonics=5, stability=False)
+    monkeypatch.undo()
+    c7 = hb.frequency_response_hb(rom, SPEED, 0.0, 4.0, 14.0, n_harmonics=7, stability=False)
+    segment = segments[-1]  # the curve at H = 5 first, then the segment at H = 7
+    assert segment.message == "stopped by the amplitude limit"
+    assert len(segment.points) < len(c7.frequency_hz) / 2
+    h, xs, tip = rom.structure.thickness, hb.curves._coordinate_scale(rom), rom.tip_shape
+    r_seg = np.array([hb.tip_statistics((p.x * xs).reshape(-1, rom.n_modes), tip)[1] / h
+                      for p in segment.points])
+    r7 = c7.rms_deflection_over_thickness
+
+    def sampling(r):
+        k = int(np.argmax(r))
+        return r[k] - min(r[max(k - 1, 0)], r[min(k + 1, r.size - 1)])
+
+    assert 0 < np.argmax(r_seg) < r_seg.size - 1
+    assert abs(r_seg.max() - r7.max()) <= sampling(r_seg) + sampling(r7)
+    r5 = c.rms_deflection_over_thickness.max()
+    assert c.convergence.rms_change == pytest.approx(abs(r_seg.max() / r5 - 1), rel=1e-9)
+
+
 def test_a_stopped_curve_keeps_its_points_and_raises_for_status(rom):
     from aeroplate.analyses.continuation import ContinuationSettings
     from aeroplate.errors import StoppedError

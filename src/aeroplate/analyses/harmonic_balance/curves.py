@@ -83,9 +83,9 @@ def _padded(y: np.ndarray, n: int, n_harmonics: int) -> np.ndarray:
     return np.append(resize(y[:-1], n, n_harmonics), y[-1])
 
 
-def _raise_harmonics(job, H: int, point, xs: float):
-    """The point ``point`` (a BranchPoint of the H curve) solved with H + 2 harmonics:
-    (x (unscaled), f Hz, scaled tangent).
+def _raise_harmonics(job, H: int, point, xs: float, to: int | None = None):
+    """The point ``point`` (a BranchPoint of the H curve) solved with ``to`` harmonics
+    (default H + 2): (x (unscaled), f Hz, scaled tangent).
 
     First by the corrector across the H curve's tangent (frequency free, regular at the
     folds where the curve's peak often lies), then, if that fails, by Newton at the
@@ -94,18 +94,18 @@ def _raise_harmonics(job, H: int, point, xs: float):
     from ..continuation import ContinuationSettings, correct, tangent
 
     n = job.system.n_modes
-    problem = forced_problem(job.system, job.speed, job.alpha0_deg, job.gust, H + 2,
-                             job.n_time)
+    to = H + 2 if to is None else int(to)
+    problem = forced_problem(job.system, job.speed, job.alpha0_deg, job.gust, to, job.n_time)
     jac = _scaled_jacobian(problem, xs)
-    y_ref = _padded(np.append(point.x, point.p), n, H + 2)
-    t_ref = _padded(point.tangent, n, H + 2)
+    y_ref = _padded(np.append(point.x, point.p), n, to)
+    t_ref = _padded(point.tangent, n, to)
     t_ref /= np.linalg.norm(t_ref)
     try:
         y, t = correct(jac, y_ref, t_ref, ContinuationSettings(max_newton=30))
         return y[:-1] * xs, float(y[-1]), t
     except ConvergenceError as first:
         try:
-            x, _ = solve_forced(problem, 2 * np.pi * point.p, resize(point.x * xs, n, H + 2))
+            x, _ = solve_forced(problem, 2 * np.pi * point.p, resize(point.x * xs, n, to))
         except ConvergenceError:
             raise first from None
         _, Jx, Jp = jac(x / xs, point.p)
@@ -441,14 +441,20 @@ def _curve_branch(job: _CurveJob) -> _CurveBranch:
             try:
                 change, top, p2 = _check_harmonics(job, Hc, pc, xs, tip)
             except ConvergenceError as exc:
-                # the H + 2 solve at the point failed: compare with the whole H + 2 curve's
-                # peak instead (its continuation reaches the peak from the start)
-                checked = _check_by_curve(job, Hc, pc, xs, tip, curves)
+                # the H + 2 solve at the point failed: compare with the H + 2 curve's peak
+                # instead, continued through the peak from below it, and failing that,
+                # with the whole H + 2 curve's (its continuation reaches the peak from the
+                # start)
+                with stage(f"harmonic check with H = {Hc + 2} near the peak"):
+                    checked = _check_by_segment(job, H, points, rms, ipk, Hc, pc, xs, tip)
+                if checked is None:
+                    checked = _check_by_curve(job, Hc, pc, xs, tip, curves)
                 if checked is None:
                     verified = False
                     notes.append(f"harmonic convergence not verified at {pc.p:.4g} Hz: the "
                                  f"solve with H = {Hc + 2} did not converge ({exc}), nor did "
-                                 f"the curve with H = {Hc + 2} cover the range")
+                                 f"the curve with H = {Hc + 2} near the peak or over the "
+                                 "range")
                     break
                 change, top, p2 = checked
             history.append((Hc, change, top))
@@ -484,6 +490,75 @@ def _curve_branch(job: _CurveJob) -> _CurveBranch:
                         f"{whole[0]}, --harmonics {whole[0]}, computes it)")
     return _CurveBranch(H, xsol.reshape(len(xsol), 2 * H + 1, n), freq, rms, ipk, conv, branch,
                         bool(branch.completed), message, steps, tuple(notes))
+
+
+#: the local check's window: it starts where the curve, walked back from its peak, is
+#: below this share of the peak's RMS, and ends where the raised curve falls below this
+#: share of its own largest RMS so far, or leaves the window's frequencies
+SEGMENT_SHARE = 0.8
+#: the local check's continuation steps at most
+SEGMENT_STEPS = 300
+
+
+def _check_by_segment(job, curve_h: int, points, rms: np.ndarray, ipk: int, H: int, point,
+                      xs: float, tip: np.ndarray):
+    """The harmonic check of ``point`` (H harmonics, at the peak) against the curve with
+    H + 2 harmonics near the peak only.
+
+    That curve is started from the point of the ``curve_h`` curve (``points``, its tip
+    RMS ``rms``, peak ``ipk``) where the RMS, walked back from the peak, first falls below
+    SEGMENT_SHARE of the peak's (away from the fold at the tip, where the solve is
+    regular), at f_a, and continued past its own peak: until its RMS falls below
+    SEGMENT_SHARE of its largest so far, or its frequency passes the peak's f_p by
+    max(f_p - f_a, 0.5 Hz) (or f_stop), in at most SEGMENT_STEPS steps.  Returns
+    (rms_change of the largest RMS on the way against the RMS at ``point``, top-energy
+    fraction at ``point``, that largest point as a BranchPoint), or None when the peak is
+    the curve's first point or nothing lies below it, the start cannot be solved, the
+    continuation stops otherwise, or the largest RMS is the segment's first or last point
+    (no peak inside it)."""
+    import dataclasses
+
+    from ...errors import ConvergenceError
+    from ..continuation import BranchPoint, continue_branch
+
+    n = job.system.n_modes
+    below = np.flatnonzero(rms[:ipk + 1] < SEGMENT_SHARE * rms[ipk])
+    if not below.size:  # the peak is the curve's start: no rise to start the segment on
+        return None
+    i0 = int(below[-1])
+    f_a, f_p = points[i0].p, points[ipk].p
+    sign = 1.0 if job.f_stop > job.f_start else -1.0
+    f_end = f_p + sign * max(abs(f_p - f_a), 0.5)
+    try:
+        x0, f0, t0 = _raise_harmonics(job, curve_h, points[i0], xs, to=H + 2)
+    except ConvergenceError:
+        return None
+    problem = forced_problem(job.system, job.speed, job.alpha0_deg, job.gust, H + 2,
+                             job.n_time)
+    state = {"top": 0.0, "f": f0}
+
+    def at(step, f, n_folds):  # the continuation reports f before it asks past_the_peak
+        state["f"] = f
+
+    def past_the_peak(y):
+        r = tip_statistics((y * xs).reshape(-1, n), tip)[1]
+        state["top"] = max(state["top"], r)
+        return r < SEGMENT_SHARE * state["top"] or (state["f"] - f_end) * sign > 0
+
+    settings = dataclasses.replace(job.settings, max_steps=SEGMENT_STEPS)
+    segment = continue_branch(_scaled_jacobian(problem, xs), x0 / xs, f0, job.f_stop,
+                              settings, direction=t0, x_limit=past_the_peak, progress=at)
+    if not (segment.completed or segment.message == "stopped by the amplitude limit"):
+        return None
+    rms2 = [tip_statistics((p.x * xs).reshape(-1, n), tip)[1] for p in segment.points]
+    i2 = int(np.argmax(rms2))
+    if i2 == 0 or (i2 == len(rms2) - 1 and not segment.completed):
+        return None  # no peak inside the segment
+    r1 = tip_statistics((point.x * xs).reshape(-1, n), tip)[1]
+    change = abs(rms2[i2] / r1 - 1) if r1 > 0 else 0.0
+    p2 = segment.points[i2]
+    return (change, _top_energy((point.x * xs).reshape(-1, n), tip),
+            BranchPoint(p2.x, p2.p, p2.tangent, 0))
 
 
 def _check_by_curve(job, H: int, point, xs: float, tip: np.ndarray, curves: dict):
