@@ -689,6 +689,20 @@ def test_a_harmonic_check_that_fails_at_the_peak_is_made_near_it(rom, monkeypatc
     assert c.convergence.rms_change == pytest.approx(abs(r_seg.max() / r5 - 1), rel=1e-9)
 
 
+def test_a_curve_reports_a_stage_per_continuation_and_for_its_stability(rom):
+    # The stage lines of the command line (progress on stderr, issue 33): one per
+    # continuation, named by its H, and one for the stability, naming its method and the
+    # curve's points, in the order they ran.
+    from aeroplate.runtime import reporting_stages
+    stages = []
+    with reporting_stages(lambda name, seconds: stages.append(name)):
+        c = hb.frequency_response_hb(rom, SPEED, 0.0, 11.8, 12.8)
+    runs = [s for s in stages if s.startswith("continuation with H = ")]
+    assert runs[0] == "continuation with H = 5"
+    assert runs[-1] == f"continuation with H = {c.harmonics}"
+    assert stages[-1] == f"stability (monodromy) of {c.frequency_hz.size} points"
+
+
 def test_a_stopped_curve_keeps_its_points_and_raises_for_status(rom):
     from aeroplate.analyses.continuation import ContinuationSettings
     from aeroplate.errors import StoppedError
