@@ -142,6 +142,22 @@ def test_varying_thickness_converges_with_the_mesh():
     assert np.all(d2 / (2**order - 1) / fs[2] < 0.01), (fs, order)
 
 
+def test_mesh_convergence_of_an_orthotropic_plate_with_a_thickness_table():
+    # `aeroplate modes --convergence` on such a case: the frequencies at each mesh level
+    # are the model build's at that level (the same plate section; before, it assumed an
+    # isotropic modulus and failed on "orthotropic").
+    from aeroplate.structure.calibration import frequency_convergence
+    mat = Material(youngs_modulus="orthotropic", E1=40e9, E2=10e9, G12=5e9, nu12=0.3,
+                   axis_1_deg=30.0, density=RHO)
+    xc = [0.0, 0.5, 1.0]
+    kw = dict(n_bending=3, span_ratio=2.0, base=6, half_thickness_x_c=xc,
+              half_thickness_t_c=[0.004, 0.012, 0.004])
+    conv = frequency_convergence(strip(mat, **kw), levels=(0, 1, 2), n_modes=3)
+    for row, level in zip(conv.frequencies_hz, (0, 1, 2)):
+        built = build_structure(strip(mat, level=level, **kw)).frequencies_hz
+        assert row == pytest.approx(built, rel=1e-9), level
+
+
 def test_orthotropic_and_table_fields_are_checked():
     with pytest.raises(CaseError, match="material.E2 .*orthotropic"):
         Material(youngs_modulus="orthotropic", E1=40e9, G12=5e9, nu12=0.3)

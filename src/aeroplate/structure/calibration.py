@@ -17,7 +17,7 @@ from scipy.optimize import minimize_scalar
 from ..case import Case
 from ..conventions import richardson
 from ..errors import CaseError
-from .modal import _PROVISIONAL_MODULUS, bending_modes, plate_mesh
+from .modal import _PROVISIONAL_MODULUS, bending_modes, plate_mesh, plate_section
 from ..runtime import blas_limited
 
 
@@ -109,24 +109,27 @@ def frequency_convergence(case: Case, levels=(1, 2, 3), n_modes: int = 6) -> Fre
     """Bending frequencies at three or more mesh levels (E fixed at the case's value).
 
     With ``youngs_modulus = "calibrate"`` the modulus calibrated at the finest
-    level is used for all, so the levels differ only by the mesh.
+    level is used for all, so the levels differ only by the mesh.  An orthotropic
+    material or a thickness over the planform is modelled as the model build does
+    (``modal.plate_section``).
     """
     levels = tuple(int(v) for v in levels)
     if len(levels) < 3 or list(levels) != sorted(set(levels)):
         raise CaseError(f"levels must be three or more increasing mesh levels; got {levels}")
+    mat = case.material
+    E0 = _PROVISIONAL_MODULUS if mat.calibrate else (
+        float(mat.E1) if mat.orthotropic else float(mat.youngs_modulus))
     rows, dofs = [], []
     for level in levels:
         c = replace(case, fe=replace(case.fe, mesh_level=level))
         mesh, facets = plate_mesh(c)
-        lin, basis = bending_modes(mesh, facets, c.fe.element, _PROVISIONAL_MODULUS,
-                                   c.material.poisson_ratio, c.material.density,
-                                   c.geometry.thickness, n_modes)
+        lin, basis = bending_modes(mesh, facets, c.fe.element, E0, mat.poisson_ratio,
+                                   mat.density, c.geometry.thickness, n_modes,
+                                   plate_section(c, E0))
         rows.append(lin.frequencies_hz)
         dofs.append(basis.N)
     f = np.array(rows)
-    if case.material.calibrate:
-        f *= case.material.calibration_frequency_hz / f[-1, 0]
-    else:
-        f *= np.sqrt(float(case.material.youngs_modulus) / _PROVISIONAL_MODULUS)
+    if mat.calibrate:
+        f *= mat.calibration_frequency_hz / f[-1, 0]
     limit, p = richardson(f[-3], f[-2], f[-1])
     return FrequencyConvergence(levels, tuple(dofs), f, p, limit)
