@@ -3,8 +3,8 @@
 Both in one run, one BLAS thread (set OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 before
 starting Python).  The march steps the frequencies of the HB curve's own points (sorted,
 each a 3-s run from the previous end state, as aeroplate.studies.frequency_response);
-HB is timed with and without the Hill stability of the points.  A warm-up of both
-(numba compilation, static map, Schur form) is not timed.
+HB is timed with and without the stability of the points (the default, the monodromy).
+A warm-up of both (numba compilation, static map, Schur form) is not timed.
 
     python benchmarks/bench_harmonic_balance.py
 """

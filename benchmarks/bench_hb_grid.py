@@ -98,20 +98,22 @@ def _run(case, U, a, g, method, timeout):
 
 
 def _split(slow: list) -> str:
-    """Where the time of the runs slower than the march went: the continuation at the
-    final H alone, against the march's whole run."""
+    """Where the time of the runs slower than the march went: the continuation(s) at the
+    final H alone, against the march's whole run.  Runs without stage lines (timed out, or
+    no JSON) are counted apart; stages under 0.2 s print no line and fall in "the rest"."""
     if not slow:
         return "no run slower than the march"
-    final = [r["hb"].get("continuation_s", {}).get(r["hb"].get("harmonics"), 0.0)
-             for r in slow]
-    floor = sum(f > r["march"]["wall_s"] for f, r in zip(final, slow))
-    other = [r["hb"]["wall_s"] - f - r["hb"].get("stability_s", 0.0)
-             for f, r in zip(final, slow)]
-    stab = [r["hb"].get("stability_s", 0.0) for r in slow]
+    split = [r for r in slow if "continuation_s" in r["hb"]]
+    final = [r["hb"]["continuation_s"].get(r["hb"].get("harmonics"), 0.0) for r in split]
+    final_longer = sum(f > r["march"]["wall_s"] for f, r in zip(final, split))
+    other = [r["hb"]["wall_s"] - f - r["hb"]["stability_s"] for f, r in zip(final, split)]
+    stab = [r["hb"]["stability_s"] for r in split]
+    apart = len(slow) - len(split)
     return (f"of those {len(slow)}: the continuation at the final H alone takes longer "
-            f"than the march in {floor}; totals: final-H continuation {sum(final):.0f} s, "
-            f"stability {sum(stab):.0f} s, the rest (start, other H, checks) "
-            f"{sum(other):.0f} s")
+            f"than the march in {final_longer}; totals: final-H continuation "
+            f"{sum(final):.0f} s, stability {sum(stab):.0f} s, the rest (start, other H, "
+            f"checks) {sum(other):.0f} s" +
+            (f"; {apart} timed out or failed, not split" if apart else ""))
 
 
 def main(argv=None):

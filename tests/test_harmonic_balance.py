@@ -223,6 +223,17 @@ def test_a_longer_monodromy_extends_the_shorter_one_in_blocks(rom):
         product.multipliers(100)
 
 
+def test_a_monodromy_of_a_non_finite_orbit_is_not_stable(rom):
+    # An orbit with a NaN coefficient (a failed solve passed on) has no multipliers: NaN,
+    # and the point is not labelled stable (the product's rescaling must not turn the NaN
+    # into a zero product, which would read as decaying).
+    dt = rom.blocks(SPEED).dt
+    X = np.zeros((11, rom.n_modes))
+    X[1, 0] = np.nan
+    res = floquet.monodromy_stability(rom, SPEED, 2 * np.pi / (64 * dt), X)
+    assert np.isnan(res.max_abs) and not res.stable and np.all(np.isnan(res.multipliers))
+
+
 def hb_basis(H, theta):
     """The columns 1, cos k theta, sin k theta written out (independent of fourier.basis_at)."""
     return np.stack([np.ones(theta.size)] + [g(k * theta) for k in range(1, H + 1)
@@ -234,7 +245,7 @@ def test_monodromy_is_the_limit_of_hills_method(rom, fold_curve):
     # fold curve (H = 5), at the points where Hill's H_s = H + 1 is furthest off, the
     # monodromy with a tight phase bound (1e-8) lies within Hill's last step of
     # convergence (H_s = 15 to 21) of Hill's H_s = 21, and the default (bound 1e-5, error
-    # measured up to 15 times the bound) within 1.5e-4; Hill's H_s = 6 is off by up to 1.5e-3
+    # measured up to 15 times the bound) within 1.5e-4; Hill's H_s = 6 is off by up to 2.5e-3
     # there, so this test tells the two apart.
     X, f = fold_curve.coefficients, fold_curve.frequency_hz
     w = 2 * np.pi * f
@@ -468,7 +479,7 @@ def test_stepping_jumps_lie_within_one_step_of_the_folds(rom, fold_curve):
     # The grid starts at 12.1 Hz: from 12.0 to 12.1 Hz the upper branch itself falls by
     # 0.12 h per step, as steep as the jump of the phase-continuous stepping, whose 3-s runs
     # end mid-transition at 12.4 Hz (critical slowing down next to a fold) and so spread the
-    # jump over two steps (measured: 0.956, 1.024, 1.136 h at 12.3, 12.4, 12.5 Hz down).
+    # jump over two steps (measured: 0.956, 1.024, 1.136 h at 12.5, 12.4, 12.3 Hz down).
     step = 0.1
     f = np.round(np.arange(12.1, 12.81, step), 3)
     folds = np.array([fd for fd, _ in fold_curve.folds])
@@ -642,12 +653,15 @@ def test_a_failed_harmonic_check_keeps_the_curve(rom, monkeypatch):
     json.dumps(d, allow_nan=False)
 
 
-def test_a_harmonic_check_that_fails_at_the_peak_is_made_near_it(rom, monkeypatch):
+@pytest.mark.parametrize("f_start, f_stop", [(4.0, 14.0), (14.0, 4.0)])
+def test_a_harmonic_check_that_fails_at_the_peak_is_made_near_it(rom, monkeypatch, f_start,
+                                                                 f_stop):
     # The H + 2 solve at the peak is made to fail (injected): the check continues the H + 2
     # curve from below the peak through it, not over the whole range.  Its peak RMS is the
     # peak of the H + 2 curve continued over the whole range by itself, to within the
     # sampling of the two peaks: the largest RMS of the points of a curve lies within the
-    # RMS difference to its lower neighbour of the curve's own maximum.
+    # RMS difference to its lower neighbour of the curve's own maximum.  Up and down in
+    # frequency; the segment's steps are counted in the curve's.
     from aeroplate.analyses import continuation
     real_raise, real_continue = hb.curves._raise_harmonics, continuation.continue_branch
     segments = []
@@ -668,12 +682,15 @@ def test_a_harmonic_check_that_fails_at_the_peak_is_made_near_it(rom, monkeypatc
     monkeypatch.setattr(hb.curves, "_raise_harmonics", raise_but_not_at_the_peak)
     monkeypatch.setattr(continuation, "continue_branch", continue_and_keep)
     monkeypatch.setattr(hb.curves, "_check_by_curve", no_whole_curve)
-    c = hb.frequency_response_hb(rom, SPEED, 0.0, 4.0, 14.0, n_harmonics=5, stability=False)
+    c = hb.frequency_response_hb(rom, SPEED, 0.0, f_start, f_stop, n_harmonics=5,
+                                 stability=False)
     monkeypatch.undo()
-    c7 = hb.frequency_response_hb(rom, SPEED, 0.0, 4.0, 14.0, n_harmonics=7, stability=False)
+    c7 = hb.frequency_response_hb(rom, SPEED, 0.0, f_start, f_stop, n_harmonics=7,
+                                  stability=False)
     segment = segments[-1]  # the curve at H = 5 first, then the segment at H = 7
     assert segment.message == "stopped by the amplitude limit"
     assert len(segment.points) < len(c7.frequency_hz) / 2
+    assert c.steps == len(c.frequency_hz) - 1 + segment.steps
     h, xs, tip = rom.structure.thickness, hb.curves._coordinate_scale(rom), rom.tip_shape
     r_seg = np.array([hb.tip_statistics((p.x * xs).reshape(-1, rom.n_modes), tip)[1] / h
                       for p in segment.points])

@@ -292,15 +292,20 @@ def _chain(M: np.ndarray) -> tuple[np.ndarray, float]:
     The product is formed pairwise, log2(len(M)) rounds of batched products, each product
     rescaled to max |.| = 1 with its scale kept as a logarithm, so that it neither
     overflows nor underflows (the same product as one factor at a time, to round-off).
+    A product with a non-finite entry is all NaN (log_s NaN).
     """
     M = np.asarray(M, dtype=float)
+    if not np.all(np.isfinite(M)):
+        return np.full(M.shape[1:], np.nan), float("nan")
     logs = np.zeros(len(M))
     while len(M) > 1:
         odd = M[-1:] if len(M) % 2 else M[:0]
         odd_log = logs[-1:] if len(M) % 2 else logs[:0]
         Q = M[1:len(M) - len(odd):2] @ M[0:len(M) - len(odd):2]  # later @ earlier
         s = np.abs(Q).max(axis=(1, 2))
-        if not np.all(s > 0):
+        if not np.all(np.isfinite(s)):
+            return np.full(M.shape[1:], np.nan), float("nan")
+        if np.any(s == 0):
             return np.zeros(M.shape[1:]), 0.0
         Q /= s[:, None, None]
         logs = np.concatenate([logs[1:len(logs) - len(odd):2] + logs[0:len(logs) - len(odd):2]
@@ -317,15 +322,17 @@ class _Monodromy:
     longer product reuses the shorter one (its first N factors are the same maps), and
     the maps are formed in blocks of at most ``block`` steps."""
 
-    def __init__(self, system, parts, omega: float, X: np.ndarray, block: int = 2048):
+    def __init__(self, system, parts, omega: float, X: np.ndarray, block: int | None = None):
         self.args = (system, parts, float(omega), X)
-        self.block = int(block)
         d = parts[1].shape[0]
+        # a block's maps, and the copies the product makes of them, about 32 MB each
+        self.block = int(block) if block is not None else min(2048, max(16, 4_000_000 // d**2))
         self.P, self.log_s, self.N = np.eye(d), 0.0, 0
 
     def multipliers(self, N: int) -> np.ndarray:
         """Per-step growth factors mu = eig(Phi_N)^(1/N) (principal branch); N must not be
-        less than an earlier call's."""
+        less than an earlier call's.  All NaN when a map is not finite (an orbit with NaN
+        coefficients): such a point is then not labelled stable."""
         if N < self.N:
             raise ValueError(f"the product has {self.N} steps; cannot shorten it to {N}")
         while self.N < N:
@@ -333,6 +340,8 @@ class _Monodromy:
             Q, log_q = _chain(_step_maps(*self.args, stop, self.N))
             P = Q @ self.P
             s = float(np.abs(P).max())
+            if not np.isfinite(s):
+                return np.full(P.shape[0], np.nan, dtype=complex)
             if s == 0.0:
                 return np.zeros(P.shape[0], dtype=complex)
             self.P, self.log_s, self.N = P / s, self.log_s + log_q + np.log(s), stop

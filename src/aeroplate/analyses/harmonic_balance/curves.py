@@ -222,6 +222,7 @@ def frequency_responses_hb(system, conditions, f_start: float, f_stop: float,
     list, in the order of ``conditions``, of a PeriodicCurve or, for a curve that
     failed, the :class:`aeroplate.errors.AeroplateError` it raised (the others go on)
     """
+    import contextvars
     import threading
     from concurrent.futures import ThreadPoolExecutor
 
@@ -245,8 +246,10 @@ def frequency_responses_hb(system, conditions, f_start: float, f_stop: float,
             except AeroplateError as exc:
                 pending.append((None, exc, None))
                 continue
-            pending.append((job, branch, background.submit(_curve_stability, job, branch, stop)
-                            if job.stability else None))
+            # in a copy of this thread's context: the stability's stage line is reported
+            pending.append((job, branch, background.submit(
+                contextvars.copy_context().run, _curve_stability, job, branch, stop)
+                if job.stability else None))
         out = []
         for job, branch, future in pending:
             if isinstance(branch, AeroplateError):
@@ -418,6 +421,7 @@ def _curve_branch(job: _CurveJob) -> _CurveBranch:
     H = 5 if job.n_harmonics is None else int(job.n_harmonics)
     history = []
     whole = None  # (H, branch) of a curve that covered the range before H was raised
+    spent = [0]  # continuation steps of the harmonic checks near the peak
     curves: dict = {}  # H -> (H, branch, steps) of every curve continued
     while True:
         if H not in curves:
@@ -446,7 +450,8 @@ def _curve_branch(job: _CurveJob) -> _CurveBranch:
                 # with the whole H + 2 curve's (its continuation reaches the peak from the
                 # start)
                 with stage(f"harmonic check with H = {Hc + 2} near the peak"):
-                    checked = _check_by_segment(job, H, points, rms, ipk, Hc, pc, xs, tip)
+                    checked = _check_by_segment(job, H, points, rms, ipk, Hc, pc, xs, tip,
+                                                spent)
                 if checked is None:
                     checked = _check_by_curve(job, Hc, pc, xs, tip, curves)
                 if checked is None:
@@ -467,7 +472,7 @@ def _curve_branch(job: _CurveJob) -> _CurveBranch:
         if branch.completed:
             whole = (H, branch)
         H = Hc  # rerun the curve once with the converged H
-    steps = sum(k for _, _, k in curves.values())
+    steps = sum(k for _, _, k in curves.values()) + spent[0]
     converged = bool(verified and change < job.rms_tol and top < job.energy_tol)
     conv = HarmonicConvergence(H, float(freq[ipk]), float(change), float(top), job.rms_tol,
                                job.energy_tol, converged, tuple(history))
@@ -500,22 +505,23 @@ SEGMENT_SHARE = 0.8
 SEGMENT_STEPS = 300
 
 
-def _check_by_segment(job, curve_h: int, points, rms: np.ndarray, ipk: int, H: int, point,
-                      xs: float, tip: np.ndarray):
-    """The harmonic check of ``point`` (H harmonics, at the peak) against the curve with
-    H + 2 harmonics near the peak only.
+def _check_by_segment(job, curve_h: int, points, rms: np.ndarray, ipk: int, rung_h: int,
+                      point, xs: float, tip: np.ndarray, spent: list):
+    """The harmonic check of ``point`` (``rung_h`` harmonics, at the peak) against the curve
+    with rung_h + 2 harmonics near the peak only.
 
     That curve is started from the point of the ``curve_h`` curve (``points``, its tip
     RMS ``rms``, peak ``ipk``) where the RMS, walked back from the peak, first falls below
     SEGMENT_SHARE of the peak's (away from the fold at the tip, where the solve is
-    regular), at f_a, and continued past its own peak: until its RMS falls below
-    SEGMENT_SHARE of its largest so far, or its frequency passes the peak's f_p by
-    max(f_p - f_a, 0.5 Hz) (or f_stop), in at most SEGMENT_STEPS steps.  Returns
-    (rms_change of the largest RMS on the way against the RMS at ``point``, top-energy
-    fraction at ``point``, that largest point as a BranchPoint), or None when the peak is
-    the curve's first point or nothing lies below it, the start cannot be solved, the
-    continuation stops otherwise, or the largest RMS is the segment's first or last point
-    (no peak inside it)."""
+    regular), at f_a, and continued past its own peak, between the job's f_start and
+    f_stop: until its RMS falls below SEGMENT_SHARE of its largest so far, or its
+    frequency passes the peak's f_p by max(|f_p - f_a|, 0.5 Hz) (or reaches f_stop), in at
+    most SEGMENT_STEPS steps (or the job's max_steps if fewer).  Its steps are added to
+    ``spent[0]``.  Returns (rms_change of the largest RMS on the way against the RMS at
+    ``point``, top-energy fraction at ``point``, that largest point as a BranchPoint), or
+    None when the peak is the curve's first point or nothing lies below it, the start
+    cannot be solved, the continuation stops otherwise, or the largest RMS is the
+    segment's first point or its last (unless that one is f_stop): no peak inside it."""
     import dataclasses
 
     from ...errors import ConvergenceError
@@ -530,25 +536,30 @@ def _check_by_segment(job, curve_h: int, points, rms: np.ndarray, ipk: int, H: i
     sign = 1.0 if job.f_stop > job.f_start else -1.0
     f_end = f_p + sign * max(abs(f_p - f_a), 0.5)
     try:
-        x0, f0, t0 = _raise_harmonics(job, curve_h, points[i0], xs, to=H + 2)
+        x0, f0, t0 = _raise_harmonics(job, curve_h, points[i0], xs, to=rung_h + 2)
     except ConvergenceError:
         return None
-    problem = forced_problem(job.system, job.speed, job.alpha0_deg, job.gust, H + 2,
+    problem = forced_problem(job.system, job.speed, job.alpha0_deg, job.gust, rung_h + 2,
                              job.n_time)
-    state = {"top": 0.0, "f": f0}
+    state = {"top": 0.0, "f": f0, "ended": False}
 
-    def at(step, f, n_folds):  # the continuation reports f before it asks past_the_peak
+    def at(step, f, n_folds):  # the continuation reports f before it asks end_of_window
         state["f"] = f
 
-    def past_the_peak(y):
+    def end_of_window(y):
         r = tip_statistics((y * xs).reshape(-1, n), tip)[1]
         state["top"] = max(state["top"], r)
-        return r < SEGMENT_SHARE * state["top"] or (state["f"] - f_end) * sign > 0
+        state["ended"] = r < SEGMENT_SHARE * state["top"] or (state["f"] - f_end) * sign > 0
+        return state["ended"]
 
-    settings = dataclasses.replace(job.settings, max_steps=SEGMENT_STEPS)
+    settings = dataclasses.replace(job.settings,
+                                   max_steps=min(job.settings.max_steps, SEGMENT_STEPS))
     segment = continue_branch(_scaled_jacobian(problem, xs), x0 / xs, f0, job.f_stop,
-                              settings, direction=t0, x_limit=past_the_peak, progress=at)
-    if not (segment.completed or segment.message == "stopped by the amplitude limit"):
+                              settings, direction=t0, x_limit=end_of_window, progress=at,
+                              p_limits=(min(job.f_start, job.f_stop),
+                                        max(job.f_start, job.f_stop)))
+    spent[0] += segment.steps
+    if not (segment.completed or state["ended"]):
         return None
     rms2 = [tip_statistics((p.x * xs).reshape(-1, n), tip)[1] for p in segment.points]
     i2 = int(np.argmax(rms2))
