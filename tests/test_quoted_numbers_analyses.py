@@ -1022,3 +1022,36 @@ def test_hb_checks_against_the_march_hill_and_the_full_order(quotes, study, stud
            *jump(10.0, 1.5, f, "up", "restart"))
     quotes(HB, r"default continuous phase it leaves it at ([\d.]+)-([\d.]+) Hz\.",
            *jump(10.0, 1.5, f, "up"))
+
+
+def test_hb_monodromy_steps_on_the_f3_curves(quotes):
+    # harmonic-balance.md, "Monodromy (the default)": the steps N of the product with the
+    # phase bound 1e-5 (floquet.monodromy_steps), for the periods of F3's harmonic-balance
+    # curves (2 Hz to HB_STOP_HZ at 10, 20 and 30 m/s; dt = dx / U of the study
+    # configuration's lattice, what system.blocks(U).dt is).  Dirichlet's bound on N, the
+    # range of T / dt, and the median and largest N over a 0.01-Hz grid; pure arithmetic,
+    # no BLAS: the numbers are exact on every machine.
+    from aeroplate.aero.lattice import layout
+    from aeroplate.analyses import floquet
+    from aeroplate.studies.figures import HB_STOP_HZ
+
+    case, _ = study_case(aeroplate.Case.default())
+    dx = layout(case.geometry.planform_shape(), case.lattice).dx
+    speeds, tol = (10.0, 20.0, 30.0), 1e-5
+    spp = np.array([1.0 / (f * dx / U) for U in speeds
+                    for f in np.arange(2.0, HB_STOP_HZ + 1e-9, 0.01)])
+    got = [floquet.monodromy_steps(s, tol) for s in spp]
+    N = np.array([n for n, _ in got])
+    assert all(abs(d) / n <= tol for n, d in got)
+    bound = 2 * np.pi / (tol * (spp - 0.5)) + spp + 1  # Dirichlet: some p <= P meets tol
+    assert np.all(N <= bound)
+    m = quotes(HB, r"\|delta\| / N <= 1e-5 \(`floquet\.monodromy_steps`\)\. By Dirichlet's\n"
+                   r"approximation theorem that N is at most 2 pi / \(1e-5 \(T/dt - 1/2\)\) "
+                   r"\+ T/dt \+ 1 steps: at\nmost (\d+ \d+) on the F3 curves, whose periods "
+                   r"are (\d+)-(\d+) steps \((\d+)-(\d+) Hz at (\d+)-(\d+) m/s\)\. On a\n"
+                   r"0\.01-Hz grid of those frequencies at the three speeds the median N is "
+                   r"(\d+) and the largest\n(\d+ \d+)\. ",
+               None, spp.min(), spp.max(), 2.0, HB_STOP_HZ, speeds[0], speeds[-1],
+               np.median(N), None)
+    assert quotes.same(_grouped(m[1]), bound.max()), (m[1], bound.max())
+    assert quotes.same(_grouped(m[9]), N.max()), (m[9], N.max())

@@ -770,3 +770,15 @@ def test_kernel_dependent_steppings(kernel_runs, default_model, quotes):
     m = quotes(page, r"each kernel building its model \| at most (\de-\d+) "
                r"relative \(Haswell against SkylakeX\)", max(diffs))
     assert max(diffs) < 1e-8, diffs
+
+
+# ----------------------------------------------------------------------- architecture.md
+
+def test_architecture_counts_the_to_dict_methods(quotes):
+    # architecture.md, "One dictionary per result": the hand-written `to_dict` methods,
+    # counted as `def to_dict` definitions in the package's source
+    count = sum(len(re.findall(r"^\s*def to_dict\b", p.read_text(encoding="utf-8"), re.M))
+                for p in (ROOT / "src" / "aeroplate").rglob("*.py"))
+    m = quotes("architecture.md", r"The `to_dict` methods \((\d+) in `src/aeroplate`, nearly "
+                                  r"all\n  on results\)", count)
+    assert int(m[1]) == count, (m[1], count)  # a count: exact, not to one unit
