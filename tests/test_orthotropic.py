@@ -182,6 +182,20 @@ def test_orthotropic_case_reads_back_from_its_file():
     assert back == case
 
 
+def test_modes_of_an_orthotropic_case_print_its_moduli(tmp_path, capsys, _isolated_cache):
+    # `aeroplate modes` states the material it used: E1, E2, G12, nu12 and the axis for an
+    # orthotropic plate, not an isotropic E and the unused Poisson ratio.
+    from aeroplate.cli import main
+    mat = Material(youngs_modulus="orthotropic", E1=40e9, E2=10e9, G12=5e9, nu12=0.3,
+                   axis_1_deg=30.0, density=RHO)
+    path = tmp_path / "ortho.toml"
+    path.write_text(strip(mat, span_ratio=2.0, base=6).to_toml())
+    assert main(["--quiet", "modes", "--case", str(path)]) == 0
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    assert line.startswith("orthotropic: E1 = 40.0000 GPa, E2 = 10.0000 GPa, G12 = 5.0000 GPa,"
+                           " nu12 = 0.3, axis 1 at 30.0 deg, rho_m = 2700.0 kg/m^3"), line
+
+
 def test_root_load_inertia_follows_the_thickness_table():
     # The gust-envelope and turbulence root loads integrate rho_m h W_k over the plate:
     # with a table, h(x, y).  A uniform table gives the uniform plate's integrals (1e-12);

@@ -76,9 +76,14 @@ def modes(case: Optional[str] = CaseOption, json_out: bool = JsonOption,
     else:
         _table(title, ("mode", "f (Hz)", "f/f1"),
                [(str(k + 1), f"{fk:.3f}", f"{fk / f[0]:.3f}") for k, fk in enumerate(f)])
-    say(f"E = {data['youngs_modulus_pa'] / 1e9:.4f} GPa "
-        f"({'calibrated to f1' if data['youngs_modulus_calibrated'] else 'given'}), "
-        f"nu = {data['poisson_ratio']}, rho_m = {data['density_kg_m3']} kg/m^3; in-plane dofs "
+    m = c.material
+    stiffness = (f"orthotropic: E1 = {m.E1 / 1e9:.4f} GPa, E2 = {m.E2 / 1e9:.4f} GPa, "
+                 f"G12 = {m.G12 / 1e9:.4f} GPa, nu12 = {m.nu12}, axis 1 at {m.axis_1_deg} deg"
+                 if m.orthotropic else
+                 f"E = {data['youngs_modulus_pa'] / 1e9:.4f} GPa "
+                 f"({'calibrated to f1' if data['youngs_modulus_calibrated'] else 'given'}), "
+                 f"nu = {data['poisson_ratio']}")
+    say(f"{stiffness}, rho_m = {data['density_kg_m3']} kg/m^3; in-plane dofs "
         f"{data['n_inplane_dofs']}; first in-plane mode {data['inplane_frequencies_hz'][0]:.1f} Hz")
     if "convergence" in data:
         cv = data["convergence"]
