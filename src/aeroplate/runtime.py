@@ -33,7 +33,7 @@ import threading
 
 __all__ = ["BLAS_THREADS_VARIABLE", "BLAS_ENVIRONMENT", "blas_threads", "blas_limited",
            "blas_limit", "current_blas_threads", "configure_environment", "usable_cpus",
-           "defer_stop", "sigint_ignored", "stage", "reporting_stages"]
+           "defer_stop", "sigint_ignored", "stage", "reporting_stages", "STAGE_MIN_S"]
 
 #: The one setting that overrides the policy: a whole number of BLAS threads.
 BLAS_THREADS_VARIABLE = "AEROPLATE_BLAS_THREADS"
@@ -206,6 +206,11 @@ def sigint_ignored():
 # ----------------------------------------------------------------------------- stages
 
 _STAGE_REPORTER = contextvars.ContextVar("aeroplate_stage_reporter", default=None)
+
+
+#: stages shorter than this (s) are not told on a progress line (the command line's and
+#: reproduce's workers')
+STAGE_MIN_S = 0.2
 
 
 @contextlib.contextmanager

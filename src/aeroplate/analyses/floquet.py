@@ -299,18 +299,16 @@ def _chain(M: np.ndarray) -> tuple[np.ndarray, float]:
         return np.full(M.shape[1:], np.nan), float("nan")
     logs = np.zeros(len(M))
     while len(M) > 1:
-        odd = M[-1:] if len(M) % 2 else M[:0]
-        odd_log = logs[-1:] if len(M) % 2 else logs[:0]
-        Q = M[1:len(M) - len(odd):2] @ M[0:len(M) - len(odd):2]  # later @ earlier
+        m = len(M) - len(M) % 2  # the pairs; an odd last factor waits for the next round
+        Q = M[1:m:2] @ M[0:m:2]  # later @ earlier
         s = np.abs(Q).max(axis=(1, 2))
         if not np.all(np.isfinite(s)):
             return np.full(M.shape[1:], np.nan), float("nan")
         if np.any(s == 0):
             return np.zeros(M.shape[1:]), 0.0
         Q /= s[:, None, None]
-        logs = np.concatenate([logs[1:len(logs) - len(odd):2] + logs[0:len(logs) - len(odd):2]
-                               + np.log(s), odd_log])
-        M = np.concatenate([Q, odd])
+        logs = np.concatenate([logs[1:m:2] + logs[0:m:2] + np.log(s), logs[m:]])
+        M = np.concatenate([Q, M[m:]])
     s = float(np.abs(M[0]).max())
     if s == 0.0:
         return np.zeros(M.shape[1:]), 0.0

@@ -95,9 +95,6 @@ class Progress:
     Called as ``progress(i, n, label)`` before step i of n; silent with --quiet.
     """
 
-    #: stages of a model build shorter than this (s) are not listed
-    STAGE_MIN_S = 0.2
-
     def __init__(self, title: str):
         self.title = title
         self.bar = None
@@ -106,7 +103,8 @@ class Progress:
         self._stages = None
 
     def _stage(self, name: str, seconds: float) -> None:
-        if seconds >= self.STAGE_MIN_S:
+        from ..runtime import STAGE_MIN_S
+        if seconds >= STAGE_MIN_S:
             self.note(f"{name}: {seconds:.1f} s")
 
     def __enter__(self):

@@ -17,7 +17,7 @@ from scipy.optimize import minimize_scalar
 from ..case import Case
 from ..conventions import richardson
 from ..errors import CaseError
-from .modal import _PROVISIONAL_MODULUS, bending_modes, plate_mesh, plate_section
+from .modal import _PROVISIONAL_MODULUS, bending_modes, first_modulus, plate_mesh, plate_section
 from ..runtime import blas_limited
 
 
@@ -117,8 +117,7 @@ def frequency_convergence(case: Case, levels=(1, 2, 3), n_modes: int = 6) -> Fre
     if len(levels) < 3 or list(levels) != sorted(set(levels)):
         raise CaseError(f"levels must be three or more increasing mesh levels; got {levels}")
     mat = case.material
-    E0 = _PROVISIONAL_MODULUS if mat.calibrate else (
-        float(mat.E1) if mat.orthotropic else float(mat.youngs_modulus))
+    E0 = first_modulus(mat)
     rows, dofs = [], []
     for level in levels:
         c = replace(case, fe=replace(case.fe, mesh_level=level))

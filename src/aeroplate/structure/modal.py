@@ -303,6 +303,14 @@ def resolve_modulus(case: Case, first_frequency_hz: float, provisional: float) -
     return provisional * (mat.calibration_frequency_hz / first_frequency_hz) ** 2
 
 
+def first_modulus(material) -> float:
+    """The modulus the bending modes are first solved with (Pa): the provisional one of a
+    material to be calibrated, else the given E (E1 for an orthotropic material)."""
+    if material.calibrate:
+        return _PROVISIONAL_MODULUS
+    return float(material.E1) if material.orthotropic else float(material.youngs_modulus)
+
+
 @blas_limited
 def build_structure(case: Case, clamps: tuple[ClampSegment, ...] | None = None,
                     ) -> StructuralModel:
@@ -315,8 +323,7 @@ def build_structure(case: Case, clamps: tuple[ClampSegment, ...] | None = None,
     g, mat, md = case.geometry, case.material, case.modes
     with stage("mesh"):
         mesh, facets = plate_mesh(case, clamps)
-    E0 = _PROVISIONAL_MODULUS if mat.calibrate else (
-        float(mat.E1) if mat.orthotropic else float(mat.youngs_modulus))
+    E0 = first_modulus(mat)
     section = plate_section(case, E0)
     with stage(f"bending modes ({md.n_bending})"):
         lin, basis = bending_modes(mesh, facets, case.fe.element, E0, mat.poisson_ratio,

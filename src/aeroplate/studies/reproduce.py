@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from ..runtime import reporting_stages, sigint_ignored
+from ..runtime import STAGE_MIN_S, reporting_stages, sigint_ignored
 from .._locks import exclusive_lock
 from .._version import __version__
 from ..case import Case
@@ -151,10 +151,6 @@ def _write_figure(folder: Path, name: str, fig, settings: StudySettings) -> None
 
 _computing: list = []  # [(folder, names)] while a worker computes: left unfinished if
 # its parent dies (see _exit_with_parent)
-
-
-STAGE_MIN_S = 0.2
-"""A worker's stages shorter than this (s) are not told (as the command line's own)."""
 
 
 def _on_stderr(text: str) -> None:
