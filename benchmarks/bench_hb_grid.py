@@ -17,7 +17,9 @@ The models are built (and cached) before the timed runs.  The harmonic-balance r
 made without ``--quiet``: their stage lines on stderr ("continuation with H = 13: 3.8 s",
 "stability (monodromy) of 566 points: 1.9 s") give the split of their time, and the
 summary says, of the runs slower than the march, in how many the continuation at the
-final H alone takes longer than the whole march.
+final H alone takes longer than the whole march.  HB is compared only with a march that
+covered the range (exit 0): a march that stopped at F Hz (the default case's artifact, at
+3-31 Hz) did a fraction of the work, and its time is not that of a march over the range.
 """
 
 from __future__ import annotations
@@ -116,6 +118,24 @@ def _split(slow: list) -> str:
             (f"; {apart} timed out or failed, not split" if apart else ""))
 
 
+def _prebuild(name: str) -> None:
+    """Build (and cache) a case's model with a short run, so that no timed run includes
+    the cold build; a refused command (exit 2) or an internal error stops the benchmark."""
+    p = subprocess.run([AEROPLATE, "--quiet", "frequency-response", "--speed", "10",
+                        "--alpha0-deg", "0", "--frequencies", "4:5:1", "--method", "hb",
+                        "--json"] + ([] if CASES[name] is None else ["--case", str(CASES[name])]),
+                       capture_output=True, text=True, env=ENV)
+    if p.returncode not in (0, 1):
+        raise SystemExit(f"building the {name} case failed (exit {p.returncode}): "
+                         f"{p.stderr.strip()}")
+
+
+def covered(run: dict) -> bool:
+    """Whether a march covered the whole range (exit 0): only such a march's time is "the
+    time a march over the same range takes"; one that stopped at F Hz did less work."""
+    return run.get("exit") == 0
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="hb-grid.json")
@@ -125,10 +145,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     names = args.cases.split(",")
     for name in names:  # build (and cache) each model before the timed runs
-        subprocess.run([AEROPLATE, "--quiet", "frequency-response", "--speed", "10",
-                        "--frequencies", "4:5:1", "--method", "hb", "--json"] +
-                       ([] if CASES[name] is None else ["--case", str(CASES[name])]),
-                       capture_output=True, env=ENV)
+        _prebuild(name)
     unit = machine_unit_s()
     methods = ("hb",) if args.hb_only else ("hb", "march")
     rows = []
@@ -157,12 +174,22 @@ def main(argv=None):
                 f"total {sum(t):.0f} s")
         if "march" in mine[0]:
             tm = [r["march"]["wall_s"] for r in mine]
-            slow = [r for r in mine if r["hb"]["wall_s"] > r["march"]["wall_s"]]
-            line += (f"; march total {sum(tm):.0f} s, hb slower than the march in "
-                     f"{len(slow)}/{len(mine)}")
+            same = [r for r in mine if covered(r["march"])]
+            slow = [r for r in same if r["hb"]["wall_s"] > r["march"]["wall_s"]]
+            line += (f"; march total {sum(tm):.0f} s, covered the range in {len(same)}; "
+                     f"hb slower than a march over the same range in {len(slow)}/{len(same)}")
             print(line)
             line = "             " + _split(slow)
         print(line)
+    done = sum(r["hb"]["exit"] == 0 for r in rows)
+    stopped = sum(r["hb"]["exit"] == 1 for r in rows)
+    line = f"all          hb: {done}/{len(rows)} covered 2-40 Hz, {stopped} stopped (exit 1)"
+    if rows and "march" in rows[0]:
+        same = [r for r in rows if covered(r["march"])]
+        faster = sum(r["hb"]["wall_s"] <= r["march"]["wall_s"] for r in same)
+        line += (f"; of the {len(same)} runs whose march covered the range, hb as fast or "
+                 f"faster in {faster}; the march stopped short in {len(rows) - len(same)}")
+    print(line)
     Path(args.out).write_text(json.dumps({"rows": rows, "unit_s": unit,
                                           "unit_end_s": unit_end, "settings": settings()},
                                          indent=1))
