@@ -653,6 +653,37 @@ def test_a_failed_harmonic_check_keeps_the_curve(rom, monkeypatch):
     json.dumps(d, allow_nan=False)
 
 
+def test_a_curve_that_stopped_short_is_not_continued_again_to_check_it(rom, monkeypatch):
+    # A curve that stops short (here the step limit, a few steps before f_stop) whose
+    # harmonic check fails at the peak and near it is not continued again from its start
+    # with H + 2 over the range just to check it: it is kept, stopped, with its criterion
+    # "not verified" and the reason.  (The one that covered its range is checked against
+    # the whole H + 2 curve: test_a_failed_harmonic_check_keeps_the_curve.)
+    from aeroplate.analyses.continuation import ContinuationSettings
+
+    whole = hb.frequency_response_hb(rom, SPEED, 0.0, 11.8, 12.8, n_harmonics=5,
+                                     stability=False)
+    assert whole.completed
+    settings = ContinuationSettings(ds=0.1, ds_max=0.3, max_steps=whole.steps - 3,
+                                    max_folds=20)
+
+    def fail(*args, **kwargs):
+        raise ConvergenceError("injected")
+
+    def no_whole_curve(*args):
+        raise AssertionError("the whole H + 2 curve was continued")
+
+    monkeypatch.setattr(hb.curves, "_raise_harmonics", fail)
+    monkeypatch.setattr(hb.curves, "_check_by_segment", lambda *args: None)
+    monkeypatch.setattr(hb.curves, "_check_by_curve", no_whole_curve)
+    c = hb.frequency_response_hb(rom, SPEED, 0.0, 11.8, 12.8, stability=False,
+                                 settings=settings)
+    assert not c.completed and c.status == "stopped" and c.harmonics == 5
+    assert c.frequency_hz.size == whole.frequency_hz.size - 3
+    assert not c.harmonics_converged
+    assert any("not verified" in w and "H = 5 stopped short" in w for w in c.warnings)
+
+
 @pytest.mark.parametrize("f_start, f_stop", [(4.0, 14.0), (14.0, 4.0)])
 def test_a_harmonic_check_that_fails_at_the_peak_is_made_near_it(rom, monkeypatch, f_start,
                                                                  f_stop):

@@ -452,14 +452,19 @@ def _curve_branch(job: _CurveJob) -> _CurveBranch:
                 with stage(f"harmonic check with H = {Hc + 2} near the peak"):
                     checked = _check_by_segment(job, H, points, rms, ipk, Hc, pc, xs, tip,
                                                 spent)
-                if checked is None:
+                # the whole H + 2 curve only when the H curve covered the range: one that
+                # stopped short (the fold or step limit) is not continued again, from its
+                # start, at more harmonics merely to check it
+                if checked is None and branch.completed:
                     checked = _check_by_curve(job, Hc, pc, xs, tip, curves)
                 if checked is None:
                     verified = False
+                    where = ("near the peak or over the range" if branch.completed else
+                             f"near the peak (nor was it continued over the range: the "
+                             f"curve with H = {H} stopped short)")
                     notes.append(f"harmonic convergence not verified at {pc.p:.4g} Hz: the "
                                  f"solve with H = {Hc + 2} did not converge ({exc}), nor did "
-                                 f"the curve with H = {Hc + 2} near the peak or over the "
-                                 "range")
+                                 f"the curve with H = {Hc + 2} {where}")
                     break
                 change, top, p2 = checked
             history.append((Hc, change, top))
