@@ -61,6 +61,20 @@ def test_modes_with_a_case_file(tmp_path, capsys):
     assert len(data["frequencies_hz"]) == 4 and data["mesh_level"] == 1
 
 
+def test_modes_of_a_case_that_condenses_fully(tmp_path, capsys):
+    # No in-plane modes are solved under the full condensation: the JSON's
+    # inplane_frequencies_hz is empty and the summary line says why, instead of a first
+    # in-plane mode (docs/cli.md)
+    path = tmp_path / "c.toml"
+    path.write_text("[fe]\nmesh_level = 1\n[modes]\nn_bending = 4\ncondensation = \"full\"\n")
+    assert main(["modes", "--case", str(path), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["condensation"] == "full" and data["inplane_frequencies_hz"] == []
+    assert main(["modes", "--case", str(path)]) == 0
+    text = capsys.readouterr().out
+    assert "condensed fully (no in-plane modes solved)" in text and "first in-plane" not in text
+
+
 def test_bad_case_file_gives_a_clear_error(tmp_path, capsys):
     path = tmp_path / "bad.toml"
     path.write_text("[geometry]\nthicknes = 0.002\n")

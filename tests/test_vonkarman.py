@@ -110,3 +110,27 @@ def test_membrane_coefficients_scale_with_the_modulus(coarse):
     s2 = build_structure(case)
     np.testing.assert_allclose(s2.cubic_full.coefficients, 2 * coarse["s"].cubic_full.coefficients,
                                rtol=1e-6, atol=1e-6 * np.abs(s2.cubic_full.coefficients).max())
+
+
+def test_the_full_condensation_solves_no_inplane_modes_and_does_not_depend_on_them(coarse):
+    # A case that condenses fully needs the in-plane stiffness's factors alone: its build
+    # solves no in-plane modes (the reference work's condensation is not built), and its
+    # cubic stiffness is bit for bit the one a build that also solved them gives: f^T K^-1 f
+    # reads no mode.  The `modes` command says so; a comparison of the two condensations
+    # is refused, naming the field.
+    from aeroplate.errors import CaseError
+    from aeroplate.structure.statics import compare_condensations
+
+    case = dataclasses.replace(coarse["case"], modes=Modes(condensation="full"))
+    s, both = build_structure(case), coarse["s"]
+    assert s.condensation == "full" and both.condensation == "inplane-modes"
+    assert s.cubic_inplane_modes is None and s.inplane_frequencies_hz.shape == (0,)
+    assert s.cubic is s.cubic_full
+    assert s.cubic_full.coefficients.tobytes() == both.cubic_full.coefficients.tobytes()
+    assert s.cubic_full.jacobian_coefficients.tobytes() == \
+        both.cubic_full.jacobian_coefficients.tobytes()
+    back = type(s).from_arrays(s.to_arrays())  # the disk cache's round trip
+    assert back.cubic_inplane_modes is None
+    assert back.cubic_full.coefficients.tobytes() == s.cubic_full.coefficients.tobytes()
+    with pytest.raises(CaseError, match=r"modes\.condensation = 'full'"):
+        compare_condensations(s, case.geometry.sensors["tip"])

@@ -83,9 +83,11 @@ def modes(case: Optional[str] = CaseOption, json_out: bool = JsonOption,
                  f"E = {data['youngs_modulus_pa'] / 1e9:.4f} GPa "
                  f"({'calibrated to f1' if data['youngs_modulus_calibrated'] else 'given'}), "
                  f"nu = {data['poisson_ratio']}")
+    inplane = (f"first in-plane mode {data['inplane_frequencies_hz'][0]:.1f} Hz"
+               if data["inplane_frequencies_hz"] else
+               "condensed fully (no in-plane modes solved)")
     say(f"{stiffness}, rho_m = {data['density_kg_m3']} kg/m^3; in-plane dofs "
-        f"{data['n_inplane_dofs']}; first in-plane mode "
-        f"{data['inplane_frequencies_hz'][0]:.1f} Hz")
+        f"{data['n_inplane_dofs']}; {inplane}")
     if "convergence" in data:
         cv = data["convergence"]
         say(f"mesh levels {cv['levels']}: extrapolated "

@@ -195,10 +195,13 @@ class StructuralModel(ModalDynamics):
     modes : (n_bending_dofs, n_bending) mass-normalized bending dof vectors
     mode_integrals : (n_bending,) int W_k dA (m^3 kg^-0.5): the modal load of a unit
         uniform pressure
-    inplane_omega : (n_inplane,) rad/s, in-plane vibration modes
+    inplane_omega : (n_inplane,) rad/s, in-plane vibration modes (none, shape (0,), under
+        the full condensation, which does not use them)
     n_bending_dofs : int, bending degrees of freedom of the mesh
     n_inplane_dofs : int, in-plane degrees of freedom
-    cubic_inplane_modes, cubic_full : the two condensations (docs/model.md section 2.2)
+    cubic_inplane_modes, cubic_full : the two condensations (docs/model.md section 2.2);
+        ``cubic_inplane_modes`` is None when the case condenses fully (its in-plane modes
+        are not solved)
     condensation : the one the case selects
     zeta_1 : the first mode's damping ratio (docs/model.md section 2.3)
     damping_rule : how the other modes' damping follows from it
@@ -219,7 +222,7 @@ class StructuralModel(ModalDynamics):
     inplane_omega: np.ndarray
     n_bending_dofs: int
     n_inplane_dofs: int
-    cubic_inplane_modes: vonkarman.CubicStiffness
+    cubic_inplane_modes: vonkarman.CubicStiffness | None
     cubic_full: vonkarman.CubicStiffness
     condensation: str
     zeta_1: float
@@ -265,6 +268,8 @@ class StructuralModel(ModalDynamics):
                "inplane_omega": self.inplane_omega}
         for name, cs in (("cubic_inplane_modes", self.cubic_inplane_modes),
                          ("cubic_full", self.cubic_full)):
+            if cs is None:
+                continue
             out[f"{name}.coefficients"] = cs.coefficients
             out[f"{name}.jacobian"] = cs.jacobian_coefficients
             out[f"{name}.n_inplane"] = np.array(cs.n_inplane_modes)
@@ -275,7 +280,9 @@ class StructuralModel(ModalDynamics):
         meta = json.loads(str(a["meta"]))
         n = a["omega"].size
 
-        def cubic(name: str, condensation: str) -> vonkarman.CubicStiffness:
+        def cubic(name: str, condensation: str) -> vonkarman.CubicStiffness | None:
+            if f"{name}.coefficients" not in a:
+                return None
             return vonkarman.CubicStiffness(
                 _readonly(vonkarman.monomial_index(n, 3)), _readonly(a[f"{name}.coefficients"]),
                 _readonly(vonkarman.monomial_index(n, 2)), _readonly(a[f"{name}.jacobian"]),
@@ -333,32 +340,44 @@ def build_structure(case: Case, clamps: tuple[ClampSegment, ...] | None = None,
     if section is not None:  # the calibrated modulus scales the whole matrix
         section = PlateSection(section.voigt * (E / E0), section.thickness, section.density)
 
-    with stage(f"in-plane modes ({md.n_inplane})"):
+    # the full condensation needs the in-plane stiffness's factors alone: the in-plane modes
+    # belong to the other (the reference work's), solved only when the case selects it
+    modal_condensation = md.condensation != "full"
+    label = f"in-plane modes ({md.n_inplane})" if modal_condensation else \
+        "in-plane stiffness (full condensation: no in-plane modes)"
+    with stage(label):
         ubasis = fe.inplane_basis(mesh, like=basis)
         if section is None:
             Ku = fe.membrane_stiffness(ubasis, E, mat.poisson_ratio, g.thickness)
-            Mu = fe.mass(ubasis, mat.density * g.thickness)
         else:
             Ku = fe.membrane_stiffness_voigt(ubasis, section.voigt, section.thickness)
-            Mu = fe.mass(ubasis, section.mass_per_area)
+        Mu = None if not modal_condensation else fe.mass(
+            ubasis, mat.density * g.thickness if section is None else section.mass_per_area)
         ufree = fe.free_dofs(ubasis.N, fe.inplane_fixed_dofs(ubasis, facets))
-        if md.n_inplane >= ufree.size - 1:
+        if modal_condensation and md.n_inplane >= ufree.size - 1:
             raise CaseError(f"modes.n_inplane must be below the {ufree.size - 1} free in-plane "
                             f"dofs of this mesh; got {md.n_inplane}")
         ulu = fe.factorize(Ku, ufree)
-        uomega, umodes = fe.generalized_modes(Ku, Mu, ufree, md.n_inplane, stiffness_factor=ulu)
+        uomega, umodes = (fe.generalized_modes(Ku, Mu, ufree, md.n_inplane, stiffness_factor=ulu)
+                          if modal_condensation else (np.zeros(0), None))
+        # what the condensation reads of the bending basis, taken before the basis and the
+        # in-plane matrices are let go: the peak memory of a cold build is in the next stage
+        slopes = vonkarman.slope_fields(basis, lin.modes)
+        integrals = fe.unit_load(basis) @ lin.modes
+        n_bending_dofs = int(basis.N)
+        del Ku, Mu, basis
 
     with stage("von Karman coefficients and condensation"):
         voigt = fe.plane_stress_voigt(E, mat.poisson_ratio) if section is None else \
             section.voigt
         h = g.thickness if section is None else section.at(
             np.asarray(ubasis.global_coordinates()))  # h at the in-plane quadrature points
-        pairs, c, S, f = vonkarman.membrane_pair_terms(
-            ubasis, vonkarman.slope_fields(basis, lin.modes), voigt, h)
+        pairs, c, S, f = vonkarman.membrane_pair_terms(ubasis, slopes, voigt, h)
+        del slopes
         n = md.n_bending
-        integrals = fe.unit_load(basis) @ lin.modes
-        cubic_modal = vonkarman.cubic_stiffness(S - vonkarman.condense_modal(umodes, uomega, f),
-                                                pairs, c, n, "inplane-modes", md.n_inplane)
+        cubic_modal = vonkarman.cubic_stiffness(
+            S - vonkarman.condense_modal(umodes, uomega, f), pairs, c, n, "inplane-modes",
+            md.n_inplane) if modal_condensation else None
         cubic_full = vonkarman.cubic_stiffness(S - vonkarman.condense_full(ulu, ufree, f),
                                                pairs, c, n, "full", 0)
     return StructuralModel(
@@ -368,7 +387,7 @@ def build_structure(case: Case, clamps: tuple[ClampSegment, ...] | None = None,
         density=mat.density, thickness=g.thickness, omega=_readonly(omega),
         modes=_readonly(lin.modes), mode_integrals=_readonly(integrals),
         inplane_omega=_readonly(uomega),
-        n_bending_dofs=int(basis.N), n_inplane_dofs=int(ubasis.N),
+        n_bending_dofs=n_bending_dofs, n_inplane_dofs=int(ubasis.N),
         cubic_inplane_modes=cubic_modal, cubic_full=cubic_full,
         condensation=md.condensation, zeta_1=case.damping.zeta_1,
         damping_rule=case.damping.rule, calibrated=mat.calibrate,

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConvergenceError
+from ..errors import CaseError, ConvergenceError
 from .vonkarman import CubicStiffness
 
 
@@ -150,6 +150,10 @@ def compare_condensations(structure, tip_point, linear_tip_over_thickness=(0.5, 
     ``structure`` is a :class:`~aeroplate.structure.StructuralModel`; ``tip_point`` the
     (x, y) sensor (m) where deflections are measured.
     """
+    if structure.cubic_inplane_modes is None:
+        raise CaseError("compare_condensations needs the condensation through in-plane modes "
+                        "too; the structure was built with modes.condensation = 'full', which "
+                        "solves none (build it with modes.condensation = 'inplane-modes')")
     h = structure.thickness
     tip = structure.shapes(np.asarray(tip_point, dtype=float)).value[0]
     unit = structure.mode_integrals  # modal load of a unit pressure
