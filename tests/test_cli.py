@@ -548,6 +548,26 @@ def test_harmonic_balance_shows_its_progress_and_takes_its_options(default_model
     assert "25/2000 H = 5: " in err and " Hz, " in err
 
 
+def test_harmonic_balance_without_its_stability(default_model, capsys):
+    # --stability-method none: the same curve (the stability does not steer the
+    # continuation), with every point's verdict and the method null rather than a label
+    # that was never computed; an unknown method is refused naming the three.
+    argv = ["frequency-response", "--speed", "20", "--alpha0-deg", "0", "--frequencies",
+            "10:14:1", "--method", "hb", "--case", STUDY, "--harmonics", "5", "--json"]
+    assert main(argv) == 0
+    labelled = json.loads(capsys.readouterr().out)
+    assert main([*argv, "--stability-method", "none"]) == 0
+    bare = json.loads(capsys.readouterr().out)
+    assert [p["frequency_hz"] for p in bare["points"]] == \
+        [p["frequency_hz"] for p in labelled["points"]]
+    assert {p["stable"] for p in labelled["points"]} <= {True, False}
+    assert all(p["stable"] is None for p in bare["points"])
+    assert labelled["stability_method"] == "monodromy" and bare["stability_method"] is None
+    assert main([*argv, "--stability-method", "eigen"]) == 2
+    err = capsys.readouterr().err
+    assert "--stability-method" in err and "'none'" in err and "eigen" in err
+
+
 @pytest.mark.parametrize("option, value", [("--harmonics", "0"), ("--max-steps", "0"),
                                            ("--max-folds", "-1"), ("--step", "0"),
                                            ("--max-harmonics", "99")])

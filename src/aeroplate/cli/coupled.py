@@ -28,7 +28,8 @@ from .common import (_aero, AeroOption, _warn, AlphaOption, app, _case, CaseOpti
 
 StabilityMethodOption = typer.Option(
     None, "--stability-method", help="hb: monodromy (default: the product of the step "
-    "Jacobians over whole periods) | hill (Hill's method at H + 1 harmonics)")
+    "Jacobians over whole periods) | hill (Hill's method at H + 1 harmonics) | none (the "
+    "curve alone: every point's stable is null)")
 
 
 def _stability_method(value, method: str) -> str:
@@ -40,9 +41,17 @@ def _stability_method(value, method: str) -> str:
     if method != "hb":
         raise InputError("--stability-method applies to --method hb; the march's runs are "
                          "their own verdict")
-    if value not in ("monodromy", "hill"):
-        raise InputError(f"--stability-method must be 'monodromy' or 'hill'; got {value!r}")
+    if value not in ("monodromy", "hill", "none"):
+        raise InputError(f"--stability-method must be 'monodromy', 'hill' or 'none'; got "
+                         f"{value!r}")
     return value
+
+
+def _stability(kind: str, stability_method: str) -> dict:
+    """The harmonic-balance stability arguments: computed for the ROM unless 'none'."""
+    if stability_method == "none":
+        return {"stability": False}
+    return {"stability": kind == "rom", "stability_method": stability_method}
 
 
 @app.command()
@@ -289,7 +298,7 @@ def lco_map_cmd(alpha0_deg: float = AlphaOption,
             system = _model(c, progress).system(kind)
             progress.note("LCO branch by harmonic balance from the flutter onset")
             branch = lco_branch_hb(system, a, float(U[-1]), speed_start=float(U[0]),
-                                   stability=kind == "rom", stability_method=stability_method)
+                                   **_stability(kind, stability_method))
         data = branch.to_dict()
         _write(out, lambda p: _netcdf(p, branch.to_xarray()), data, "out")
         _write(plot, lambda p: plot_lco_branch(branch, p), data, "plot")
@@ -639,10 +648,10 @@ def frequency_response_cmd(
             system = _model(c, progress).system(kind)
             progress.note("harmonic balance with pseudo-arclength continuation")
             curve = frequency_response_hb(system, U, a, float(f[0]), float(f[-1]),
-                                          amplitude_deg=amp, stability=kind == "rom",
-                                          n_harmonics=H, max_harmonics=max(max_h, H or 0),
+                                          amplitude_deg=amp, n_harmonics=H,
+                                          max_harmonics=max(max_h, H or 0),
                                           settings=settings, progress=progress,
-                                          stability_method=stability_method)
+                                          **_stability(kind, stability_method))
         data = curve.to_dict()
         _warn(data, c)
         _write(out, lambda p: _netcdf(p, curve.to_xarray()), data, "out")
