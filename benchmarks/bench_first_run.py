@@ -23,6 +23,10 @@ from __future__ import annotations
 import argparse
 import json
 import os
+
+# the runs' thread setting for the machine unit measured in this process too (before numpy)
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_name] = "1"
 import statistics
 import subprocess
 import sys
@@ -44,14 +48,15 @@ def run(argv: list[str], cache: str) -> tuple[float, float]:
     """(wall s, peak resident memory MB) of one ``aeroplate`` process."""
     env = {**os.environ, "AEROPLATE_CACHE_DIR": cache, "OPENBLAS_NUM_THREADS": "1",
            "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    t0 = time.perf_counter()
-    p = subprocess.Popen([AEROPLATE, *argv], stdout=subprocess.DEVNULL,
-                         stderr=subprocess.PIPE, env=env)
-    _, status, usage = os.wait4(p.pid, 0)
-    wall = time.perf_counter() - t0
-    err = p.stderr.read().decode()
-    p.stderr.close()
-    code = os.waitstatus_to_exitcode(status)
+    with tempfile.TemporaryFile() as err_file:  # a file: a pipe could fill and block
+        t0 = time.perf_counter()
+        p = subprocess.Popen([AEROPLATE, *argv], stdout=subprocess.DEVNULL, stderr=err_file,
+                             env=env)
+        _, status, usage = os.wait4(p.pid, 0)
+        wall = time.perf_counter() - t0
+        code = p.returncode = os.waitstatus_to_exitcode(status)
+        err_file.seek(0)
+        err = err_file.read().decode(errors="replace")
     if code != 0:
         raise SystemExit(f"aeroplate {' '.join(argv)} exited {code}: {err.strip()}")
     return wall, usage.ru_maxrss / 1024.0  # Linux: kilobytes

@@ -143,6 +143,7 @@ def main(argv=None):
     ap.add_argument("--hb-only", action="store_true")
     ap.add_argument("--cases", default=",".join(CASES))
     args = ap.parse_args(argv)
+    os.environ.update(ENV)  # the machine unit, measured in this process, on the runs' thread
     names = args.cases.split(",")
     for name in names:  # build (and cache) each model before the timed runs
         _prebuild(name)
@@ -187,8 +188,10 @@ def main(argv=None):
     if rows and "march" in rows[0]:
         same = [r for r in rows if covered(r["march"])]
         faster = sum(r["hb"]["wall_s"] <= r["march"]["wall_s"] for r in same)
+        short = sum(r["march"].get("exit") == 1 for r in rows)
         line += (f"; of the {len(same)} runs whose march covered the range, hb as fast or "
-                 f"faster in {faster}; the march stopped short in {len(rows) - len(same)}")
+                 f"faster in {faster}; the march stopped short (exit 1) in {short}, other "
+                 f"{len(rows) - len(same) - short}")
     print(line)
     Path(args.out).write_text(json.dumps({"rows": rows, "unit_s": unit,
                                           "unit_end_s": unit_end, "settings": settings()},

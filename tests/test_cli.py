@@ -566,6 +566,13 @@ def test_harmonic_balance_without_its_stability(default_model, capsys):
     assert main([*argv, "--stability-method", "eigen"]) == 2
     err = capsys.readouterr().err
     assert "--stability-method" in err and "'none'" in err and "eigen" in err
+    # the LCO branch likewise: from its onset in 36-40 m/s, without verdicts
+    assert main(["--quiet", "lco-map", "--alpha0-deg", "0", "--speeds", "36:40:1", "--method",
+                 "hb", "--case", STUDY, "--stability-method", "none", "--json"]) == 0
+    branch = json.loads(capsys.readouterr().out)
+    assert 36.0 < branch["onset_speed_m_s"] < 40.0 and branch["points"]
+    assert branch["stability_method"] is None
+    assert all(p["stable"] is None for p in branch["points"])
 
 
 @pytest.mark.parametrize("option, value", [("--harmonics", "0"), ("--max-steps", "0"),

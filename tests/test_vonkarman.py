@@ -131,6 +131,13 @@ def test_the_full_condensation_solves_no_inplane_modes_and_does_not_depend_on_th
         both.cubic_full.jacobian_coefficients.tobytes()
     back = type(s).from_arrays(s.to_arrays())  # the disk cache's round trip
     assert back.cubic_inplane_modes is None
+    # only a full entry may lack the in-plane-modes cubic: any other gap is a damaged
+    # entry (KeyError, which load_or_build answers by building again)
+    for entry, name in ((both.to_arrays(), "cubic_inplane_modes"),
+                        (s.to_arrays(), "cubic_full")):
+        damaged = {k: v for k, v in entry.items() if not k.startswith(name + ".")}
+        with pytest.raises(KeyError):
+            type(s).from_arrays(damaged)
     assert back.cubic_full.coefficients.tobytes() == s.cubic_full.coefficients.tobytes()
     with pytest.raises(CaseError, match=r"modes\.condensation = 'full'"):
         compare_condensations(s, case.geometry.sensors["tip"])

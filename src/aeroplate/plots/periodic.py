@@ -40,8 +40,10 @@ def plot_periodic_curve(curve, path: str | Path) -> Path:
     draw_periodic_curve(ax, curve)
     ax.set_xlabel(axis_label("gust_frequency"))
     ax.set_ylabel(axis_label("rms_deflection_over_thickness"))
+    key = "dashed unstable, x folds" if curve.stability_computed else \
+        "stability not computed, x folds"
     ax.set_title(f"HB, H = {curve.harmonics}: U = {curve.speed:g} m/s, alpha0 = "
-                 f"{curve.alpha0_deg:g} deg (dashed unstable, x folds)", fontsize=10)
+                 f"{curve.alpha0_deg:g} deg ({key})", fontsize=10)
     return finish(fig, path)
 
 
@@ -57,5 +59,6 @@ def plot_lco_branch(branch, path: str | Path) -> Path:
     a1.set_ylabel(axis_label("lco_rms_over_thickness"))
     a2.set_xlabel(axis_label("speed", short="U"))
     a2.set_ylabel(axis_label("lco_frequency"))
-    fig.suptitle(f"LCO branch from the onset at {branch.onset_speed:.2f} m/s (dashed: unstable)")
+    key = "dashed: unstable" if branch.stability_computed else "stability not computed"
+    fig.suptitle(f"LCO branch from the onset at {branch.onset_speed:.2f} m/s ({key})")
     return finish(fig, path)

@@ -232,7 +232,8 @@ class StructuralModel(ModalDynamics):
 
     @property
     def inplane_frequencies_hz(self) -> np.ndarray:
-        """(n_inplane,) natural frequencies of the in-plane modes, Hz."""
+        """(n_inplane,) natural frequencies of the in-plane modes, Hz ((0,) under the full
+        condensation, which solves none)."""
         return self.inplane_omega / (2 * np.pi)
 
     @property
@@ -281,7 +282,10 @@ class StructuralModel(ModalDynamics):
         n = a["omega"].size
 
         def cubic(name: str, condensation: str) -> vonkarman.CubicStiffness | None:
-            if f"{name}.coefficients" not in a:
+            # only a full-condensation entry lacks the in-plane-modes cubic; any other gap
+            # is a damaged entry (KeyError: load_or_build rebuilds it)
+            if f"{name}.coefficients" not in a and name == "cubic_inplane_modes" and \
+                    meta["condensation"] == "full":
                 return None
             return vonkarman.CubicStiffness(
                 _readonly(vonkarman.monomial_index(n, 3)), _readonly(a[f"{name}.coefficients"]),

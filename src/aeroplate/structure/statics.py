@@ -150,7 +150,7 @@ def compare_condensations(structure, tip_point, linear_tip_over_thickness=(0.5, 
     ``structure`` is a :class:`~aeroplate.structure.StructuralModel`; ``tip_point`` the
     (x, y) sensor (m) where deflections are measured.
     """
-    if structure.cubic_inplane_modes is None:
+    if getattr(structure, "cubic_inplane_modes", None) is None:
         raise CaseError("compare_condensations needs the condensation through in-plane modes "
                         "too; the structure was built with modes.condensation = 'full', which "
                         "solves none (build it with modes.condensation = 'inplane-modes')")

@@ -452,10 +452,11 @@ def _curve_branch(job: _CurveJob) -> _CurveBranch:
                 with stage(f"harmonic check with H = {Hc + 2} near the peak"):
                     checked = _check_by_segment(job, H, points, rms, ipk, Hc, pc, xs, tip,
                                                 spent)
-                # the whole H + 2 curve only when the H curve covered the range: one that
-                # stopped short (the fold or step limit) is not continued again, from its
-                # start, at more harmonics merely to check it
-                if checked is None and branch.completed:
+                # the whole H + 2 curve only when the H curve covered the range (or the
+                # H + 2 curve is at hand): one that stopped short (the fold or step limit)
+                # is not continued again from its start at more harmonics, which could
+                # also have given a curve at H + 2 that covers the range
+                if checked is None and (branch.completed or Hc + 2 in curves):
                     checked = _check_by_curve(job, Hc, pc, xs, tip, curves)
                 if checked is None:
                     verified = False
