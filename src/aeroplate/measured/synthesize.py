@@ -193,7 +193,7 @@ def synthesize_campaign(out_dir, quick: bool = False, case=None, seed: int = SEE
     Parameters
     ----------
     out_dir : folder to write (created); series go to ``out_dir/series``
-    quick : a small campaign (15 runs, one 3-period sweep) for tests and smoke runs
+    quick : a small campaign (15 runs, one 4-period sweep) for tests and smoke runs
     case : the generating model: an :class:`aeroplate.Case`, a built model, or None for
         :func:`truth_case` (converged condensation, study lattice and ROM)
     seed : random seed of phases, frequency errors and noise
