@@ -355,8 +355,8 @@ def build_structure(case: Case, clamps: tuple[ClampSegment, ...] | None = None,
             Ku = fe.membrane_stiffness(ubasis, E, mat.poisson_ratio, g.thickness)
         else:
             Ku = fe.membrane_stiffness_voigt(ubasis, section.voigt, section.thickness)
-        Mu = None if not modal_condensation else fe.mass(
-            ubasis, mat.density * g.thickness if section is None else section.mass_per_area)
+        Mu = fe.mass(ubasis, mat.density * g.thickness if section is None else
+                     section.mass_per_area) if modal_condensation else None
         ufree = fe.free_dofs(ubasis.N, fe.inplane_fixed_dofs(ubasis, facets))
         if modal_condensation and md.n_inplane >= ufree.size - 1:
             raise CaseError(f"modes.n_inplane must be below the {ufree.size - 1} free in-plane "

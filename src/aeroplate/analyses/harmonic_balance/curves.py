@@ -456,11 +456,12 @@ def _curve_branch(job: _CurveJob) -> _CurveBranch:
                 # H + 2 curve is at hand): one that stopped short (the fold or step limit)
                 # is not continued again from its start at more harmonics, which could
                 # also have given a curve at H + 2 that covers the range
-                if checked is None and (branch.completed or Hc + 2 in curves):
+                whole_curve = branch.completed or Hc + 2 in curves
+                if checked is None and whole_curve:
                     checked = _check_by_curve(job, Hc, pc, xs, tip, curves)
                 if checked is None:
                     verified = False
-                    where = ("near the peak or over the range" if branch.completed else
+                    where = ("near the peak or over the range" if whole_curve else
                              f"near the peak (nor was it continued over the range: the "
                              f"curve with H = {H} stopped short)")
                     notes.append(f"harmonic convergence not verified at {pc.p:.4g} Hz: the "
