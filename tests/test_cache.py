@@ -99,3 +99,100 @@ def test_a_partial_read_of_an_entry_misses_when_a_field_is_absent(monkeypatch, t
     cache.store("probe", "key", {"a": np.arange(3.0), "b": np.ones(2)})
     assert list(cache.load("probe", "key", fields=("b",))) == ["b"]
     assert cache.load("probe", "key", fields=("b", "c")) is None
+
+
+def _entries_of_three_codes(cache, monkeypatch, tmp_path):
+    """A cache folder holding an entry of this code, one of other sources, one written
+    before entries named their code, and a killed run's temporary file (two hours old)
+    beside a running writer's (new)."""
+    import os
+    import time
+    monkeypatch.setenv("AEROPLATE_CACHE_DIR", str(tmp_path))
+    cache.store("probe", "this", {"a": np.arange(3.0)})
+    real = cache.source_fingerprint
+    monkeypatch.setattr(cache, "source_fingerprint", lambda: "other-code")
+    cache.store("probe", "other", {"a": np.arange(4.0)})
+    monkeypatch.setattr(cache, "source_fingerprint", real)
+    np.savez(tmp_path / "probe-unstamped.npz", a=np.arange(5.0))  # no code named in it
+    old = tmp_path / ".probe-x.abc.tmp.npz"
+    old.write_bytes(b"x" * 10)
+    two_hours_ago = time.time() - 7200
+    os.utime(old, (two_hours_ago, two_hours_ago))
+    (tmp_path / ".probe-y.def.tmp.npz").write_bytes(b"y" * 10)
+    return old
+
+
+def test_the_cache_tells_the_entries_this_code_reads_from_stale_ones(monkeypatch, tmp_path):
+    # Every change of the sources starts a new set of entries (the fingerprint is in their
+    # key), so the old ones would stay on the disk for ever: the package must say which
+    # entries it still reads, so that the others can be removed.
+    from aeroplate import cache
+    _entries_of_three_codes(cache, monkeypatch, tmp_path)
+    c = cache.contents()
+    assert (c.current_entries, c.stale_entries, c.leftover_files) == (1, 2, 1)
+    this = tmp_path / f"{cache.entry_key('probe', 'this')}.npz"
+    assert c.current_bytes == this.stat().st_size
+    assert cache.written_by(this) == cache.code_stamp()
+    assert c.bytes == sum(p.stat().st_size for p in tmp_path.iterdir()) - 10  # not the new tmp
+
+
+def test_clearing_stale_entries_keeps_what_this_code_reads(monkeypatch, tmp_path):
+    from aeroplate import cache
+    old = _entries_of_three_codes(cache, monkeypatch, tmp_path)
+    removed, kept = cache.clear(stale_only=True)
+    assert (removed.stale_entries, removed.leftover_files, removed.current_entries) == (2, 1, 0)
+    assert (kept.current_entries, kept.stale_entries) == (1, 0)
+    assert not old.exists() and (tmp_path / ".probe-y.def.tmp.npz").exists()
+    np.testing.assert_array_equal(cache.load("probe", "this")["a"], np.arange(3.0))
+    removed, kept = cache.clear()
+    assert removed.current_entries == 1 and kept.entries == 0
+    assert cache.load("probe", "this") is None
+
+
+def test_storing_beside_many_stale_bytes_says_how_to_remove_them(monkeypatch, tmp_path):
+    import warnings
+
+    from aeroplate import cache
+    _entries_of_three_codes(cache, monkeypatch, tmp_path)
+    monkeypatch.setattr(cache, "STALE_HINT_BYTES", 1)
+    monkeypatch.setattr(cache, "_HINTED", set())
+    monkeypatch.setattr(cache, "_WARNED", set())
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        cache.store("probe", "again", {"a": np.ones(2)})
+        cache.store("probe", "once-more", {"a": np.ones(3)})  # one hint per process
+    hints = [str(w.message) for w in caught if "never reads" in str(w.message)]
+    assert len(hints) == 1 and "aeroplate cache clear --stale" in hints[0]
+
+
+def test_cache_commands(monkeypatch, tmp_path, capsys):
+    import json
+
+    from aeroplate import cache
+    from aeroplate.cli import main
+    _entries_of_three_codes(cache, monkeypatch, tmp_path)
+    assert main(["cache", "info", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert (info["directory"], info["current_entries"], info["stale_entries"]) == (
+        str(tmp_path), 1, 2)
+    assert main(["cache", "clear", "--stale", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert (out["removed_entries"], out["remaining_entries"]) == (3, 1)
+    assert main(["cache", "info"]) == 0
+    assert "read by this version: 1" in capsys.readouterr().out
+
+
+def test_a_cache_file_that_cannot_be_removed_exits_74(monkeypatch, tmp_path, capsys):
+    from pathlib import Path
+
+    from aeroplate import cache
+    from aeroplate.cli import main
+    _entries_of_three_codes(cache, monkeypatch, tmp_path)
+
+    def refuse(self, missing_ok=False):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(Path, "unlink", refuse)
+    assert main(["cache", "clear", "--json"]) == 74
+    captured = capsys.readouterr()
+    assert captured.out == "" and "cannot remove" in captured.err and str(tmp_path) in captured.err

@@ -7,6 +7,10 @@ the same version number, is never read: a model from the cache is the model this
 code builds, bit for bit).  The directory is ``$AEROPLATE_CACHE_DIR`` if set, else
 ``$XDG_CACHE_HOME/aeroplate`` or ``~/.cache/aeroplate``.  Setting
 ``AEROPLATE_CACHE_DIR=off`` disables the cache.
+
+Each entry also names the code that wrote it (:func:`code_stamp`), so that the entries
+other versions or sources left behind, which this code never reads, can be told apart
+and removed (:func:`contents`, :func:`clear`; ``aeroplate cache info`` and ``clear``).
 """
 
 from __future__ import annotations
@@ -14,6 +18,8 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
+import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -54,7 +60,14 @@ def entry_key(kind: str, key: str) -> str:
 
 #: Members of an entry that are not arrays of the model: the checksums of the others.
 CHECK_NAMES, CHECK_DIGESTS = "__fields__", "__digests__"
+#: Member naming the code that wrote an entry (:func:`code_stamp`).
+SOURCE_NAME = "__source__"
 _WARNED: set[str] = set()
+
+
+def code_stamp() -> str:
+    """"<version>|<source fingerprint>": the code whose entries this code reads."""
+    return f"{__version__}|{source_fingerprint()}"
 
 
 def _digest(a: np.ndarray) -> bytes:
@@ -126,15 +139,143 @@ def store(kind: str, key: str, arrays: dict[str, np.ndarray]) -> Path | None:
     members[CHECK_NAMES] = np.array(names)
     members[CHECK_DIGESTS] = np.array([np.frombuffer(_digest(members[k]), np.uint8)
                                        for k in names]).reshape(len(names), 16)
+    members[SOURCE_NAME] = np.array(code_stamp())
     final = root / f"{entry_key(kind, key)}.npz"
     try:
         root.mkdir(parents=True, exist_ok=True)
-        return write_atomically(final, lambda tmp: np.savez(tmp, **members))
+        path = write_atomically(final, lambda tmp: np.savez(tmp, **members))
     except (StorageError, OSError) as exc:
         _warn(f"store:{root}", f"cannot write the cache in {str(root)!r} ({exc}); the run goes "
                                f"on without it (set AEROPLATE_CACHE_DIR to another folder, or "
                                f"'off')")
         return None
+    _hint_stale(root)
+    return path
+
+
+# ----------------------------------------------------------------------------- upkeep
+
+#: stale entries beyond this many bytes bring a hint when an entry is stored
+STALE_HINT_BYTES = 500 * 2**20
+#: a temporary file of the atomic writer older than this (s) is a killed run's leftover
+LEFTOVER_AGE_S = 3600.0
+
+
+@dataclass(frozen=True)
+class CacheContents:
+    """What a cache directory holds.
+
+    ``current_*``: entries this code reads (written by this version and these sources);
+    ``stale_*``: entries it never reads (another version or other sources wrote them,
+    or they are damaged); ``leftover_*``: temporary files of runs killed while writing
+    an entry, older than an hour.  Sizes in bytes; ``directory`` None when the cache is
+    off."""
+
+    directory: str | None
+    current_entries: int = 0
+    current_bytes: int = 0
+    stale_entries: int = 0
+    stale_bytes: int = 0
+    leftover_files: int = 0
+    leftover_bytes: int = 0
+
+    @property
+    def entries(self) -> int:
+        return self.current_entries + self.stale_entries
+
+    @property
+    def bytes(self) -> int:
+        return self.current_bytes + self.stale_bytes + self.leftover_bytes
+
+    def to_dict(self) -> dict:
+        return {"directory": self.directory, "entries": self.entries, "bytes": self.bytes,
+                "current_entries": self.current_entries, "current_bytes": self.current_bytes,
+                "stale_entries": self.stale_entries, "stale_bytes": self.stale_bytes,
+                "leftover_files": self.leftover_files, "leftover_bytes": self.leftover_bytes}
+
+
+def written_by(path: str | Path) -> str | None:
+    """The :func:`code_stamp` stored in an entry, or None (an entry of code that stored
+    none, which is other code than this; or an unreadable file)."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return str(data[SOURCE_NAME]) if SOURCE_NAME in data.files else None
+    except Exception:  # noqa: BLE001 - a file that cannot be read is no entry of this code
+        return None
+
+
+def _classified(root: Path) -> dict[str, list[tuple[Path, int]]]:
+    """The files of a cache directory by kind: current, stale, leftover (path, bytes)."""
+    out: dict[str, list[tuple[Path, int]]] = {"current": [], "stale": [], "leftover": []}
+    if not root.is_dir():
+        return out
+    stamp, now = code_stamp(), time.time()
+    for path in sorted(root.iterdir()):
+        try:
+            info = path.stat()
+        except OSError:  # removed meanwhile
+            continue
+        if not path.is_file() or path.suffix != ".npz":
+            continue
+        if path.name.startswith("."):  # the atomic writer's temporary file
+            if now - info.st_mtime > LEFTOVER_AGE_S:
+                out["leftover"].append((path, info.st_size))
+            continue
+        out["current" if written_by(path) == stamp else "stale"].append((path, info.st_size))
+    return out
+
+
+def _summary(root: Path | None, files: dict) -> CacheContents:
+    if root is None:
+        return CacheContents(None)
+    n = {k: (len(v), sum(b for _, b in v)) for k, v in files.items()}
+    return CacheContents(str(root), *n["current"], *n["stale"], *n["leftover"])
+
+
+def contents() -> CacheContents:
+    """What the cache directory holds (:class:`CacheContents`)."""
+    root = cache_dir()
+    return _summary(root, _classified(root) if root is not None else {})
+
+
+def clear(stale_only: bool = False) -> tuple[CacheContents, CacheContents]:
+    """Remove the cache's entries (with ``stale_only``, only those this code never reads)
+    and the leftovers of killed runs: (what was removed, what remains).
+
+    Safe beside running commands: an entry removed under a reader is read by it or
+    missed (and rebuilt); a writer's temporary file younger than an hour is not touched.
+    Raises StorageError (exit 74) naming a file that cannot be removed."""
+    from .storage import storage_error
+    root = cache_dir()
+    if root is None:
+        return CacheContents(None), CacheContents(None)
+    files = _classified(root)
+    removed = {k: ([] if (stale_only and k == "current") else v) for k, v in files.items()}
+    for path, _ in (p for v in removed.values() for p in v):
+        try:
+            path.unlink(missing_ok=True)
+        except OSError as exc:
+            raise storage_error(exc, path, "remove") from None
+    kept = {k: ([] if removed[k] else v) for k, v in files.items()}
+    return _summary(root, removed), _summary(root, kept)
+
+
+_HINTED: set[str] = set()
+
+
+def _hint_stale(root: Path) -> None:
+    """After a store: one warning per process and directory when the entries this code
+    never reads pass STALE_HINT_BYTES, with the command that removes them."""
+    if str(root) in _HINTED:
+        return
+    _HINTED.add(str(root))
+    stale = _summary(root, _classified(root))
+    if stale.stale_bytes + stale.leftover_bytes >= STALE_HINT_BYTES:
+        _warn(f"stale:{root}", f"the cache in {str(root)!r} holds "
+                               f"{(stale.stale_bytes + stale.leftover_bytes) / 2**30:.1f} GB "
+                               f"this version of the package never reads (entries of other "
+                               f"versions or sources): 'aeroplate cache clear --stale' "
+                               f"removes them")
 
 
 def cached_arrays(kind: str, key: str, compute, use_cache: bool = True) -> dict[str, np.ndarray]:

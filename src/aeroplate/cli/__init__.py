@@ -2,7 +2,7 @@
 
 One module per family of commands, each thin over the library: :mod:`.common` (the app,
 options, output, progress), :mod:`.case`, :mod:`.structure`, :mod:`.coupled`,
-:mod:`.studies`, and :mod:`.main` (entry points and exit statuses).
+:mod:`.studies`, :mod:`.cache`, and :mod:`.main` (entry points and exit statuses).
 
 Nothing physical is decided here: every command checks its arguments and
 output paths (before any model is built), calls one library function and
@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import sys  # noqa: F401  (tests patch cli.sys.stderr)
 
-from . import case, coupled, structure, studies  # noqa: F401  (registers the commands, in order)
+# registers the commands, in order
+from . import case, coupled, structure, studies, cache  # noqa: F401
 from .common import (_STATE, Progress, _table, app, emit, say)  # noqa: F401
 from .coupled import _interval  # noqa: F401
 from .main import (_on_sigterm, _unraisable_stop, limit_blas_threads, main,  # noqa: F401
