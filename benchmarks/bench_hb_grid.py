@@ -11,7 +11,10 @@ and folds go to a JSON file; the summary (completion by case, timings) to stdout
 machine unit of benchmarks/_unit.py measured in the same run.
 
     python benchmarks/bench_hb_grid.py [--out hb-grid.json] [--timeout 900] [--hb-only]
-        [--cases default,study,template,recommended]
+        [--cases default,study,template,recommended] [--stability-method none]
+
+``--stability-method none`` times the curves alone (the march gives no stability verdicts,
+so this is the like-for-like comparison of the two methods' curves).
 
 The models are built (and cached) before the timed runs.  The harmonic-balance runs are
 made without ``--quiet``: their stage lines on stderr ("continuation with H = 13: 3.8 s",
@@ -59,20 +62,22 @@ STABILITY = re.compile(r"^frequency-response: stability \((\w+)\) of \d+ points:
                        flags=re.M)
 
 
-def _command(case, U, a, g, method):
+def _command(case, U, a, g, method, stability=None):
     # the harmonic balance without --quiet: its stage lines give the split of its time
     quiet = ["--quiet"] if method == "march" else []
     cmd = [AEROPLATE, *quiet, "frequency-response", "--speed", str(U),
            "--alpha0-deg", str(a), "--gust-amplitude-deg", str(g), "--frequencies",
            FREQUENCIES, "--method", method, "--json"]
+    if method == "hb" and stability is not None:
+        cmd += ["--stability-method", stability]
     return cmd + ([] if case is None else ["--case", str(case)])
 
 
-def _run(case, U, a, g, method, timeout):
+def _run(case, U, a, g, method, timeout, stability=None):
     t0 = time.perf_counter()
     try:
-        p = subprocess.run(_command(case, U, a, g, method), capture_output=True, text=True,
-                           timeout=timeout, env=ENV)
+        p = subprocess.run(_command(case, U, a, g, method, stability), capture_output=True,
+                           text=True, timeout=timeout, env=ENV)
     except subprocess.TimeoutExpired:
         return {"exit": None, "wall_s": time.perf_counter() - t0,
                 "message": f"timed out after {timeout:g} s"}
@@ -142,6 +147,8 @@ def main(argv=None):
     ap.add_argument("--timeout", type=float, default=900.0)
     ap.add_argument("--hb-only", action="store_true")
     ap.add_argument("--cases", default=",".join(CASES))
+    ap.add_argument("--stability-method", default=None,
+                    help="passed to the hb runs (none: the curve alone)")
     args = ap.parse_args(argv)
     os.environ.update(ENV)  # the machine unit, measured in this process, on the runs' thread
     names = args.cases.split(",")
@@ -153,7 +160,7 @@ def main(argv=None):
     for name, U, a, g in itertools.product(names, SPEEDS, ALPHAS, GUSTS):
         row = {"case": name, "speed": U, "alpha0_deg": a, "gust_deg": g}
         for m in methods:
-            row[m] = _run(CASES[name], U, a, g, m, args.timeout)
+            row[m] = _run(CASES[name], U, a, g, m, args.timeout, args.stability_method)
         rows.append(row)
         h = row["hb"]
         print(f"{name:12s} U={U:4.0f} a={a:3.0f} g={g:3.1f}  hb exit {h['exit']} "
@@ -194,7 +201,8 @@ def main(argv=None):
                  f"{len(rows) - len(same) - short}")
     print(line)
     Path(args.out).write_text(json.dumps({"rows": rows, "unit_s": unit,
-                                          "unit_end_s": unit_end, "settings": settings()},
+                                          "unit_end_s": unit_end, "settings": settings(),
+                                          "stability_method": args.stability_method},
                                          indent=1))
 
 
