@@ -104,7 +104,8 @@ def test_a_partial_read_of_an_entry_misses_when_a_field_is_absent(monkeypatch, t
 def _entries_of_three_codes(cache, monkeypatch, tmp_path):
     """A cache folder holding an entry of this code, one of other sources, one written
     before entries named their code, and a killed run's temporary file (two hours old)
-    beside a running writer's (new)."""
+    beside a running writer's (new); and, not the cache's, a user's own .npz file, a text
+    file and a folder."""
     import os
     import time
     monkeypatch.setenv("AEROPLATE_CACHE_DIR", str(tmp_path))
@@ -113,13 +114,20 @@ def _entries_of_three_codes(cache, monkeypatch, tmp_path):
     monkeypatch.setattr(cache, "source_fingerprint", lambda: "other-code")
     cache.store("probe", "other", {"a": np.arange(4.0)})
     monkeypatch.setattr(cache, "source_fingerprint", real)
-    np.savez(tmp_path / "probe-unstamped.npz", a=np.arange(5.0))  # no code named in it
-    old = tmp_path / ".probe-x.abc.tmp.npz"
+    np.savez(tmp_path / f"probe-{'1' * 24}.npz", a=np.arange(5.0))  # no code named in it
+    old = tmp_path / f".probe-{'2' * 24}.abc.tmp.npz"
     old.write_bytes(b"x" * 10)
     two_hours_ago = time.time() - 7200
     os.utime(old, (two_hours_ago, two_hours_ago))
-    (tmp_path / ".probe-y.def.tmp.npz").write_bytes(b"y" * 10)
+    (tmp_path / f".probe-{'3' * 24}.def.tmp.npz").write_bytes(b"y" * 10)
+    np.savez(tmp_path / "userdata.npz", a=np.arange(6.0))
+    (tmp_path / "notes.txt").write_text("mine")
+    (tmp_path / f"sub-{'4' * 24}.npz").mkdir()
     return old
+
+
+#: the files of _entries_of_three_codes that are not the cache's
+NOT_THE_CACHES = ("userdata.npz", "notes.txt", f"sub-{'4' * 24}.npz")
 
 
 def test_the_cache_tells_the_entries_this_code_reads_from_stale_ones(monkeypatch, tmp_path):
@@ -133,7 +141,9 @@ def test_the_cache_tells_the_entries_this_code_reads_from_stale_ones(monkeypatch
     this = tmp_path / f"{cache.entry_key('probe', 'this')}.npz"
     assert c.current_bytes == this.stat().st_size
     assert cache.written_by(this) == cache.code_stamp()
-    assert c.bytes == sum(p.stat().st_size for p in tmp_path.iterdir()) - 10  # not the new tmp
+    # neither the new temporary file nor the files that are not the cache's
+    assert c.bytes == sum(p.stat().st_size for p in tmp_path.iterdir() if p.is_file()
+                          and p.name not in NOT_THE_CACHES) - 10
 
 
 def test_clearing_stale_entries_keeps_what_this_code_reads(monkeypatch, tmp_path):
@@ -142,11 +152,54 @@ def test_clearing_stale_entries_keeps_what_this_code_reads(monkeypatch, tmp_path
     removed, kept = cache.clear(stale_only=True)
     assert (removed.stale_entries, removed.leftover_files, removed.current_entries) == (2, 1, 0)
     assert (kept.current_entries, kept.stale_entries) == (1, 0)
-    assert not old.exists() and (tmp_path / ".probe-y.def.tmp.npz").exists()
+    after = cache.contents()  # counted afresh from the folder
+    assert (after.current_entries, after.stale_entries, after.leftover_files) == (1, 0, 0)
+    assert not old.exists() and (tmp_path / f".probe-{'3' * 24}.def.tmp.npz").exists()
+    assert not (tmp_path / f"probe-{'1' * 24}.npz").exists()
     np.testing.assert_array_equal(cache.load("probe", "this")["a"], np.arange(3.0))
     removed, kept = cache.clear()
     assert removed.current_entries == 1 and kept.entries == 0
-    assert cache.load("probe", "this") is None
+    assert cache.contents().entries == 0 and cache.load("probe", "this") is None
+    assert all((tmp_path / name).exists() for name in NOT_THE_CACHES)
+
+
+def test_an_entry_that_cannot_be_opened_now_is_not_taken_for_a_stale_one(monkeypatch,
+                                                                        tmp_path):
+    # a passing failure to open (too many open files, an I/O error) says nothing of whose
+    # the entry is: it must not be counted stale, and "clear --stale" must not remove it
+    from aeroplate import cache
+    monkeypatch.setenv("AEROPLATE_CACHE_DIR", str(tmp_path))
+    path = cache.store("probe", "this", {"a": np.arange(3.0)})
+
+    def busy(*args, **kwargs):
+        raise OSError(24, "Too many open files")
+
+    monkeypatch.setattr(cache.np, "load", busy)
+    c = cache.contents()
+    assert (c.current_entries, c.stale_entries) == (0, 0)
+    cache.clear(stale_only=True)
+    assert path.exists()
+
+
+def test_a_reader_beside_a_clear_misses_without_calling_the_entry_damaged(monkeypatch,
+                                                                         tmp_path):
+    import warnings
+
+    from aeroplate import cache
+    monkeypatch.setenv("AEROPLATE_CACHE_DIR", str(tmp_path))
+    path = cache.store("probe", "this", {"a": np.arange(3.0)})
+    real = cache.np.load
+
+    def removed_first(file, *args, **kwargs):  # a clear between exists() and the read
+        path.unlink()
+        return real(file, *args, **kwargs)
+
+    monkeypatch.setattr(cache.np, "load", removed_first)
+    monkeypatch.setattr(cache, "_WARNED", set())
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert cache.load("probe", "this") is None
+    assert not [w for w in caught if "damaged" in str(w.message)]
 
 
 def test_storing_beside_many_stale_bytes_says_how_to_remove_them(monkeypatch, tmp_path):
@@ -154,15 +207,39 @@ def test_storing_beside_many_stale_bytes_says_how_to_remove_them(monkeypatch, tm
 
     from aeroplate import cache
     _entries_of_three_codes(cache, monkeypatch, tmp_path)
-    monkeypatch.setattr(cache, "STALE_HINT_BYTES", 1)
-    monkeypatch.setattr(cache, "_HINTED", set())
-    monkeypatch.setattr(cache, "_WARNED", set())
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        cache.store("probe", "again", {"a": np.ones(2)})
-        cache.store("probe", "once-more", {"a": np.ones(3)})  # one hint per process
-    hints = [str(w.message) for w in caught if "never reads" in str(w.message)]
+    c = cache.contents()
+    never_read = c.stale_bytes + c.leftover_bytes
+
+    def hints_on_storing(threshold):
+        monkeypatch.setattr(cache, "STALE_HINT_BYTES", threshold)
+        monkeypatch.setattr(cache, "_HINTED", set())
+        monkeypatch.setattr(cache, "_WARNED", set())
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            cache.store("probe", "again", {"a": np.ones(2)})
+            cache.store("probe", "once-more", {"a": np.ones(3)})  # one hint per process
+        return [str(w.message) for w in caught if "never reads" in str(w.message)]
+
+    assert hints_on_storing(never_read + 1) == []  # below the threshold: no hint
+    hints = hints_on_storing(never_read)
     assert len(hints) == 1 and "aeroplate cache clear --stale" in hints[0]
+    # the stale entries' bytes count, not only the leftover's 10
+    assert hints_on_storing(never_read - 10) != []
+
+
+def test_a_cache_folder_that_cannot_be_listed_does_not_stop_a_store(monkeypatch, tmp_path):
+    from pathlib import Path
+
+    from aeroplate import cache
+    monkeypatch.setenv("AEROPLATE_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(cache, "_HINTED", set())
+
+    def unlistable(self):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(Path, "iterdir", unlistable)
+    path = cache.store("probe", "this", {"a": np.arange(3.0)})
+    assert path is not None and path.exists()
 
 
 def test_cache_commands(monkeypatch, tmp_path, capsys):

@@ -18,6 +18,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
+import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -114,6 +115,8 @@ def load(kind: str, key: str, fields: tuple[str, ...] | None = None,
         if bad:
             raise ValueError(f"checksum mismatch in {', '.join(bad)}")
         return out
+    except FileNotFoundError:  # removed meanwhile (aeroplate cache clear): a miss
+        return None
     except Exception as exc:  # noqa: BLE001 - any failure to read is a damaged entry
         reason = f"{type(exc).__name__}: {exc}"
         _warn(str(path), f"the cache entry {str(path)!r} is damaged ({reason}); it is removed "
@@ -149,7 +152,10 @@ def store(kind: str, key: str, arrays: dict[str, np.ndarray]) -> Path | None:
                                f"on without it (set AEROPLATE_CACHE_DIR to another folder, or "
                                f"'off')")
         return None
-    _hint_stale(root)
+    try:
+        _hint_stale(root)
+    except OSError:  # a folder that can be written but not listed: no hint, the run goes on
+        pass
     return path
 
 
@@ -167,9 +173,11 @@ class CacheContents:
 
     ``current_*``: entries this code reads (written by this version and these sources);
     ``stale_*``: entries it never reads (another version or other sources wrote them,
-    or they are damaged); ``leftover_*``: temporary files of runs killed while writing
-    an entry, older than an hour.  Sizes in bytes; ``directory`` None when the cache is
-    off."""
+    or they open but cannot be read); ``leftover_*``: temporary files of runs killed
+    while writing an entry, older than an hour.  Only the names the cache writes count
+    (:data:`ENTRY_NAME`, :data:`TEMPORARY_NAME`): other files in the folder are not the
+    cache's.  ``entries`` counts current and stale entries, ``bytes`` those and the
+    leftovers.  Sizes in bytes; ``directory`` None when the cache is off."""
 
     directory: str | None
     current_entries: int = 0
@@ -194,14 +202,25 @@ class CacheContents:
                 "leftover_files": self.leftover_files, "leftover_bytes": self.leftover_bytes}
 
 
+#: the names the cache writes: entries (``<kind>-<24 hex digits>.npz``, :func:`entry_key`)
+#: and the atomic writer's temporary files of them (``.<entry stem>.<random>.tmp.npz``);
+#: any other file in the folder is not the cache's, and is neither counted nor removed
+ENTRY_NAME = re.compile(r"^[A-Za-z0-9_.-]+-[0-9a-f]{24}\.npz$")
+TEMPORARY_NAME = re.compile(r"^\.[A-Za-z0-9_.-]+-[0-9a-f]{24}\.[A-Za-z0-9_]+\.tmp\.npz$")
+
+
 def written_by(path: str | Path) -> str | None:
-    """The :func:`code_stamp` stored in an entry, or None (an entry of code that stored
-    none, which is other code than this; or an unreadable file)."""
+    """The :func:`code_stamp` stored in an entry; "" for an entry that stores none (code
+    before the stamp, which is other code than this) or that is damaged (not a zip file).
+    Raises OSError when the file cannot be opened now (removed meanwhile, too many open
+    files): whose it is, is then unknown."""
     try:
         with np.load(path, allow_pickle=False) as data:
-            return str(data[SOURCE_NAME]) if SOURCE_NAME in data.files else None
-    except Exception:  # noqa: BLE001 - a file that cannot be read is no entry of this code
-        return None
+            return str(data[SOURCE_NAME]) if SOURCE_NAME in data.files else ""
+    except OSError:
+        raise
+    except Exception:  # noqa: BLE001 - a file that opens but cannot be read is damaged
+        return ""
 
 
 def _classified(root: Path) -> dict[str, list[tuple[Path, int]]]:
@@ -211,17 +230,21 @@ def _classified(root: Path) -> dict[str, list[tuple[Path, int]]]:
         return out
     stamp, now = code_stamp(), time.time()
     for path in sorted(root.iterdir()):
+        entry, temporary = ENTRY_NAME.match(path.name), TEMPORARY_NAME.match(path.name)
+        if not (entry or temporary):  # not a file the cache writes: not the cache's
+            continue
         try:
             info = path.stat()
-        except OSError:  # removed meanwhile
-            continue
-        if not path.is_file() or path.suffix != ".npz":
-            continue
-        if path.name.startswith("."):  # the atomic writer's temporary file
-            if now - info.st_mtime > LEFTOVER_AGE_S:
-                out["leftover"].append((path, info.st_size))
-            continue
-        out["current" if written_by(path) == stamp else "stale"].append((path, info.st_size))
+            if not path.is_file():
+                continue
+            if temporary:  # the atomic writer's temporary file
+                if now - info.st_mtime > LEFTOVER_AGE_S:
+                    out["leftover"].append((path, info.st_size))
+                continue
+            kind = "current" if written_by(path) == stamp else "stale"
+        except OSError:  # removed meanwhile, or cannot be opened now: neither counted nor
+            continue     # removed (a current entry must never be taken for a stale one)
+        out[kind].append((path, info.st_size))
     return out
 
 
@@ -272,7 +295,7 @@ def _hint_stale(root: Path) -> None:
     stale = _summary(root, _classified(root))
     if stale.stale_bytes + stale.leftover_bytes >= STALE_HINT_BYTES:
         _warn(f"stale:{root}", f"the cache in {str(root)!r} holds "
-                               f"{(stale.stale_bytes + stale.leftover_bytes) / 2**30:.1f} GB "
+                               f"{(stale.stale_bytes + stale.leftover_bytes) / 2**30:.1f} GiB "
                                f"this version of the package never reads (entries of other "
                                f"versions or sources): 'aeroplate cache clear --stale' "
                                f"removes them")

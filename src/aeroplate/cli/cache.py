@@ -10,7 +10,7 @@ app.add_typer(cache_app, name="cache")
 
 
 def _gb(n: int) -> str:
-    return f"{n / 2**30:.2f} GB"
+    return f"{n / 2**30:.2f} GiB"
 
 
 @cache_app.command("info")
