@@ -57,6 +57,14 @@ def test_no_command_prints_the_help(capsys):
     assert code == 0 and "Usage" in out and "flutter" in out and err == ""
 
 
+@pytest.mark.parametrize("group, subcommand", [("case", "new"), ("measured", "synthesize"),
+                                               ("cache", "clear")])
+def test_a_group_without_its_command_prints_its_help(capsys, group, subcommand):
+    # as 'aeroplate' alone: the help on stdout, exit 0, no empty "error:" line on stderr
+    code, out, err = run([group], capsys)
+    assert (code, err) == (0, "") and "Usage" in out and subcommand in out
+
+
 @pytest.mark.parametrize("argv, words", [
     (["static", "--speed", "-5", "--alpha0-deg", "1"], ["--speed", "-5"]),
     (["static", "--speed", "20", "--alpha0-deg", "1e300"], ["--alpha0-deg", "1e+300"]),

@@ -171,6 +171,11 @@ def _dispatch(command, argv, AeroplateError) -> int:
         # The click layer (typer vendors its own click): usage errors and Ctrl-C at a prompt.
         if type(exc).__name__ == "Abort":
             return _stopped()
+        if type(exc).__name__ == "NoArgsIsHelpError":  # a group without its command: its
+            text = exc.format_message().strip()         # help (typer has printed it), as
+            if text:                                    # 'aeroplate' alone, not an error
+                sys.stdout.write(text + "\n")
+            return 0
         if hasattr(exc, "format_message") and hasattr(exc, "exit_code"):  # usage error
             message = " ".join(exc.format_message().split())
             value = _bad_value(exc, sys.argv[1:] if argv is None else argv)
