@@ -49,7 +49,7 @@ def test_every_analysis_of_the_command_line_is_a_method_of_model(default_model):
     import typer.main
     commands = set(typer.main.get_command(app).commands)
     studies = {"case", "reproduce", "sweep", "measured", "correlate",
-               "validation"}  # not of one model
+               "validation", "cache"}  # not of one model
     for name in commands - studies:
         method = name.replace("-", "_")
         assert callable(getattr(aeroplate.Model, method, None)), name
