@@ -1,8 +1,9 @@
 """Wall time of the reference studies: `reproduce all --quick` and the full `reproduce all`.
 
 Run: python benchmarks/bench_reproduce.py [--quick-only] [--workers N]
-Targets (issue of parameter studies at scale): quick <= 10 s, full <= 30 s on this 2-core
-machine; measured and explained in docs/limits.md section 8.  Thread settings: one BLAS
+Targets (docs/limits.md section 8, where they are measured and explained): the full run
+within 2.5 times the quick run of the same sitting, and the quick run within 10 machine
+units (benchmarks/_unit.py, measured in the same run).  Thread settings: one BLAS
 thread (set below unless given), numba threads = one per core, figures on ``--workers``
 processes (default 2, as the CLI).
 """
