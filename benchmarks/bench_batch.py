@@ -83,9 +83,10 @@ def uneven_batch(rom, cases, repeat):
     fixed split of the cases by predicted length used before dealt equal-length cases out
     in turn, so all the early stoppers went to one thread, which then idled while the other
     ran every long case: two threads took as long as one.  With the threads taking the
-    cases one at a time, two threads are about 2x one on two free cores.  (The threads'
-    CPU times do not tell: an OpenMP thread that has run out of cases spins at the loop's
-    end for a while, and that counts as CPU time.)
+    cases one at a time, two threads are about 2x one on two free cores.  (Wall times, not
+    the threads' CPU times: the batch's workers are Python threads; when they were a numba
+    parallel loop, an OpenMP thread that had run out of cases spun at the loop's end, and
+    that counted as CPU time.)
     """
     from aeroplate.aeroelastic.batch import BatchCase, march_batch
 
@@ -187,7 +188,8 @@ def main(argv=None) -> dict:
            # ~2 when both cores ran the batch, ~1 when another process held one
            "batched_cpu_over_wall": float(cpu_batch),
            "numba_threads": int(numba.get_num_threads()),
-           "numba_threading_layer": numba.threading_layer(),
+           # the batch's workers are Python threads: no numba threading layer is started
+           "batch_threads": "python threads (march_cases without the GIL)",
            "blas_threads": int(os.environ["OPENBLAS_NUM_THREADS"]),
            "load_average_1min": float(os.getloadavg()[0])}
     out.update(uneven_batch(rom, cases, args.repeat))
@@ -198,7 +200,7 @@ def main(argv=None) -> dict:
     else:
         print(f"{len(cases)} cases, {steps} case-steps, "
               f"{out['newton_iterations_per_step']:.2f} Newton iterations per step; "
-              f"numba threads {out['numba_threads']} ({out['numba_threading_layer']}), "
+              f"numba threads {out['numba_threads']} ({out['batch_threads']}), "
               f"BLAS threads {out['blas_threads']}, load {out['load_average_1min']:.2f}, "
               f"batch CPU / wall {out['batched_cpu_over_wall']:.2f}")
         print(f"machine unit (5 eig of 400 x 400) {unit:.3f} s")

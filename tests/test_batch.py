@@ -942,8 +942,7 @@ def test_a_process_forked_while_another_threads_batch_has_the_turn_can_march():
     # batch held the turn (KERNEL_LOCK) inherits the lock held, by a thread it does not
     # have: its first batch waited for ever (Ctrl-C still ended the wait of the main thread;
     # a batch from another thread hung).  The child must find the turn free.  The child
-    # runs a stand-in call (no numba: a child of a process that used GNU OpenMP may not
-    # launch a parallel kernel); SIGALRM ends a child that hangs.
+    # runs a stand-in call (the lock alone is under test); SIGALRM ends a child that hangs.
     import threading
 
     from aeroplate.aeroelastic import interruptible
@@ -969,11 +968,12 @@ def test_a_process_forked_while_another_threads_batch_has_the_turn_can_march():
 
 
 def test_a_process_forked_after_a_batch_marches_its_own_batches(rom):
-    # Under numba's OpenMP layer a process forked after its parent launched the parallel
-    # kernel is terminated by numba at its own first parallel launch ("fork() called from
-    # a process already using GNU OpenMP"); a multiprocessing pool (fork: Linux's default
-    # start) restarted such workers for ever.  The child now runs the one-thread form of
-    # the kernel: the same per-case loop, so bit-identical to the parent's batch.
+    # When the batch was a numba parallel loop under the OpenMP layer, a process forked
+    # after its parent had launched it was terminated by numba at its own first parallel
+    # launch ("fork() called from a process already using GNU OpenMP"); a multiprocessing
+    # pool (fork: Linux's default start) restarted such workers for ever.  The batch's
+    # workers are now Python threads: the child marches its batch, bit-identical to the
+    # parent's.
     cases = [BatchCase(20.0, 1.0, 0.05), BatchCase(23.0, 0.5, 0.04)]
     parent = march_batch(rom, cases)  # the parallel kernel in this process
 
@@ -1052,10 +1052,11 @@ def test_docstring_examples(default_model):
 
 
 def test_concurrent_batches_under_the_workqueue_layer(tmp_path):
-    # numba's workqueue threading layer (its fallback without OpenMP or TBB) terminates the
-    # process when two threads launch parallel kernels at once; three threads marching
-    # batches together did so (3 of 3 tries) before the batches took turns.  Each must
-    # equal the same batch marched alone.
+    # numba's workqueue threading layer (its fallback without OpenMP or TBB) terminated the
+    # process when two threads launched parallel kernels at once; three threads marching
+    # batches together did so (3 of 3 tries) before the batches took turns.  The batch's
+    # workers are now Python threads (no parallel kernel); the layer is still the one
+    # numba starts (for its thread count).  Each batch must equal the same batch alone.
     import os
     import subprocess
     import sys

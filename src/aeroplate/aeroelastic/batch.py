@@ -34,7 +34,7 @@ from .._arrays import readonly
 from ..conventions import n_steps as count_steps
 from ..errors import CaseError, ConvergenceError
 from .blocks import speed_blocks
-from .interruptible import interruptible as _interruptible
+from .interruptible import compile_here, interruptible as _interruptible
 from .march import STATUS_MESSAGES as MARCH_MESSAGES, MarchResult, MarchState, both_starts, \
     gust_array, march_error, real_part, start_state
 from .operators import AERO_STEPS, compiled_inputs, step_operators
@@ -362,34 +362,6 @@ def _order(cost: np.ndarray) -> np.ndarray:
     return np.argsort(-cost, kind="stable").astype(np.int64)
 
 
-_OPENMP_USED_IN: dict = {"pid": None}
-"""The process that launched the parallel kernel under numba's OpenMP layer, if any."""
-
-
-def _batch_kernel(n_workers: int):
-    """(kernel, its leading arguments): the parallel kernel on ``n_workers`` threads, or in
-    a process forked from one that had launched it under OpenMP the per-worker loop
-    alone, on the calling thread.  There numba terminates the process at a parallel launch
-    ("fork() called from a process already using GNU OpenMP"), and a multiprocessing pool
-    of such children restarted them for ever.  Spawned processes start afresh."""
-    from .kernel import march_batch_kernel, march_cases
-    if _OPENMP_USED_IN["pid"] not in (None, os.getpid()):
-        return march_cases, ()
-    return march_batch_kernel, (n_workers,)
-
-
-def _record_openmp(kernel) -> None:
-    from .kernel import march_batch_kernel
-    if kernel is march_batch_kernel and _OPENMP_USED_IN["pid"] is None:
-        import numba
-        try:
-            layer = numba.threading_layer()
-        except ValueError:  # no parallel launch yet (a call stopped before its start)
-            return
-        if layer == "omp":
-            _OPENMP_USED_IN["pid"] = os.getpid()
-
-
 def _physical_memory() -> int | None:
     """The machine's physical memory in bytes, or None where the system does not say."""
     try:
@@ -560,11 +532,10 @@ def march_batch(system_or_systems, cases: Sequence, *, tol: float = 1e-10,
     n_workers = min(threads, nc, threads if workers is None else workers)
     abort = np.zeros(1, dtype=np.int64)
     taken = np.zeros(1, dtype=np.int64)  # the cases' shared counter
-    kernel, lead = _batch_kernel(n_workers)
-    try:
-        _interruptible(abort, kernel, *lead, _order(cost), taken, cases_in, shared, out, abort)
-    finally:
-        _record_openmp(kernel)
+    from .kernel import march_batch_kernel, march_cases
+    args = (_order(cost), taken, cases_in, shared, out, abort)
+    compile_here(march_cases, args)  # in this thread, where a Ctrl-C stops it at once
+    _interruptible(abort, march_batch_kernel, n_workers, *args)
     Q, V, TW, TV, iters = out.Q, out.V, out.TW, out.TV, out.iters
     q_end, v_end, a_end, status, last = out.q_end, out.v_end, out.a_end, out.status, out.last
     unmarched = np.array([e is not None for e in static_errors])

@@ -15,12 +15,11 @@ import threading
 
 import numpy as np
 
-__all__ = ["KERNEL_LOCK", "interruptible"]
+__all__ = ["KERNEL_LOCK", "compile_here", "interruptible"]
 
 KERNEL_LOCK = threading.Lock()
-"""One batched kernel at a time per process: it already runs on every core, and numba's
-workqueue threading layer (its fallback where no OpenMP or TBB is found) aborts the
-process when two threads launch parallel kernels at once."""
+"""One batched kernel at a time per process: it already runs on every core (two at once
+would only share them, and each take twice as long)."""
 
 
 def _free_the_turn_in_child() -> None:
@@ -40,10 +39,9 @@ _RUNNER: dict = {"pid": None, "queue": None}
 
 
 def _in_helper_thread(job) -> None:
-    """Run ``job()`` on this process's helper thread, started at the first call and kept:
-    the OpenMP thread team of the kernel's parallel loop belongs to the thread that
-    launches it, and a new thread per batch made a new team each time (about 5 % of a
-    short batch's time).  A process forked meanwhile gets a helper of its own."""
+    """Run ``job()`` on this process's helper thread, started at the first call and kept
+    (one thread for the process, not one per call).  A process forked meanwhile gets a
+    helper of its own."""
     if _RUNNER["pid"] != os.getpid():
         jobs = queue.SimpleQueue()
 
@@ -56,7 +54,7 @@ def _in_helper_thread(job) -> None:
     _RUNNER["queue"].put(job)
 
 
-def _compiled(kernel, args) -> None:
+def compile_here(kernel, args) -> None:
     """Compile (or load from numba's cache) ``kernel`` for ``args`` in the calling thread.
 
     Compiling takes seconds on a first run; on the helper thread a Ctrl-C would wait for
@@ -87,7 +85,7 @@ def interruptible(abort: np.ndarray, kernel, *args, lock: threading.Lock | None 
             return kernel(*args)
         with lock:
             return kernel(*args)  # only the main thread receives Ctrl-C
-    _compiled(kernel, args)
+    compile_here(kernel, args)
     failure, value = [], []
     done, stopping = threading.Event(), threading.Event()
 

@@ -8,7 +8,7 @@ values instead of positional arrays: :class:`CaseArrays` (each case's start stat
 step operators, stacked along a case axis), :class:`SharedArrays` (what the cases share)
 and :class:`Outputs`.  :func:`march_cases` loops over cases on one thread, and is the
 single march (a batch of one, ``system.march``); :func:`march_batch_kernel` runs it on
-numba's threads (:func:`aeroplate.aeroelastic.batch.march_batch`).  Every case of a batch
+several threads at once (:func:`aeroplate.aeroelastic.batch.march_batch`).  Every case of a batch
 therefore does the single march's floating-point operations in the same order: the two
 are bit-identical.  The numpy oracle of the tests is
 :func:`aeroplate.aeroelastic.march.numpy_oracle_march`.
@@ -20,10 +20,11 @@ non-zero status the arrays are valid up to the returned step index.
 
 from __future__ import annotations
 
+import os
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange, types
+from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
@@ -136,16 +137,37 @@ def _jacobian_m(H, q, idx2, JcP, mq, acc, out):
 @njit(cache=True)
 def _hstack2(A, B):
     """[A B] (C order) of two matrices with the same rows."""
-    out = np.empty((A.shape[0], A.shape[1] + B.shape[1]))
-    out[:, :A.shape[1]] = A
-    out[:, A.shape[1]:] = B
+    m, na, nb = A.shape[0], A.shape[1], B.shape[1]
+    out = np.empty((m, na + nb))
+    for i in range(m):  # loops, not slice assignments: the same copies, compiled in far
+        for j in range(na):  # less time (numba's broadcasting setitem took seconds)
+            out[i, j] = A[i, j]
+        for j in range(nb):
+            out[i, na + j] = B[i, j]
     return out
 
 
 @njit(cache=True)
 def _hstack3(A, B, C):
-    """[A B C] (C order) of three matrices with the same rows."""
-    return _hstack2(_hstack2(A, B), C)
+    """[A B C] (C order) of three matrices with the same rows (loops, as :func:`_hstack2`)."""
+    m, na, nb, nc = A.shape[0], A.shape[1], B.shape[1], C.shape[1]
+    out = np.empty((m, na + nb + nc))
+    for i in range(m):
+        for j in range(na):
+            out[i, j] = A[i, j]
+        for j in range(nb):
+            out[i, na + j] = B[i, j]
+        for j in range(nc):
+            out[i, na + nb + j] = C[i, j]
+    return out
+
+
+@njit(cache=True)
+def _put(dst, offset, src):
+    """dst[offset:offset + len(src)] = src, as a loop: the same copy, compiled in far less
+    time than numba's broadcasting slice assignment (seconds for each new signature)."""
+    for i in range(src.shape[0]):
+        dst[offset + i] = src[i]
 
 
 @njit(cache=True)
@@ -353,8 +375,8 @@ def _march_case(c, cases, shared, out, abort):
     status = 0
     last = n_steps
     if full_history:
-        Q[0] = q
-        V[0] = v
+        _put(Q[0], 0, q)
+        _put(V[0], 0, v)
     else:
         tw = 0.0
         tv = 0.0
@@ -370,9 +392,9 @@ def _march_case(c, cases, shared, out, abort):
             status = ABORTED
             last = k
             break
-        st[:n] = q
-        st[n:2 * n] = v
-        st[2 * n:] = a
+        _put(st, 0, q)
+        _put(st, n, v)
+        _put(st, 2 * n, a)
         np.dot(Rs, st, t1)
         for i in range(n):
             rhs[i] = t1[i] + f_const[i]
@@ -416,14 +438,14 @@ def _march_case(c, cases, shared, out, abort):
                     if rtn < rn or lam < 1e-3:
                         break
                     lam *= 0.5
-                qn[:] = qt
-                r[:] = rt
+                _put(qn, 0, qt)
+                _put(r, 0, rt)
                 rn = rtn
             if not converged:
                 status = 1
                 last = k
                 break
-            fq[:] = fnew
+            _put(fq, 0, fnew)
         else:
             np.dot(Hinv, rhs, qn)
         for i in range(n):
@@ -439,8 +461,8 @@ def _march_case(c, cases, shared, out, abort):
             _lattice_step(a, w_next, Winv, Kwk, first, strip, ns, nr, beta, bound, wt1, wt2,
                           a_new)
         else:
-            sn[:n] = qn
-            sn[n:] = vn
+            _put(sn, 0, qn)
+            _put(sn, n, vn)
             np.dot(Mo, st, a_new)
             np.dot(Mn, sn, s1)
             for j in range(na):
@@ -449,15 +471,15 @@ def _march_case(c, cases, shared, out, abort):
                 np.dot(Gs, wflat[w0:w0 + 2 * nw], s2)
                 for j in range(na):
                     a_new[j] += s2[j]
-        a[:] = a_new
-        q[:] = qn
-        v[:] = vn
+        _put(a, 0, a_new)
+        _put(q, 0, qn)
+        _put(v, 0, vn)
         tw = 0.0
         for i in range(n):
             tw += tip[i] * q[i]
         if full_history:
-            Q[k + 1] = q
-            V[k + 1] = v
+            _put(Q[k + 1], 0, q)
+            _put(V[k + 1], 0, v)
         else:
             tv = 0.0
             for i in range(n):
@@ -476,9 +498,9 @@ def _march_case(c, cases, shared, out, abort):
             status = 3
             last = k + 1
             break
-    q_end[:] = q
-    v_end[:] = v
-    a_end[:] = a
+    _put(q_end, 0, q)
+    _put(v_end, 0, v)
+    _put(a_end, 0, a)
     out.status[c] = status
     out.last[c] = last
 
@@ -509,10 +531,8 @@ def march_cases(order, taken, cases, shared, out, abort):
     """One worker: takes the next case of ``order`` from the shared counter ``taken`` and
     marches it with :func:`_march_case`, until none is left.
 
-    Called alone it is the single march (``order = [0]``: a batch of one) and the batch on
-    the calling thread: what a process forked from one that ran :func:`march_batch_kernel`
-    under OpenMP runs, since a parallel launch there terminates the process (the same
-    per-case loop: bit-identical results).
+    Called alone it is the single march (``order = [0]``: a batch of one); each thread of
+    :func:`march_batch_kernel` runs it (the same per-case loop: bit-identical results).
     """
     while True:
         j = _take_next(taken)
@@ -521,19 +541,55 @@ def march_cases(order, taken, cases, shared, out, abort):
         _march_case(order[j], cases, shared, out, abort)
 
 
-@njit(parallel=True, cache=True, nogil=True)
+_WORKERS: dict = {"pid": None, "pool": None, "size": 0}
+
+
+def _worker_pool(size: int):
+    """This process's threads for the batch's other workers, started once and kept: a new
+    thread per batch paid its first BLAS call's buffer again each time (a 16-case batch
+    took 3-25 % longer).  A process forked meanwhile, which has none of them, starts its
+    own."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    if _WORKERS["pid"] != os.getpid() or _WORKERS["size"] < size:
+        _WORKERS.update(pid=os.getpid(), size=size, pool=ThreadPoolExecutor(
+            max_workers=size, thread_name_prefix="aeroplate-march"))
+    return _WORKERS["pool"]
+
+
 def march_batch_kernel(n_workers, order, taken, cases, shared, out, abort):
     """Many cases of one system; ``n_workers`` worker threads take them one at a time.
 
-    Each worker (:func:`march_cases`) takes the next case of ``order`` (longest predicted
-    first) when it has finished the last: cases that stop early (a runaway, a failed
-    Newton solve) then do not leave one thread idle while another still has a queue, as a
-    fixed split of the cases did.  Each case runs alone through :func:`_march_case`, so
-    which thread runs it does not change its arithmetic.  A case that fails (status != 0)
-    stops alone.  Without the GIL (``nogil``), so that the caller's thread can take a
-    Ctrl-C meanwhile and set ``abort[0]``: every case then stops before its next step
-    (status ABORTED).  ``taken`` is the shared counter, an int64 array of one zero (made
-    by the caller: made here, it would be one more parallel launch).
+    Each worker (:func:`march_cases`, compiled without the GIL) takes the next case of
+    ``order`` (longest predicted first) when it has finished the last: cases that stop
+    early (a runaway, a failed Newton solve) then do not leave one thread idle while
+    another still has a queue, as a fixed split of the cases did.  Each case runs alone
+    through :func:`_march_case`, so which thread runs it does not change its arithmetic.
+    A case that fails (status != 0) stops alone.  ``abort[0]``, set by another thread
+    (Ctrl-C), stops every case before its next step (status ABORTED).  ``taken`` is the
+    shared counter, an int64 array of one zero (made by the caller).
+
+    The workers are Python threads (this one and n_workers - 1 kept for the process), not
+    a numba parallel loop: the same calls of the same compiled function, without compiling
+    a parallel kernel (22-25 s of a first run's compilation, on top of
+    :func:`march_cases`) and without an OpenMP thread team (a process forked from one that
+    had launched it was terminated at its next parallel launch).
     """
-    for w in prange(n_workers):
-        march_cases(order, taken, cases, shared, out, abort)
+    args = (order, taken, cases, shared, out, abort)
+
+    def work():
+        try:
+            march_cases(*args)
+        except BaseException:
+            abort[0] = 1  # the other workers stop before their next step
+            raise
+
+    others = ([_worker_pool(n_workers - 1).submit(work) for _ in range(n_workers - 1)]
+              if n_workers > 1 else [])
+    try:
+        work()
+    finally:
+        failures = [f.exception() for f in others]  # waits for every worker
+    for exc in failures:
+        if exc is not None:
+            raise exc
