@@ -5,12 +5,12 @@ Run: python benchmarks/bench_batch.py [--json] [--cases N] [--duration S] [--rep
 The same cases (nonlinear ROM, speeds 15-33 m/s, alpha0 0-2 deg, a small
 perturbation of modes 1-3, every other case in a harmonic gust, 0.5 s each) are
 marched (a) one by one with the compiled single march ``system.march`` and (b)
-together with ``march_batch`` on numba's threads, storing the full histories or
+together with ``march_batch`` on its worker threads, storing the full histories or
 only the tip.  The static equilibria are computed once, before timing, and
 passed to both.  Times are the minimum of ``--repeat`` repeats (the machine is
 shared), per case-step.  Thread settings: numba threads = 2, BLAS threads = 1
-(OPENBLAS_NUM_THREADS / OMP_NUM_THREADS = 1); the numba threading layer used and the
-CPU / wall ratio of the batched call (about 2 when both cores ran it) are printed.
+(OPENBLAS_NUM_THREADS / OMP_NUM_THREADS = 1); the CPU / wall ratio of the batched call
+(about 2 when both cores ran it) is printed.
 
 A batch of equal-length cases in which every other one stops at its first step is
 timed on two threads against one (the threads take the cases one at a time, so early
@@ -188,7 +188,7 @@ def main(argv=None) -> dict:
            # ~2 when both cores ran the batch, ~1 when another process held one
            "batched_cpu_over_wall": float(cpu_batch),
            "numba_threads": int(numba.get_num_threads()),
-           # the batch's workers are Python threads: no numba threading layer is started
+           # the batch's workers are Python threads (numba's count of them, numba_threads)
            "batch_threads": "python threads (march_cases without the GIL)",
            "blas_threads": int(os.environ["OPENBLAS_NUM_THREADS"]),
            "load_average_1min": float(os.getloadavg()[0])}

@@ -967,6 +967,36 @@ def test_a_process_forked_while_another_threads_batch_has_the_turn_can_march():
     assert code == 0, code
 
 
+def test_a_thread_that_outlives_the_main_thread_can_march_batches(tmp_path):
+    # The batch's other workers are threads kept for the process.  A concurrent.futures
+    # pool for them was shut down by its exit hook when the main thread ended: a study
+    # still running on another (non-daemon) thread then failed at its next batch
+    # (RuntimeError: "can't register atexit after shutdown", measured against that code).  In a real subprocess whose main
+    # thread returns at once, a thread's three two-worker batches must each equal the
+    # first, and the process must exit 0.
+    import os
+    import subprocess
+    import sys
+    script = tmp_path / "after_main.py"
+    script.write_text(
+        "import threading, time\n"
+        "import numpy as np\n"
+        "import aeroplate\n"
+        "from aeroplate.aeroelastic.batch import BatchCase, march_batch\n"
+        "s = aeroplate.build(aeroplate.Case.default()).system('rom')\n"
+        "cases = [BatchCase(20.0 + i, 1.0, 0.3) for i in range(4)]\n"
+        "def study():\n"
+        "    time.sleep(0.5)  # the main thread has ended by now\n"
+        "    runs = [march_batch(s, cases, workers=2) for _ in range(3)]\n"
+        "    assert all(np.array_equal(r.q, runs[0].q, equal_nan=True) for r in runs)\n"
+        "    print('ok', flush=True)\n"
+        "threading.Thread(target=study).start()\n")
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "2"}
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env,
+                       timeout=600)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr[-2000:]
+
+
 def test_a_process_forked_after_a_batch_marches_its_own_batches(rom):
     # When the batch was a numba parallel loop under the OpenMP layer, a process forked
     # after its parent had launched it was terminated by numba at its own first parallel
@@ -975,7 +1005,7 @@ def test_a_process_forked_after_a_batch_marches_its_own_batches(rom):
     # workers are now Python threads: the child marches its batch, bit-identical to the
     # parent's.
     cases = [BatchCase(20.0, 1.0, 0.05), BatchCase(23.0, 0.5, 0.04)]
-    parent = march_batch(rom, cases)  # the parallel kernel in this process
+    parent = march_batch(rom, cases)  # on this process's worker threads
 
     def same_batch():
         child = march_batch(rom, cases)
@@ -1020,7 +1050,7 @@ def test_the_abort_flag_stops_every_case_within_its_march(rom, monkeypatch):
     monkeypatch.setattr(batch, "_interruptible", abort_later)
     runs = march_batch(rom, cases, history="tip", workers=2)
     assert runs.status.tolist() == [ABORTED, ABORTED]
-    # part-way (a case that only starts after the flag is set, on a single numba thread,
+    # part-way (a case that only starts after the flag is set, on a single worker thread,
     # stops at step 0)
     assert runs.steps_done.max() > 0 and np.all(runs.steps_done < runs.n_steps)
     for i, k in enumerate(runs.steps_done):

@@ -541,20 +541,58 @@ def march_cases(order, taken, cases, shared, out, abort):
         _march_case(order[j], cases, shared, out, abort)
 
 
-_WORKERS: dict = {"pid": None, "pool": None, "size": 0}
+_WORKERS: dict = {"pid": None, "jobs": None, "threads": 0}
 
 
-def _worker_pool(size: int):
-    """This process's threads for the batch's other workers, started once and kept: a new
-    thread per batch paid its first BLAS call's buffer again each time (a 16-case batch
-    took 3-25 % longer).  A process forked meanwhile, which has none of them, starts its
-    own."""
-    from concurrent.futures import ThreadPoolExecutor
+def _on_worker_thread(job, threads: int):
+    """Run ``job()`` on one of this process's worker threads (at least ``threads`` of them,
+    started as needed and kept: a new thread per batch paid its first BLAS call's buffer
+    again each time, and a 16-case batch took 3-25 % longer); an Event set when it has
+    finished.  Daemon threads fed by a queue, not a ``concurrent.futures`` pool, whose exit
+    hook shuts it down when the main thread ends (a batch from a thread still running then
+    could not start) and waits for its threads at exit.  A process forked meanwhile, which
+    has none of them, starts its own."""
+    import queue
+    import threading
 
-    if _WORKERS["pid"] != os.getpid() or _WORKERS["size"] < size:
-        _WORKERS.update(pid=os.getpid(), size=size, pool=ThreadPoolExecutor(
-            max_workers=size, thread_name_prefix="aeroplate-march"))
-    return _WORKERS["pool"]
+    if _WORKERS["pid"] != os.getpid():
+        _WORKERS.update(pid=os.getpid(), jobs=queue.SimpleQueue(), threads=0)
+    jobs = _WORKERS["jobs"]
+
+    def serve():
+        while True:
+            jobs.get()()
+
+    while _WORKERS["threads"] < threads:
+        threading.Thread(target=serve, name=f"aeroplate-march-{_WORKERS['threads'] + 1}",
+                         daemon=True).start()
+        _WORKERS["threads"] += 1
+    finished = threading.Event()
+
+    def run():
+        try:
+            job()
+        finally:
+            finished.set()
+
+    jobs.put(run)
+    return finished
+
+
+def _wait_for(events, abort) -> None:
+    """Wait until every event is set; an exception meanwhile (a Ctrl-C) sets ``abort[0]``,
+    which stops the workers before their next step, and is raised once they have."""
+    pending = None
+    for event in events:
+        while True:
+            try:
+                event.wait()
+                break
+            except BaseException as exc:
+                abort[0] = 1
+                pending = pending or exc
+    if pending is not None:
+        raise pending
 
 
 def march_batch_kernel(n_workers, order, taken, cases, shared, out, abort):
@@ -572,24 +610,30 @@ def march_batch_kernel(n_workers, order, taken, cases, shared, out, abort):
     The workers are Python threads (this one and n_workers - 1 kept for the process), not
     a numba parallel loop: the same calls of the same compiled function, without compiling
     a parallel kernel (22-25 s of a first run's compilation, on top of
-    :func:`march_cases`) and without an OpenMP thread team (a process forked from one that
-    had launched it was terminated at its next parallel launch).
+    :func:`march_cases`) and without launching an OpenMP parallel region (a process
+    forked from one that had launched one was terminated at its next).  An exception in
+    any worker, or while starting them, stops the others and is raised once every worker
+    has returned.
     """
     args = (order, taken, cases, shared, out, abort)
+    failures: list = []
 
     def work():
         try:
             march_cases(*args)
-        except BaseException:
+        except BaseException as exc:  # raised in the calling thread, below
             abort[0] = 1  # the other workers stop before their next step
-            raise
+            failures.append(exc)
 
-    others = ([_worker_pool(n_workers - 1).submit(work) for _ in range(n_workers - 1)]
-              if n_workers > 1 else [])
+    started = []
     try:
+        for _ in range(n_workers - 1):
+            started.append(_on_worker_thread(work, n_workers - 1))
         work()
+    except BaseException:  # e.g. a thread that could not be started
+        abort[0] = 1
+        raise
     finally:
-        failures = [f.exception() for f in others]  # waits for every worker
-    for exc in failures:
-        if exc is not None:
-            raise exc
+        _wait_for(started, abort)
+    if failures:
+        raise failures[0]
