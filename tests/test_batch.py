@@ -967,16 +967,24 @@ def test_a_process_forked_while_another_threads_batch_has_the_turn_can_march():
     assert code == 0, code
 
 
+def _prints_ok(script, env: dict) -> None:
+    """Run ``script`` in a real Python subprocess (this environment plus ``env``): it must
+    exit 0 having printed "ok"; else its stderr's end is the failure."""
+    import os
+    import subprocess
+    import sys
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                       env={**os.environ, **env}, timeout=600)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr[-2000:]
+
+
 def test_a_thread_that_outlives_the_main_thread_can_march_batches(tmp_path):
     # The batch's other workers are threads kept for the process.  A concurrent.futures
     # pool for them was shut down by its exit hook when the main thread ended: a study
     # still running on another (non-daemon) thread then failed at its next batch
-    # (RuntimeError: "can't register atexit after shutdown", measured against that code).  In a real subprocess whose main
-    # thread returns at once, a thread's three two-worker batches must each equal the
-    # first, and the process must exit 0.
-    import os
-    import subprocess
-    import sys
+    # (RuntimeError: "can't register atexit after shutdown", measured against that code).
+    # In a real subprocess whose main thread returns at once, a thread's three two-worker
+    # batches must each equal the first, and the process must exit 0.
     script = tmp_path / "after_main.py"
     script.write_text(
         "import threading, time\n"
@@ -991,10 +999,7 @@ def test_a_thread_that_outlives_the_main_thread_can_march_batches(tmp_path):
         "    assert all(np.array_equal(r.q, runs[0].q, equal_nan=True) for r in runs)\n"
         "    print('ok', flush=True)\n"
         "threading.Thread(target=study).start()\n")
-    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "2"}
-    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env,
-                       timeout=600)
-    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr[-2000:]
+    _prints_ok(script, {"OPENBLAS_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "2"})
 
 
 def test_a_process_forked_after_a_batch_marches_its_own_batches(rom):
@@ -1087,9 +1092,6 @@ def test_concurrent_batches_under_the_workqueue_layer(tmp_path):
     # batches together did so (3 of 3 tries) before the batches took turns.  The batch's
     # workers are now Python threads (no parallel kernel); the layer is still the one
     # numba starts (for its thread count).  Each batch must equal the same batch alone.
-    import os
-    import subprocess
-    import sys
     script = tmp_path / "batches_together.py"
     script.write_text(
         "import threading\n"
@@ -1109,7 +1111,4 @@ def test_concurrent_batches_under_the_workqueue_layer(tmp_path):
         "assert numba.threading_layer() == 'workqueue', numba.threading_layer()\n"
         "assert all(np.array_equal(out[k].q, ref.q, equal_nan=True) for k in range(3))\n"
         "print('ok')\n")
-    env = {**os.environ, "NUMBA_THREADING_LAYER": "workqueue", "OPENBLAS_NUM_THREADS": "1"}
-    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env,
-                       timeout=600)
-    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr[-2000:]
+    _prints_ok(script, {"NUMBA_THREADING_LAYER": "workqueue", "OPENBLAS_NUM_THREADS": "1"})
