@@ -15,7 +15,7 @@ import threading
 
 import numpy as np
 
-__all__ = ["KERNEL_LOCK", "compile_here", "interruptible"]
+__all__ = ["KERNEL_LOCK", "compile_here", "interruptible", "kept_threads"]
 
 KERNEL_LOCK = threading.Lock()
 """One batched kernel at a time per process: it already runs on every core (two at once
@@ -35,23 +35,34 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_free_the_turn_in_child)
 
 
-_RUNNER: dict = {"pid": None, "queue": None}
+def kept_threads(state: dict, threads: int, name: str) -> queue.SimpleQueue:
+    """The job queue of this process's kept daemon threads recorded in ``state`` (a dict
+    of its caller's), at least ``threads`` of them serving it, started as needed: put a
+    callable on it to run it.  Kept, not one per call (a new thread per batch paid its
+    first BLAS call's buffer again, 3-25 % of a 16-case batch); daemon threads, which do
+    not hold up the process's exit.  A process forked meanwhile, which has none of them,
+    starts its own."""
+    if state.get("pid") != os.getpid():
+        state.update(pid=os.getpid(), jobs=queue.SimpleQueue(), threads=0)
+    jobs = state["jobs"]
+
+    def serve():
+        while True:
+            jobs.get()()
+
+    while state["threads"] < threads:
+        state["threads"] += 1
+        threading.Thread(target=serve, name=f"{name}-{state['threads']}", daemon=True).start()
+    return jobs
+
+
+_RUNNER: dict = {}
 
 
 def _in_helper_thread(job) -> None:
-    """Run ``job()`` on this process's helper thread, started at the first call and kept
-    (one thread for the process, not one per call).  A process forked meanwhile gets a
-    helper of its own."""
-    if _RUNNER["pid"] != os.getpid():
-        jobs = queue.SimpleQueue()
-
-        def serve():
-            while True:
-                jobs.get()()
-
-        threading.Thread(target=serve, name="aeroplate-march-batch", daemon=True).start()
-        _RUNNER.update(pid=os.getpid(), queue=jobs)
-    _RUNNER["queue"].put(job)
+    """Run ``job()`` on this process's one helper thread (:func:`kept_threads`): jobs run
+    in the order queued, which :func:`_wait_for_the_helper` relies on."""
+    kept_threads(_RUNNER, 1, "aeroplate-march-batch").put(job)
 
 
 def compile_here(kernel, args) -> None:

@@ -20,7 +20,6 @@ non-zero status the arrays are valid up to the returned step index.
 
 from __future__ import annotations
 
-import os
 from typing import NamedTuple
 
 import numpy as np
@@ -541,32 +540,19 @@ def march_cases(order, taken, cases, shared, out, abort):
         _march_case(order[j], cases, shared, out, abort)
 
 
-_WORKERS: dict = {"pid": None, "jobs": None, "threads": 0}
+_WORKERS: dict = {}
 
 
 def _on_worker_thread(job, threads: int):
-    """Run ``job()`` on one of this process's worker threads (at least ``threads`` of them,
-    started as needed and kept: a new thread per batch paid its first BLAS call's buffer
-    again each time, and a 16-case batch took 3-25 % longer); an Event set when it has
-    finished.  Daemon threads fed by a queue, not a ``concurrent.futures`` pool, whose exit
-    hook shuts it down when the main thread ends (a batch from a thread still running then
-    could not start) and waits for its threads at exit.  A process forked meanwhile, which
-    has none of them, starts its own."""
-    import queue
+    """Run ``job()`` on one of this process's batch worker threads (at least ``threads``
+    of them, kept: :func:`aeroplate.aeroelastic.interruptible.kept_threads`); an Event set
+    when it has finished.  Daemon threads fed by a queue, not a ``concurrent.futures``
+    pool, whose exit hook shuts it down when the main thread ends (a batch from a thread
+    still running then could not start) and waits for its threads at exit."""
     import threading
 
-    if _WORKERS["pid"] != os.getpid():
-        _WORKERS.update(pid=os.getpid(), jobs=queue.SimpleQueue(), threads=0)
-    jobs = _WORKERS["jobs"]
+    from .interruptible import kept_threads
 
-    def serve():
-        while True:
-            jobs.get()()
-
-    while _WORKERS["threads"] < threads:
-        threading.Thread(target=serve, name=f"aeroplate-march-{_WORKERS['threads'] + 1}",
-                         daemon=True).start()
-        _WORKERS["threads"] += 1
     finished = threading.Event()
 
     def run():
@@ -575,7 +561,7 @@ def _on_worker_thread(job, threads: int):
         finally:
             finished.set()
 
-    jobs.put(run)
+    kept_threads(_WORKERS, threads, "aeroplate-march").put(run)
     return finished
 
 
